@@ -1,0 +1,195 @@
+"""The companion's exceptions, in one tree.
+
+Every error the companion raises on purpose derives from `IsolineError`, so
+a caller can catch the whole family in one clause and let bugs through::
+
+    IsolineError
+    ├── LinkError                 the MAVLink link failed or cannot be used
+    │   ├── LinkUrlError          a connection URL does not parse (also ValueError)
+    │   ├── LinkClosed            the link was closed by us; no more messages
+    │   └── LinkLost              the transport failed under us (socket, serial)
+    ├── VehicleError              the vehicle is not what we need
+    │   ├── AutopilotNotFound     no autopilot heartbeat before the timeout
+    │   └── UnsupportedMode       a flight mode the autopilot has not got
+    │                             (also ValueError)
+    ├── CommandError              a COMMAND_LONG did not succeed
+    │   ├── CommandDenied         the vehicle answered with a non-accepted result
+    │   └── CommandTimeout        no final answer after every attempt
+    └── MissionError              the mission cannot go on (the mission layer
+                                  adds its subclasses here)
+
+Errors from outside (``OSError``, ``serial.SerialException``, pymavlink's
+``MAVError``) are translated once, at the edge where they happen, with the
+original kept as ``__cause__``::
+
+    raise LinkLost(str(exc)) from exc
+
+Examples
+--------
+>>> err = CommandDenied(400, 1)
+>>> str(err)
+'MAV_CMD_COMPONENT_ARM_DISARM denied: MAV_RESULT_TEMPORARILY_REJECTED'
+>>> err.command, err.result, isinstance(err, CommandError)
+(400, 1, True)
+>>> str(CommandTimeout(176, 3))
+'MAV_CMD_DO_SET_MODE: no final COMMAND_ACK after 3 attempts'
+"""
+
+from __future__ import annotations
+
+from pymavlink.dialects.v20 import ardupilotmega as _mavlink
+
+__all__ = [
+    "AutopilotNotFound",
+    "CommandDenied",
+    "CommandError",
+    "CommandTimeout",
+    "IsolineError",
+    "LinkClosed",
+    "LinkError",
+    "LinkLost",
+    "LinkUrlError",
+    "MissionError",
+    "UnsupportedMode",
+    "VehicleError",
+]
+
+
+def _enum_name(enum: str, value: int) -> str:
+    """Return the MAVLink name of `value` in `enum`, or ``ENUM(value)`` if unknown."""
+    entry = _mavlink.enums.get(enum, {}).get(value)
+    return entry.name if entry is not None else f"{enum}({value})"
+
+
+class IsolineError(Exception):
+    """Base of every error the companion raises on purpose."""
+
+
+class LinkError(IsolineError):
+    """The MAVLink link failed, or cannot be used."""
+
+
+class LinkUrlError(LinkError, ValueError):
+    """A connection URL such as ``udpin:0.0.0.0:14540`` does not parse.
+
+    Parameters
+    ----------
+    url
+        The URL as given.
+    reason
+        What is wrong with it, for a person to read.
+    """
+
+    def __init__(self, url: str, reason: str) -> None:
+        super().__init__(f"{url!r}: {reason}")
+        self.url = url
+        self.reason = reason
+
+
+class LinkClosed(LinkError):
+    """The link was closed by its owner; it gives no more messages."""
+
+
+class LinkLost(LinkError):
+    """The transport failed under the link (socket error, serial unplugged)."""
+
+
+class VehicleError(IsolineError):
+    """The vehicle on the other end is not what the companion needs."""
+
+
+class AutopilotNotFound(VehicleError):
+    """No autopilot heartbeat arrived before the timeout.
+
+    Parameters
+    ----------
+    timeout_s
+        How long the companion waited [s, clock time].
+    """
+
+    def __init__(self, timeout_s: float) -> None:
+        super().__init__(f"no autopilot heartbeat within {timeout_s:g} s")
+        self.timeout_s = timeout_s
+
+
+class UnsupportedMode(VehicleError, ValueError):
+    """A flight mode name or number the autopilot has not got.
+
+    Parameters
+    ----------
+    autopilot
+        The autopilot family's name (``"PX4"``, ``"ARDUPILOT"``...).
+    mode
+        The mode name that was asked for.
+    """
+
+    def __init__(self, autopilot: str, mode: str) -> None:
+        super().__init__(f"{autopilot} has no flight mode {mode!r}")
+        self.autopilot = autopilot
+        self.mode = mode
+
+
+class CommandError(IsolineError):
+    """A COMMAND_LONG did not succeed.
+
+    Parameters
+    ----------
+    command
+        The MAV_CMD number.
+    """
+
+    def __init__(self, command: int, message: str) -> None:
+        super().__init__(message)
+        self.command = command
+
+    @property
+    def command_name(self) -> str:
+        """The MAV_CMD name, e.g. ``"MAV_CMD_DO_SET_MODE"``."""
+        return _enum_name("MAV_CMD", self.command)
+
+
+class CommandDenied(CommandError):
+    """The vehicle answered a command with a result other than ACCEPTED.
+
+    Parameters
+    ----------
+    command
+        The MAV_CMD number.
+    result
+        The MAV_RESULT number (DENIED, TEMPORARILY_REJECTED, FAILED...).
+    """
+
+    def __init__(self, command: int, result: int) -> None:
+        super().__init__(
+            command,
+            f"{_enum_name('MAV_CMD', command)} denied: {_enum_name('MAV_RESULT', result)}",
+        )
+        self.result = result
+
+    @property
+    def result_name(self) -> str:
+        """The MAV_RESULT name, e.g. ``"MAV_RESULT_DENIED"``."""
+        return _enum_name("MAV_RESULT", self.result)
+
+
+class CommandTimeout(CommandError):
+    """No final COMMAND_ACK arrived after every attempt.
+
+    Parameters
+    ----------
+    command
+        The MAV_CMD number.
+    attempts
+        How many times the command was sent.
+    """
+
+    def __init__(self, command: int, attempts: int) -> None:
+        super().__init__(
+            command,
+            f"{_enum_name('MAV_CMD', command)}: no final COMMAND_ACK after {attempts} attempts",
+        )
+        self.attempts = attempts
+
+
+class MissionError(IsolineError):
+    """The mission cannot go on; the mission layer derives its errors from this."""

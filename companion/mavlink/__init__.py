@@ -1,0 +1,1 @@
+"""MAVLink link, commands and vehicle state for the companion."""

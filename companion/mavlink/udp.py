@@ -1,0 +1,176 @@
+"""UDP transports: ``udpin`` (listen, reply to the last sender) and ``udpout`` (send to).
+
+Both are thin wrappers over asyncio's datagram endpoints; each datagram is
+one chunk for the codec. Socket errors reported by the kernel for a single
+datagram (an ICMP "port unreachable" while the vehicle is not up yet) are
+counted and logged, not fatal: the link-loss failsafe works from heartbeats.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from typing import Any
+
+from companion.errors import LinkClosed, LinkLost
+from companion.mavlink.inbox import Inbox
+
+__all__ = ["UdpInTransport", "UdpOutTransport"]
+
+logger = logging.getLogger(__name__)
+
+
+class _DatagramProtocol(asyncio.DatagramProtocol):
+    """Feeds received datagrams to an inbox and remembers who sent the last one."""
+
+    def __init__(self, owner: _UdpTransport) -> None:
+        self._owner = owner
+
+    def datagram_received(self, data: bytes, addr: Any) -> None:
+        self._owner._received(data, addr)
+
+    def error_received(self, exc: Exception) -> None:
+        self._owner.socket_errors += 1
+        logger.debug("%s: %s", self._owner.description, exc)
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        if exc is not None:
+            self._owner._inbox.fail(LinkLost, f"{self._owner.description}: {exc}")
+
+
+class _UdpTransport:
+    """What the two UDP transports share."""
+
+    def __init__(self, scheme: str, host: str, port: int) -> None:
+        self.description = f"{scheme}:{host}:{port}"
+        self.host = host
+        self.port = port
+        self.socket_errors = 0
+        """Datagram errors reported by the kernel (e.g. ICMP port unreachable)."""
+        self.dropped_sends = 0
+        """Chunks not sent (no peer yet, or the socket refused them)."""
+        self._inbox = Inbox()
+        self._transport: asyncio.DatagramTransport | None = None
+        self._closed = False
+
+    def _received(self, data: bytes, addr: Any) -> None:
+        self._inbox.put(data)
+
+    async def recv(self) -> bytes:
+        """Wait for the next datagram."""
+        return await self._inbox.get()
+
+    def _sendto(self, data: bytes, addr: Any) -> None:
+        if self._closed:
+            raise LinkClosed(f"{self.description}: closed")
+        if self._transport is None or self._transport.is_closing():
+            self.dropped_sends += 1
+            return
+        try:
+            self._transport.sendto(data, addr)
+        except OSError as exc:
+            self.dropped_sends += 1
+            logger.debug("%s: send failed: %s", self.description, exc)
+
+    async def close(self) -> None:
+        """Close the socket; pending `recv` calls raise `LinkClosed`."""
+        self._closed = True
+        self._inbox.fail(LinkClosed, f"{self.description}: closed")
+        if self._transport is not None:
+            self._transport.close()
+
+
+class UdpInTransport(_UdpTransport):
+    """``udpin:HOST:PORT``: listen on a UDP port, reply to whoever sent last.
+
+    Parameters
+    ----------
+    host
+        Address to bind, e.g. ``"0.0.0.0"`` or ``"127.0.0.1"``.
+    port
+        Port to bind; 0 picks a free one (see `local_address`).
+
+    Attributes
+    ----------
+    peer
+        ``(host, port)`` of the last sender, or None before the first datagram.
+    """
+
+    def __init__(self, host: str, port: int) -> None:
+        super().__init__("udpin", host, port)
+        self.peer: Any = None
+
+    async def open(self) -> None:
+        """Bind the socket."""
+        loop = asyncio.get_running_loop()
+        try:
+            transport, _ = await loop.create_datagram_endpoint(
+                lambda: _DatagramProtocol(self), local_addr=(self.host, self.port)
+            )
+        except OSError as exc:
+            raise LinkLost(f"{self.description}: {exc}") from exc
+        self._transport = transport
+
+    @property
+    def local_address(self) -> tuple[str, int]:
+        """The bound ``(host, port)``."""
+        if self._transport is None:
+            raise LinkClosed(f"{self.description}: not open")
+        host, port = self._transport.get_extra_info("sockname")[:2]
+        return str(host), int(port)
+
+    def _received(self, data: bytes, addr: Any) -> None:
+        if addr != self.peer:
+            logger.info("%s: peer is now %s", self.description, addr)
+            self.peer = addr
+        super()._received(data, addr)
+
+    def send(self, data: bytes) -> None:
+        """Send to the last peer; dropped (and counted) until someone has sent to us."""
+        if self.peer is None:
+            if self._closed:
+                raise LinkClosed(f"{self.description}: closed")
+            self.dropped_sends += 1
+            return
+        self._sendto(data, self.peer)
+
+
+class UdpOutTransport(_UdpTransport):
+    """``udpout:HOST:PORT``: send to a fixed address; answers come back to our port.
+
+    The socket is connected to the address, so the kernel picks our source
+    address and port, and only datagrams from that address are received
+    (PX4 SITL, mavlink-router and MAVProxy's outputs all reply from the port
+    they listen on).
+
+    Parameters
+    ----------
+    host, port
+        Where to send.
+    """
+
+    def __init__(self, host: str, port: int) -> None:
+        super().__init__("udpout", host, port)
+
+    async def open(self) -> None:
+        """Create the socket connected to the destination."""
+        loop = asyncio.get_running_loop()
+        try:
+            transport, _ = await loop.create_datagram_endpoint(
+                lambda: _DatagramProtocol(self), remote_addr=(self.host, self.port)
+            )
+        except OSError as exc:
+            raise LinkLost(f"{self.description}: {exc}") from exc
+        self._transport = transport
+
+    @property
+    def local_address(self) -> tuple[str, int]:
+        """Our ``(host, port)``, where answers arrive."""
+        if self._transport is None:
+            raise LinkClosed(f"{self.description}: not open")
+        host, port = self._transport.get_extra_info("sockname")[:2]
+        return str(host), int(port)
+
+    def send(self, data: bytes) -> None:
+        """Send to the destination."""
+        self._sendto(data, None)
