@@ -225,40 +225,56 @@ class RadiationField:
         iy, ix = np.unravel_index(int(np.argmax(z)), z.shape)
         return np.array([xs[ix], ys[iy]])
 
-    def truth_boundary(
-        self, beta: float, interior_m: ArrayLike | None = None, spacing_m: float = 0.03
-    ) -> FloatArray:
-        """The closed level set ``{E[z] = beta}`` around ``interior_m``.
+    def closed_contours(self, beta: float, spacing_m: float = 0.03) -> list[FloatArray]:
+        """Every closed level-set ring ``{E[z] = beta}`` (M, 2) [m], counter-clockwise."""
+        xs, ys, z = self.grid(spacing_m)
+        rings = []
+        for raw in contourpy.contour_generator(xs, ys, z).lines(beta):
+            line = np.asarray(raw, dtype=np.float64)
+            if len(line) >= 4 and np.allclose(line[0], line[-1]):
+                rings.append(line if polygon_area(line) > 0 else line[::-1].copy())
+        return rings
 
-        Returns an (M, 2) polyline [m] whose first and last points coincide,
-        counter-clockwise. Of all closed contours at ``beta`` that enclose the
-        interior point it is the smallest: the outer boundary of the region
-        above ``beta`` that holds the point.
+    def truth_boundary(
+        self,
+        beta: float,
+        interior_m: ArrayLike | None = None,
+        *,
+        near_m: ArrayLike | None = None,
+        spacing_m: float = 0.03,
+    ) -> FloatArray:
+        """The closed level set ``{E[z] = beta}`` that holds ``interior_m``.
+
+        Of all closed contours at ``beta`` that enclose the interior point it
+        is the smallest: the outer boundary of the region above ``beta`` that
+        holds the point. With ``near_m`` instead, it is the contour that
+        passes closest to that point (a start on the boundary). With neither,
+        the interior point is the field's peak.
+
+        Returns an (M, 2) ring [m], first point repeated last, counter-clockwise.
 
         Raises
         ------
         ValueError
-            If no closed contour at ``beta`` encloses the point.
+            If no closed contour at ``beta`` qualifies.
         """
-        point = self.peak_m() if interior_m is None else np.asarray(interior_m, dtype=float)
-        xs, ys, z = self.grid(spacing_m)
-        lines = contourpy.contour_generator(xs, ys, z).lines(beta)
-        best: FloatArray | None = None
-        best_area = np.inf
-        for raw in lines:
-            line = np.asarray(raw, dtype=np.float64)
-            if len(line) < 4 or not np.allclose(line[0], line[-1]):
-                continue
-            if not PolygonPath(line).contains_point(point):
-                continue
-            area = polygon_area(line)
-            if abs(area) < best_area:
-                best, best_area = line, abs(area)
-        if best is None:
-            raise ValueError(
-                f"no closed contour at beta={beta:g} encloses ({point[0]:.2f}, {point[1]:.2f})"
-            )
-        return best if polygon_area(best) > 0 else best[::-1].copy()
+        rings = self.closed_contours(beta, spacing_m)
+        if near_m is not None:
+            point = np.asarray(near_m, dtype=float)
+            if rings:
+                return min(rings, key=lambda r: float(np.min(np.hypot(*(r - point).T))))
+        else:
+            point = self.peak_m() if interior_m is None else np.asarray(interior_m, dtype=float)
+            holding = [
+                r
+                for r in rings
+                if PolygonPath(r).contains_point((float(point[0]), float(point[1])))
+            ]
+            if holding:
+                return min(holding, key=polygon_area)
+        raise ValueError(
+            f"no closed contour at beta={beta:g} around ({point[0]:.2f}, {point[1]:.2f})"
+        )
 
 
 def polygon_area(ring: FloatArray) -> float:

@@ -1,0 +1,156 @@
+"""Mission files: YAML in, frozen validated models out.
+
+One file describes a survey: the local frame's ``origin``, the ``sensor`` on
+MAVLink, the ``mission`` (threshold, tracker and its gains, speeds, budget)
+and, for the simulator only, ``sim`` (the field, the vehicle, the faults).
+Defaults live here, in the models, and nowhere else; a file holding only the
+keys of ``docs/missions.md``'s minimal example is a complete mission.
+
+Errors name the file and the dotted field::
+
+    missions/x.yaml: mission.tracker.kp_m: Input should be greater than 0
+
+>>> mission = MissionFile.model_validate({"mission": {"start_m": [3.0, 2.0]}})
+>>> mission.mission.tracker.method
+'adaptive_ekf'
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from fakeautopilot.config import (
+    ConfigError,
+    Origin,
+    SensorConfig,
+    SimConfig,
+    format_validation_error,
+    read_yaml,
+)
+
+__all__ = [
+    "AcquireConfig",
+    "ConfigError",
+    "EkfConfig",
+    "EstimatorConfig",
+    "MissionConfig",
+    "MissionFile",
+    "TrackerConfig",
+    "TrackerMethod",
+    "load_mission",
+]
+
+Vec2 = tuple[float, float]
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+TrackerMethod = Literal["deterministic", "adaptive", "adaptive_ekf"]
+
+
+class Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class EkfConfig(Frozen):
+    """Noise model of the reading filter (``adaptive_ekf``); see docs/algorithm.md."""
+
+    reading_var_per_count: Positive = 1.0  # R = this * max(z, 1) [counts^2]: Poisson-like
+    process_std_per_m: NonNegative = 0.4  # z drifts by this fraction of beta per metre flown
+    gradient_std_per_m: NonNegative = 0.05  # dz/drho random walk [beta/m per m flown]
+    initial_gradient_per_m: float = -1.0  # dz/drho prior [beta/m]: the field falls outward
+
+
+class TrackerConfig(Frozen):
+    """The boundary tracker and its gains (the paper's eqs. (10)-(14))."""
+
+    method: TrackerMethod = "adaptive_ekf"
+    kp_m: Positive = 0.6  # eq. (10): metres of radius per unit normalised error
+    ki_m: NonNegative = 0.02
+    kd_m: NonNegative = 0.1
+    delta_theta0_rad: Positive = 0.15  # initial angular increment, same for all variants
+    delta_theta_min_rad: Positive = 0.03
+    delta_theta_max_rad: Positive = 0.3
+    adapt_gain: NonNegative = 30.0  # eq. (13) gain; the paper's is 1 (see docs)
+    max_arc_step_m: Positive = 0.1  # adaptive variants: delta_theta <= this / rho
+    max_radial_step_m: Positive = 0.5  # clamp on |delta rho| per step
+    min_radius_m: Positive = 0.05
+    max_steps: int = Field(default=1500, ge=10)  # budget: the loop ends with a status
+    ekf: EkfConfig = EkfConfig()
+
+    @model_validator(mode="after")
+    def _ordered(self) -> TrackerConfig:
+        if not self.delta_theta_min_rad <= self.delta_theta0_rad <= self.delta_theta_max_rad:
+            raise ValueError("need delta_theta_min_rad <= delta_theta0_rad <= delta_theta_max_rad")
+        return self
+
+
+class AcquireConfig(Frozen):
+    """How the vehicle finds O_ref, a point inside the region, from the start."""
+
+    probe_radius_m: Positive = 0.3  # probes on a circle this big around the current point
+    probes: int = Field(default=6, ge=3, le=32)
+    margin: NonNegative = 1.5  # stop climbing once a probe reads beta * (1 + margin)
+    max_climb_m: Positive = 6.0  # give up (status NO_REGION) after flying this far
+
+
+class EstimatorConfig(Frozen):
+    """The smooth closed boundary fitted to the explored points."""
+
+    method: Literal["periodic", "polynomial"] = "periodic"
+    polynomial_degree: int = Field(default=4, ge=1, le=12)  # the paper's order 4
+    max_harmonics: int = Field(default=24, ge=2, le=200)
+    resample_points: int = Field(default=400, ge=16)
+
+
+class MissionConfig(Frozen):
+    """The ``mission`` section."""
+
+    start_m: Vec2  # the paper's x0, local east/north [m]
+    threshold: float | Literal["start"] = "start"  # beta, or z(x0) as in the paper
+    reference_point_m: Vec2 | None = None  # O_ref; found in flight when absent
+    tracker: TrackerConfig = TrackerConfig()
+    acquire: AcquireConfig = AcquireConfig()
+    estimator: EstimatorConfig = EstimatorConfig()
+    altitude_m: Positive = 5.0  # above home
+    cruise_speed_m_s: Positive = 1.0
+    sample_dwell_s: NonNegative = 0.4  # step mode: time spent measuring at each target
+    time_budget_s: Positive = 1200.0
+
+    @model_validator(mode="after")
+    def _positive_threshold(self) -> MissionConfig:
+        if isinstance(self.threshold, float) and self.threshold <= 0:
+            raise ValueError("threshold must be > 0 or 'start'")
+        return self
+
+
+class MissionFile(Frozen):
+    """A whole mission file."""
+
+    origin: Origin = Origin(lat_deg=36.4440, lon_deg=136.5930, alt_m=0.0)
+    sensor: SensorConfig = SensorConfig()
+    mission: MissionConfig
+    sim: SimConfig = SimConfig()
+
+    def with_overrides(
+        self, *, method: TrackerMethod | None = None, seed: int | None = None
+    ) -> MissionFile:
+        """The same mission with the CLI's ``--method`` and ``--seed`` applied."""
+        mission = self.mission
+        if method is not None:
+            tracker = mission.tracker.model_copy(update={"method": method})
+            mission = mission.model_copy(update={"tracker": tracker})
+        sim = self.sim
+        if seed is not None:
+            sim = sim.model_copy(update={"field": sim.field.model_copy(update={"seed": seed})})
+        return self.model_copy(update={"mission": mission, "sim": sim})
+
+
+def load_mission(path: str | Path, data: dict[str, Any] | None = None) -> MissionFile:
+    """Load and validate a mission file; :class:`ConfigError` names file and field."""
+    raw = read_yaml(path) if data is None else data
+    try:
+        return MissionFile.model_validate(raw)
+    except ValidationError as exc:
+        raise format_validation_error(path, exc) from exc

@@ -1,0 +1,173 @@
+"""The estimation phase: a smooth closed boundary through the explored points.
+
+Two estimators, both returning a closed ring (first point repeated last) in
+local metres:
+
+- :func:`fit_polynomial`, the paper's section 5.2: an order-4 polynomial
+  ``rho(theta)`` around ``O_ref``. A polynomial in ``theta`` is not periodic,
+  so its two ends generally disagree; the ring is closed by a straight
+  segment across that gap, which is part of its error.
+- :func:`fit_periodic`, ours: ``x(s)`` and ``y(s)`` as Fourier series in the
+  normalised chord length ``s``, with a roughness penalty whose weight is
+  chosen from the data by generalised cross-validation. It closes smoothly
+  and needs no reference point, so it fits shapes that are not star-shaped.
+
+>>> import numpy as np
+>>> s = np.linspace(0, 2 * np.pi, 60, endpoint=False)
+>>> ring = fit_periodic(np.c_[2 * np.cos(s), np.sin(s)])
+>>> bool(np.allclose(ring[0], ring[-1]))
+True
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ["PeriodicFit", "fit_periodic", "fit_periodic_model", "fit_polynomial"]
+
+FloatArray = NDArray[np.float64]
+
+
+def fit_polynomial(
+    points_m: ArrayLike,
+    reference_m: ArrayLike,
+    *,
+    degree: int = 4,
+    samples: int = 400,
+) -> FloatArray:
+    """Least-squares ``rho(theta)`` polynomial around ``reference_m``, as in the paper.
+
+    Parameters
+    ----------
+    points_m
+        Explored points (N, 2) [m] in flight order (theta increasing).
+    reference_m
+        O_ref (2,) [m].
+    degree
+        Polynomial order (the paper: 4).
+    samples
+        Points on the returned ring.
+
+    Returns
+    -------
+    ndarray, shape (samples + 1, 2)
+        The ring [m], closed across the polynomial's end gap.
+    """
+    pts = np.asarray(points_m, dtype=np.float64)
+    ref = np.asarray(reference_m, dtype=np.float64)
+    d = pts - ref
+    rho = np.hypot(d[:, 0], d[:, 1])
+    theta = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    theta = theta - theta[0]
+    deg = min(degree, max(1, len(pts) - 1))
+    coeffs = np.polynomial.polynomial.polyfit(theta, rho, deg)
+    grid = np.linspace(0.0, 2.0 * math.pi, samples)
+    rho_fit = np.maximum(np.polynomial.polynomial.polyval(grid, coeffs), 0.0)
+    angle = grid + math.atan2(d[0, 1], d[0, 0])
+    ring = ref + np.c_[rho_fit * np.cos(angle), rho_fit * np.sin(angle)]
+    return np.vstack([ring, ring[:1]])
+
+
+class PeriodicFit:
+    """A fitted closed curve ``(x(s), y(s))``, ``s`` in [0, 1).
+
+    Attributes
+    ----------
+    coefficients : ndarray (2K + 1, 2)
+        Fourier coefficients of x and y: constant, then cos/sin pairs.
+    harmonics : int
+        K.
+    penalty : float
+        The roughness weight chosen by GCV.
+    residual_std_m : float
+        Root-mean-square distance of the points from the fit [m].
+    s : ndarray (N,)
+        The parameter of each input point.
+    residuals_m : ndarray (N, 2)
+        Point minus fit, per input point [m].
+    """
+
+    def __init__(
+        self,
+        coefficients: FloatArray,
+        harmonics: int,
+        penalty: float,
+        s: FloatArray,
+        residuals_m: FloatArray,
+    ) -> None:
+        self.coefficients = coefficients
+        self.harmonics = harmonics
+        self.penalty = penalty
+        self.s = s
+        self.residuals_m = residuals_m
+        self.residual_std_m = float(np.sqrt(np.mean(np.sum(residuals_m**2, axis=1))))
+
+    def __call__(self, s: ArrayLike) -> FloatArray:
+        """Points (M, 2) [m] at parameters ``s``."""
+        return _basis(np.asarray(s, dtype=np.float64), self.harmonics) @ self.coefficients
+
+    def ring(self, samples: int = 400) -> FloatArray:
+        """The closed ring (samples + 1, 2) [m]."""
+        pts = self(np.arange(samples) / samples)
+        return np.vstack([pts, pts[:1]])
+
+
+def _basis(s: FloatArray, harmonics: int) -> FloatArray:
+    cols = [np.ones_like(s)]
+    for k in range(1, harmonics + 1):
+        cols += [np.cos(2 * math.pi * k * s), np.sin(2 * math.pi * k * s)]
+    return np.stack(cols, axis=1)
+
+
+def chord_parameter(points_m: FloatArray) -> FloatArray:
+    """Normalised cumulative chord length of a closed point sequence, in [0, 1)."""
+    steps = np.hypot(*np.diff(np.vstack([points_m, points_m[:1]]), axis=0).T)
+    total = float(steps.sum())
+    if total <= 0:
+        raise ValueError("the points do not span any length")
+    return np.concatenate([[0.0], np.cumsum(steps[:-1])]) / total
+
+
+def fit_periodic_model(points_m: ArrayLike, *, max_harmonics: int = 24) -> PeriodicFit:
+    """Penalised Fourier fit of a closed point sequence, smoothing chosen by GCV.
+
+    The penalty is ``lambda * sum_k (2 pi k)^4 (a_k^2 + b_k^2)``, the integral
+    of the squared second derivative; ``lambda`` minimises the generalised
+    cross-validation score ``N RSS / (N - tr H)^2`` over a log grid.
+    """
+    pts = np.asarray(points_m, dtype=np.float64)
+    n = len(pts)
+    if n < 5:
+        raise ValueError(f"a closed fit needs at least 5 points, got {n}")
+    s = chord_parameter(pts)
+    # No harmonic shorter than twice the widest gap between points (Nyquist on
+    # the sparsest stretch) and at most N/4: beyond that, the fit is free to
+    # oscillate between the points, and GCV, which only sees the points, cannot tell.
+    widest_gap = float(np.max(np.diff(np.concatenate([s, [1.0]]))))
+    harmonics = max(1, min(max_harmonics, n // 4, int(0.5 / widest_gap)))
+    basis = _basis(s, harmonics)
+    gram = basis.T @ basis
+    rhs = basis.T @ pts
+    k = np.repeat(np.arange(1, harmonics + 1), 2)
+    roughness = np.diag(np.concatenate([[0.0], (2 * math.pi * k) ** 4]))
+    scale = np.trace(gram) / max(np.trace(roughness), 1e-300)
+    best: tuple[float, float, FloatArray] | None = None
+    for lam in np.logspace(-10, 2, 49) * scale:
+        system = gram + lam * roughness
+        coeffs = np.linalg.solve(system, rhs)
+        trace_h = float(np.trace(np.linalg.solve(system, gram)))
+        rss = float(np.sum((basis @ coeffs - pts) ** 2))
+        gcv = n * rss / max(n - trace_h, 1e-9) ** 2
+        if best is None or gcv < best[0]:
+            best = (gcv, float(lam), coeffs)
+    assert best is not None
+    _, lam, coeffs = best
+    return PeriodicFit(coeffs, harmonics, lam, s, pts - basis @ coeffs)
+
+
+def fit_periodic(points_m: ArrayLike, *, max_harmonics: int = 24, samples: int = 400) -> FloatArray:
+    """The closed ring (samples + 1, 2) [m] of :func:`fit_periodic_model`."""
+    return fit_periodic_model(points_m, max_harmonics=max_harmonics).ring(samples)

@@ -1,0 +1,63 @@
+"""Scores of an estimated boundary against the ground truth (the paper's eq. (20)).
+
+>>> import numpy as np
+>>> t = np.linspace(0, 2 * np.pi, 200)
+>>> inner = np.c_[np.cos(t), np.sin(t)]
+>>> round(hausdorff_m(inner, 1.5 * inner), 3)
+0.5
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+__all__ = ["hausdorff_m", "mean_distance_m", "path_length_m", "resample_polyline"]
+
+FloatArray = NDArray[np.float64]
+
+
+def path_length_m(points_m: ArrayLike) -> float:
+    """Length [m] of a polyline (N, 2), in the order given."""
+    pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 2)
+    if len(pts) < 2:
+        return 0.0
+    return float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+
+
+def resample_polyline(points_m: ArrayLike, spacing_m: float = 0.005) -> FloatArray:
+    """The polyline with points inserted so no gap exceeds ``spacing_m``."""
+    pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 2)
+    if len(pts) < 2:
+        return pts
+    out = [pts[:1]]
+    for a, b in itertools.pairwise(pts):
+        n = max(1, int(np.ceil(np.hypot(*(b - a)) / spacing_m)))
+        f = (np.arange(1, n + 1) / n)[:, None]
+        out.append(a + f * (b - a))
+    return np.concatenate(out)
+
+
+def _nearest(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
+    d_ab, _ = cKDTree(b).query(a)
+    d_ba, _ = cKDTree(a).query(b)
+    return np.asarray(d_ab), np.asarray(d_ba)
+
+
+def hausdorff_m(estimate_m: ArrayLike, truth_m: ArrayLike, spacing_m: float = 0.005) -> float:
+    """Eq. (20): the larger of the two directed sup-inf distances [m], on dense polylines."""
+    d_ab, d_ba = _nearest(
+        resample_polyline(estimate_m, spacing_m), resample_polyline(truth_m, spacing_m)
+    )
+    return float(max(d_ab.max(), d_ba.max()))
+
+
+def mean_distance_m(estimate_m: ArrayLike, truth_m: ArrayLike, spacing_m: float = 0.005) -> float:
+    """Mean of both directions' nearest distances [m] (a typical, not worst, error)."""
+    d_ab, d_ba = _nearest(
+        resample_polyline(estimate_m, spacing_m), resample_polyline(truth_m, spacing_m)
+    )
+    return float(0.5 * (d_ab.mean() + d_ba.mean()))

@@ -1,0 +1,189 @@
+"""The files a mission leaves for the crew.
+
+``boundary_local.csv`` (the closed estimate, local metres), ``boundary.geojson``
+(the same as a WGS84 polygon), ``boundary.kml`` (for Google Earth),
+``path_local.csv`` (every visited point and its reading), ``summary.json``
+and ``mission.png``. Geodesy goes through pymap3d's ENU conversions from the
+mission's ``origin``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pymap3d
+from numpy.typing import NDArray
+
+from fakeautopilot.config import Origin
+
+__all__ = ["local_to_wgs84", "write_outputs"]
+
+FloatArray = NDArray[np.float64]
+
+
+def local_to_wgs84(points_m: FloatArray, origin: Origin) -> FloatArray:
+    """(N, 2) local east/north [m] to (N, 2) (lon_deg, lat_deg), GeoJSON order."""
+    pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 2)
+    lat, lon, _ = pymap3d.enu2geodetic(
+        pts[:, 0], pts[:, 1], np.zeros(len(pts)), origin.lat_deg, origin.lon_deg, origin.alt_m
+    )
+    return np.c_[np.asarray(lon), np.asarray(lat)]
+
+
+def _write_csv(path: Path, header: Sequence[str], rows: Any) -> None:
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(header)
+        for row in rows:
+            writer.writerow([f"{v:.6f}" if isinstance(v, float) else v for v in row])
+
+
+def _geojson(ring_lonlat: FloatArray, properties: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "type": "FeatureCollection",
+        "features": [
+            {
+                "type": "Feature",
+                "properties": properties,
+                "geometry": {
+                    "type": "Polygon",
+                    "coordinates": [[[round(lon, 9), round(lat, 9)] for lon, lat in ring_lonlat]],
+                },
+            }
+        ],
+    }
+
+
+def _kml(ring_lonlat: FloatArray, name: str) -> str:
+    coords = " ".join(f"{lon:.9f},{lat:.9f},0" for lon, lat in ring_lonlat)
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        '<kml xmlns="http://www.opengis.net/kml/2.2"><Document>'
+        f"<name>{name}</name><Placemark><name>{name}</name>"
+        "<Style><LineStyle><color>ff0000ff</color><width>2</width></LineStyle>"
+        "<PolyStyle><color>400000ff</color></PolyStyle></Style>"
+        "<Polygon><outerBoundaryIs><LinearRing><coordinates>"
+        f"{coords}</coordinates></LinearRing></outerBoundaryIs></Polygon>"
+        "</Placemark></Document></kml>\n"
+    )
+
+
+def write_outputs(
+    out_dir: str | Path,
+    *,
+    origin: Origin,
+    summary: dict[str, Any],
+    path: Sequence[tuple[float, float, float]],
+    estimate_m: FloatArray | None,
+    truth_m: FloatArray | None = None,
+    field_grid: tuple[FloatArray, FloatArray, FloatArray] | None = None,
+    reference_m: tuple[float, float] | None = None,
+    start_m: tuple[float, float] | None = None,
+    title: str = "Isoline mission",
+) -> list[Path]:
+    """Write every output file into ``out_dir``; return the paths written."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    p = out / "path_local.csv"
+    _write_csv(p, ["x_east_m", "y_north_m", "reading"], path)
+    written.append(p)
+    if estimate_m is not None:
+        p = out / "boundary_local.csv"
+        _write_csv(p, ["x_east_m", "y_north_m"], [(float(x), float(y)) for x, y in estimate_m])
+        written.append(p)
+        ring = local_to_wgs84(estimate_m, origin)
+        props = {k: v for k, v in summary.items() if isinstance(v, str | int | float | None)}
+        p = out / "boundary.geojson"
+        p.write_text(json.dumps(_geojson(ring, props), indent=1) + "\n", encoding="utf-8")
+        written.append(p)
+        p = out / "boundary.kml"
+        p.write_text(_kml(ring, title), encoding="utf-8")
+        written.append(p)
+    p = out / "summary.json"
+    p.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    written.append(p)
+    p = out / "mission.png"
+    plot_mission(
+        p,
+        path=path,
+        estimate_m=estimate_m,
+        truth_m=truth_m,
+        field_grid=field_grid,
+        reference_m=reference_m,
+        start_m=start_m,
+        title=title,
+        summary=summary,
+    )
+    written.append(p)
+    return written
+
+
+def plot_mission(
+    png: Path,
+    *,
+    path: Sequence[tuple[float, float, float]],
+    estimate_m: FloatArray | None,
+    truth_m: FloatArray | None,
+    field_grid: tuple[FloatArray, FloatArray, FloatArray] | None,
+    reference_m: tuple[float, float] | None,
+    start_m: tuple[float, float] | None,
+    title: str,
+    summary: dict[str, Any],
+) -> None:
+    """The field's contours, the truth, the visited points by reading, the estimate."""
+    fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=110)
+    if field_grid is not None:
+        xs, ys, z = field_grid
+        cs = ax.contour(xs, ys, z, levels=10, colors="#9ab", linewidths=0.6)
+        ax.clabel(cs, fontsize=6, fmt="%.0f")
+    if truth_m is not None:
+        ax.plot(truth_m[:, 0], truth_m[:, 1], color="#1f4e9c", lw=2.0, label="ground truth")
+    pts = np.asarray([(x, y) for x, y, _ in path]).reshape(-1, 2)
+    if len(pts):
+        ax.plot(pts[:, 0], pts[:, 1], color="#c44", lw=0.5, alpha=0.5)
+        sc = ax.scatter(
+            pts[:, 0], pts[:, 1], c=[v for _, _, v in path], s=10, cmap="inferno", zorder=3
+        )
+        fig.colorbar(sc, ax=ax, shrink=0.8, label="reading [counts]")
+    if estimate_m is not None:
+        ax.plot(estimate_m[:, 0], estimate_m[:, 1], color="#1a9c3a", lw=2.0, label="estimate")
+    if reference_m is not None:
+        ax.plot(*reference_m, marker="+", color="k", ms=12, mew=2, ls="none", label="O_ref")
+    if start_m is not None:
+        ax.plot(*start_m, marker="o", mfc="none", color="k", ms=9, ls="none", label="start x0")
+    lines = [title]
+    facts = []
+    if "hausdorff_m" in summary:
+        facts.append(f"Hausdorff {summary['hausdorff_m']:.3f} m")
+    if "path_length_m" in summary:
+        facts.append(f"path {summary['path_length_m']:.1f} m")
+    if "samples" in summary:
+        facts.append(f"{summary['samples']} samples")
+    if "status" in summary:
+        facts.append(str(summary["status"]))
+    if facts:
+        lines.append(", ".join(facts))
+    ax.set_title("\n".join(lines), fontsize=10)
+    ax.set_xlabel("x east [m]")
+    ax.set_ylabel("y north [m]")
+    ax.set_aspect("equal")
+    ax.grid(True, lw=0.3, alpha=0.5)
+    ax.legend(loc="upper right", fontsize=7)
+    if len(pts):
+        span = np.vstack([pts] + ([truth_m] if truth_m is not None else []))
+        pad = 0.6
+        ax.set_xlim(span[:, 0].min() - pad, span[:, 0].max() + pad)
+        ax.set_ylim(span[:, 1].min() - pad, span[:, 1].max() + pad)
+    fig.tight_layout()
+    fig.savefig(png)
+    plt.close(fig)

@@ -1,0 +1,168 @@
+"""Offline simulation: the tracking core flown against the field emulator in-process.
+
+Motion is point to point: the vehicle goes straight to each target at cruise
+speed, dwells, and reads the field there. No MAVLink, no clock: the same
+seed gives the same flight. This is what ``companion simulate`` runs and what
+the paper's experiments (``benchmarks/paper_table1.py``) are made of.
+
+This module and the CLI are the only places in ``companion`` that import the
+simulator's field (``fakeautopilot.field``): a real flight never does.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from companion.config import MissionFile
+from companion.estimation import fit_periodic, fit_polynomial
+from companion.evaluation import hausdorff_m, mean_distance_m, path_length_m
+from companion.tracking.polar import PolarTracker
+from companion.tracking.records import Measurement, TrackerState, TrackerStatus
+from fakeautopilot.field import RadiationField
+
+__all__ = ["FieldLike", "SimulationResult", "estimate_boundary", "make_tracker", "simulate"]
+
+FloatArray = NDArray[np.float64]
+
+
+class FieldLike(Protocol):
+    """Anything that can be read like the sensor."""
+
+    def reading(self, xy_m: Any, rng: np.random.Generator) -> float: ...
+
+
+@dataclass
+class SimulationResult:
+    """One simulated mission: what was flown, what was read, what was estimated."""
+
+    method: str
+    estimator: str
+    status: TrackerStatus
+    path: list[tuple[float, float, float]]  # every visited (x, y, reading), in order
+    explored_m: FloatArray  # tracking samples (N, 2)
+    estimate_m: FloatArray | None  # closed ring, None if the loop never closed
+    reference_m: tuple[float, float] | None
+    beta: float | None
+    delta_theta: list[tuple[float, float]]  # (t [s], delta_theta [rad]) per tracking step
+    flight_time_s: float
+    truth_m: FloatArray | None = None
+    metrics: dict[str, float] = field(default_factory=dict)
+
+    def summary(self) -> dict[str, Any]:
+        """The ``summary.json`` record."""
+        return {
+            "method": self.method,
+            "estimator": self.estimator,
+            "status": self.status.state.value,
+            "message": self.status.message,
+            "beta": self.beta,
+            "reference_m": list(self.reference_m) if self.reference_m else None,
+            "samples": len(self.path),
+            "tracking_samples": len(self.explored_m),
+            "path_length_m": path_length_m([(x, y) for x, y, _ in self.path]),
+            "flight_time_s": self.flight_time_s,
+            **self.metrics,
+        }
+
+
+def make_tracker(mission: MissionFile) -> PolarTracker:
+    """The tracker a mission file asks for."""
+    m = mission.mission
+    beta = None if m.threshold == "start" else float(m.threshold)
+    return PolarTracker(
+        m.tracker, m.acquire, start_m=m.start_m, beta=beta, reference_m=m.reference_point_m
+    )
+
+
+def estimate_boundary(
+    explored_m: FloatArray, reference_m: tuple[float, float] | None, mission: MissionFile
+) -> FloatArray:
+    """The estimation phase with the mission's estimator."""
+    est = mission.mission.estimator
+    if est.method == "polynomial":
+        if reference_m is None:
+            raise ValueError("the polynomial estimator needs O_ref")
+        return fit_polynomial(
+            explored_m, reference_m, degree=est.polynomial_degree, samples=est.resample_points
+        )
+    return fit_periodic(explored_m, max_harmonics=est.max_harmonics, samples=est.resample_points)
+
+
+def simulate(
+    mission: MissionFile,
+    *,
+    field_model: FieldLike | None = None,
+    rng: np.random.Generator | None = None,
+    score: bool = True,
+) -> SimulationResult:
+    """Fly ``mission`` offline and score it against the ground truth.
+
+    Parameters
+    ----------
+    mission
+        The mission file (its ``sim.field`` builds the field unless one is given).
+    field_model
+        A field to read instead of the mission's (tests use analytic ones).
+    rng
+        Generator for the sensor noise; seeded from the field's seed if None.
+    score
+        Compare with the ground truth when the field is a :class:`RadiationField`.
+    """
+    m = mission.mission
+    the_field: FieldLike = field_model or RadiationField.from_config(mission.sim.field)
+    rng = rng or np.random.default_rng(mission.sim.field.seed + 1)
+    tracker = make_tracker(mission)
+    status = tracker.start()
+    position = m.start_m
+    t = 0.0
+    path: list[tuple[float, float, float]] = []
+    while status.target is not None:
+        target = status.target.xy_m
+        t += math.dist(position, target) / m.cruise_speed_m_s + m.sample_dwell_s
+        position = target
+        value = the_field.reading(np.asarray(position), rng)
+        path.append((position[0], position[1], value))
+        status = tracker.step(Measurement(t, position, value))
+    explored = tracker.boundary_points()
+    estimate = None
+    if status.state is TrackerState.CLOSED and len(explored) >= 5:
+        estimate = estimate_boundary(explored, tracker.reference_m, mission)
+    result = SimulationResult(
+        method=m.tracker.method,
+        estimator=m.estimator.method,
+        status=status,
+        path=path,
+        explored_m=explored,
+        estimate_m=estimate,
+        reference_m=tracker.reference_m,
+        beta=tracker.beta,
+        delta_theta=[(p.t, p.delta_theta_rad) for p in tracker.explored],
+        flight_time_s=t,
+    )
+    if score and isinstance(the_field, RadiationField) and tracker.beta is not None:
+        score_against_truth(result, the_field, m.start_m)
+    return result
+
+
+def score_against_truth(
+    result: SimulationResult, the_field: RadiationField, start_m: tuple[float, float]
+) -> None:
+    """Fill ``result.truth_m`` and its metrics (Hausdorff, mean distance, perimeter ratio)."""
+    assert result.beta is not None
+    try:
+        truth = the_field.truth_boundary(result.beta, near_m=start_m)
+    except ValueError:
+        return
+    result.truth_m = truth
+    perimeter = path_length_m(truth)
+    result.metrics["true_perimeter_m"] = perimeter
+    flown = path_length_m([(x, y) for x, y, _ in result.path])
+    result.metrics["perimeter_ratio"] = flown / perimeter
+    if result.estimate_m is not None:
+        result.metrics["hausdorff_m"] = hausdorff_m(result.estimate_m, truth)
+        result.metrics["mean_distance_m"] = mean_distance_m(result.estimate_m, truth)

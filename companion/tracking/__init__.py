@@ -1,0 +1,17 @@
+"""The sans-IO boundary-tracking core: no I/O, no clock, no asyncio, no MAVLink."""
+
+from companion.tracking.acquire import ReferenceFinder
+from companion.tracking.ekf import ReadingFilter
+from companion.tracking.polar import ExploredPoint, PolarTracker
+from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
+
+__all__ = [
+    "ExploredPoint",
+    "Measurement",
+    "PolarTracker",
+    "PositionTarget",
+    "ReadingFilter",
+    "ReferenceFinder",
+    "TrackerState",
+    "TrackerStatus",
+]
