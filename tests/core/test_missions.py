@@ -1,0 +1,63 @@
+"""Mission files: every bundled one loads; bad ones name the file and the field."""
+
+from pathlib import Path
+
+import pytest
+
+from companion.cli import main
+from companion.config import ConfigError, load_mission
+
+MISSIONS = sorted(Path("missions").glob("*.yaml"))
+
+
+def test_there_are_bundled_missions():
+    assert {"paper-scene1.yaml", "paper-scene2.yaml", "paper-scene3.yaml"} <= {
+        p.name for p in MISSIONS
+    }
+
+
+@pytest.mark.parametrize("path", MISSIONS, ids=lambda p: p.name)
+def test_every_mission_file_loads(path):
+    mission = load_mission(path)
+    assert mission.sim.field.components
+
+
+def write(tmp_path, text):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_an_unknown_key_names_the_file_and_the_field(tmp_path):
+    path = write(tmp_path, "mission:\n  start_m: [1, 2]\n  tracker: {method: adaptive, kp: 1}\n")
+    with pytest.raises(ConfigError) as info:
+        load_mission(path)
+    assert str(info.value) == f"{path}: mission.tracker.kp: unknown key"
+
+
+def test_an_invalid_value_names_the_file_and_the_field(tmp_path):
+    path = write(tmp_path, "mission:\n  start_m: [1, 2]\n  tracker: {kp_m: -1}\n")
+    with pytest.raises(ConfigError, match=r"bad.yaml: mission.tracker.kp_m: .*greater than 0"):
+        load_mission(path)
+
+
+def test_a_covariance_that_is_not_positive_definite_is_refused(tmp_path):
+    text = (
+        "mission: {start_m: [0, 0]}\nsim:\n  field:\n    components:\n"
+        "      - {mean_m: [0, 0], cov_m2: [[1, 2], [2, 1]]}\n"
+    )
+    with pytest.raises(ConfigError, match=r"sim.field.components.0.cov_m2: must be positive"):
+        load_mission(write(tmp_path, text))
+
+
+def test_a_missing_required_key_and_bad_yaml_are_named(tmp_path):
+    with pytest.raises(ConfigError, match=r"bad.yaml: mission: Field required"):
+        load_mission(write(tmp_path, "origin: {lat_deg: 1, lon_deg: 2}\n"))
+    with pytest.raises(ConfigError, match=r"bad.yaml: not valid YAML"):
+        load_mission(write(tmp_path, "mission: [unclosed\n"))
+
+
+def test_cli_exits_2_with_the_message_on_a_bad_file(tmp_path, capsys):
+    path = write(tmp_path, "mission: {start_m: [1, 2], threshold: -3}\n")
+    assert main(["simulate", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert "bad.yaml: mission: threshold must be > 0" in capsys.readouterr().err
