@@ -10,6 +10,8 @@ a caller can catch the whole family in one clause and let bugs through::
     │   └── LinkLost              the transport failed under us (socket, serial)
     ├── VehicleError              the vehicle is not what we need
     │   ├── AutopilotNotFound     no autopilot heartbeat before the timeout
+    │   ├── StateTimeout          the vehicle did not reach a state in time
+    │   │                         (also TimeoutError)
     │   └── UnsupportedMode       a flight mode the autopilot has not got
     │                             (also ValueError)
     ├── CommandError              a COMMAND_LONG did not succeed
@@ -50,6 +52,7 @@ __all__ = [
     "LinkLost",
     "LinkUrlError",
     "MissionError",
+    "StateTimeout",
     "UnsupportedMode",
     "VehicleError",
 ]
@@ -109,6 +112,23 @@ class AutopilotNotFound(VehicleError):
 
     def __init__(self, timeout_s: float) -> None:
         super().__init__(f"no autopilot heartbeat within {timeout_s:g} s")
+        self.timeout_s = timeout_s
+
+
+class StateTimeout(VehicleError, TimeoutError):
+    """The vehicle's state did not become what was awaited in time.
+
+    Parameters
+    ----------
+    what
+        What was awaited, for a person to read (``"mode OFFBOARD"``).
+    timeout_s
+        How long the companion waited [s, clock time].
+    """
+
+    def __init__(self, what: str, timeout_s: float) -> None:
+        super().__init__(f"vehicle not in {what} within {timeout_s:g} s")
+        self.what = what
         self.timeout_s = timeout_s
 
 

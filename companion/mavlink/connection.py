@@ -148,6 +148,11 @@ class MavLink:
         """Our component id."""
         return self.codec.component_id
 
+    @property
+    def time_boot_ms(self) -> int:
+        """Our clock time in [ms], for the ``time_boot_ms`` of messages we send (wraps at 2**32)."""
+        return int(self.clock.now() * 1000.0) & 0xFFFFFFFF
+
     async def __aenter__(self) -> MavLink:
         if self._state is not LinkState.UNOPENED:
             raise LinkClosed(f"{self.transport.description}: a link cannot be opened twice")
@@ -254,6 +259,14 @@ class MavLink:
             if best is None or received[1] >= best[1]:
                 best = received
         return best
+
+    def latest_by_source(self, msg_type: str) -> dict[tuple[int, int], Received]:
+        """The latest message of `msg_type` from each ``(system_id, component_id)``."""
+        return {
+            (sysid, compid): received
+            for (kind, sysid, compid), received in self._latest.items()
+            if kind == msg_type
+        }
 
     async def wait_for(
         self,
