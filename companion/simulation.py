@@ -25,7 +25,15 @@ from companion.tracking.polar import PolarTracker
 from companion.tracking.records import Measurement, TrackerState, TrackerStatus
 from fakeautopilot.field import RadiationField
 
-__all__ = ["FieldLike", "SimulationResult", "estimate_boundary", "make_tracker", "simulate"]
+__all__ = [
+    "FieldLike",
+    "SimulationResult",
+    "estimate_boundary",
+    "make_tracker",
+    "random_starts",
+    "score_against_truth",
+    "simulate",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -166,3 +174,36 @@ def score_against_truth(
     if result.estimate_m is not None:
         result.metrics["hausdorff_m"] = hausdorff_m(result.estimate_m, truth)
         result.metrics["mean_distance_m"] = mean_distance_m(result.estimate_m, truth)
+
+
+def random_starts(
+    the_field: RadiationField,
+    count: int,
+    rng: np.random.Generator,
+    *,
+    level_range: tuple[float, float] = (0.3, 0.6),
+) -> list[tuple[float, float]]:
+    """Random start positions x0 for the paper's experiments ("defined randomly").
+
+    Each start lies on a ray from the field's peak in a uniformly random
+    direction, where the expected reading falls to a uniformly random
+    fraction of the peak in ``level_range``: so beta = z(x0) always defines a
+    closed boundary of useful size around the peak.
+    """
+    peak = the_field.peak_m()
+    top = float(the_field.expected(peak))
+    starts = []
+    for _ in range(count):
+        direction = rng.uniform(0.0, 2.0 * math.pi)
+        level = rng.uniform(*level_range) * top
+        unit = np.array([math.cos(direction), math.sin(direction)])
+        inside, outside = 0.0, 20.0
+        for _ in range(50):  # bisection on the ray for E[z] = level
+            mid = 0.5 * (inside + outside)
+            if float(the_field.expected(peak + mid * unit)) > level:
+                inside = mid
+            else:
+                outside = mid
+        x, y = peak + inside * unit
+        starts.append((float(x), float(y)))
+    return starts
