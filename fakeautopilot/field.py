@@ -42,7 +42,7 @@ from scipy.spatial import cKDTree
 
 from fakeautopilot.config import FieldConfig
 
-__all__ = ["GaussianComponent", "RadiationField"]
+__all__ = ["GaussianComponent", "RadiationField", "polygon_area"]
 
 FloatArray = NDArray[np.float64]
 
