@@ -370,9 +370,13 @@ class Commander:
             CommandRequest(command, tuple(params), *target),
             own_system=self.link.system_id,
             own_component=self.link.component_id,
-            ack_timeout_s=ack_timeout_s or self.ack_timeout_s,
-            max_attempts=max_attempts or self.max_attempts,
-            in_progress_timeout_s=in_progress_timeout_s or self.in_progress_timeout_s,
+            ack_timeout_s=self.ack_timeout_s if ack_timeout_s is None else ack_timeout_s,
+            max_attempts=self.max_attempts if max_attempts is None else max_attempts,
+            in_progress_timeout_s=(
+                self.in_progress_timeout_s
+                if in_progress_timeout_s is None
+                else in_progress_timeout_s
+            ),
         )
         clock = self.link.clock
         lock = self._locks.setdefault((*target, command), asyncio.Lock())
