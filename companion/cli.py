@@ -9,10 +9,11 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+import typing
 from collections.abc import Sequence
 from pathlib import Path
 
-from companion.config import ConfigError, MissionFile, load_mission
+from companion.config import ConfigError, MissionFile, TrackerMethod, load_mission
 
 __all__ = ["main"]
 
@@ -22,7 +23,7 @@ EXIT_OK = 0
 EXIT_BAD_INPUT = 2
 EXIT_ABORTED = 3
 
-METHODS = ("deterministic", "adaptive", "adaptive_ekf")
+METHODS = typing.get_args(TrackerMethod)  # one list: the mission model's
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -26,7 +26,15 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["PeriodicFit", "fit_periodic", "fit_periodic_model", "fit_polynomial"]
+from companion.config import EstimatorConfig
+
+__all__ = [
+    "PeriodicFit",
+    "estimate_boundary",
+    "fit_periodic",
+    "fit_periodic_model",
+    "fit_polynomial",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -171,3 +179,16 @@ def fit_periodic_model(points_m: ArrayLike, *, max_harmonics: int = 24) -> Perio
 def fit_periodic(points_m: ArrayLike, *, max_harmonics: int = 24, samples: int = 400) -> FloatArray:
     """The closed ring (samples + 1, 2) [m] of :func:`fit_periodic_model`."""
     return fit_periodic_model(points_m, max_harmonics=max_harmonics).ring(samples)
+
+
+def estimate_boundary(
+    points_m: ArrayLike, reference_m: tuple[float, float] | None, cfg: EstimatorConfig
+) -> FloatArray:
+    """The estimation phase with a mission's ``mission.estimator`` settings."""
+    if cfg.method == "polynomial":
+        if reference_m is None:
+            raise ValueError("the polynomial estimator needs O_ref")
+        return fit_polynomial(
+            points_m, reference_m, degree=cfg.polynomial_degree, samples=cfg.resample_points
+        )
+    return fit_periodic(points_m, max_harmonics=cfg.max_harmonics, samples=cfg.resample_points)

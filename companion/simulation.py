@@ -19,17 +19,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from companion.config import MissionFile
-from companion.estimation import fit_periodic, fit_polynomial
+from companion.estimation import estimate_boundary
 from companion.evaluation import hausdorff_m, mean_distance_m, path_length_m
-from companion.tracking.polar import PolarTracker
+from companion.tracking.base import make_tracker
 from companion.tracking.records import Measurement, TrackerState, TrackerStatus
 from fakeautopilot.field import RadiationField
 
 __all__ = [
     "FieldLike",
     "SimulationResult",
-    "estimate_boundary",
-    "make_tracker",
     "random_starts",
     "score_against_truth",
     "simulate",
@@ -78,29 +76,6 @@ class SimulationResult:
         }
 
 
-def make_tracker(mission: MissionFile) -> PolarTracker:
-    """The tracker a mission file asks for."""
-    m = mission.mission
-    beta = None if m.threshold == "start" else float(m.threshold)
-    return PolarTracker(
-        m.tracker, m.acquire, start_m=m.start_m, beta=beta, reference_m=m.reference_point_m
-    )
-
-
-def estimate_boundary(
-    explored_m: FloatArray, reference_m: tuple[float, float] | None, mission: MissionFile
-) -> FloatArray:
-    """The estimation phase with the mission's estimator."""
-    est = mission.mission.estimator
-    if est.method == "polynomial":
-        if reference_m is None:
-            raise ValueError("the polynomial estimator needs O_ref")
-        return fit_polynomial(
-            explored_m, reference_m, degree=est.polynomial_degree, samples=est.resample_points
-        )
-    return fit_periodic(explored_m, max_harmonics=est.max_harmonics, samples=est.resample_points)
-
-
 def simulate(
     mission: MissionFile,
     *,
@@ -139,7 +114,7 @@ def simulate(
     explored = tracker.boundary_points()
     estimate = None
     if status.state is TrackerState.CLOSED and len(explored) >= 5:
-        estimate = estimate_boundary(explored, tracker.reference_m, mission)
+        estimate = estimate_boundary(explored, tracker.reference_m, m.estimator)
     result = SimulationResult(
         method=m.tracker.method,
         estimator=m.estimator.method,
@@ -149,7 +124,7 @@ def simulate(
         estimate_m=estimate,
         reference_m=tracker.reference_m,
         beta=tracker.beta,
-        delta_theta=[(p.t, p.delta_theta_rad) for p in tracker.explored],
+        delta_theta=[(p.t, p.delta_theta_rad) for p in getattr(tracker, "explored", [])],
         flight_time_s=t,
     )
     if score and isinstance(the_field, RadiationField) and tracker.beta is not None:

@@ -1,6 +1,7 @@
 """The sans-IO boundary-tracking core: no I/O, no clock, no asyncio, no MAVLink."""
 
 from companion.tracking.acquire import ReferenceFinder
+from companion.tracking.base import Tracker, make_tracker
 from companion.tracking.ekf import ReadingFilter
 from companion.tracking.polar import ExploredPoint, PolarTracker
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
@@ -12,6 +13,8 @@ __all__ = [
     "PositionTarget",
     "ReadingFilter",
     "ReferenceFinder",
+    "Tracker",
     "TrackerState",
     "TrackerStatus",
+    "make_tracker",
 ]

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -56,7 +57,7 @@ class ExploredPoint:
 
 
 class PolarTracker:
-    """Algorithm 1 of the paper, in its three variants.
+    """Algorithm 1 of the paper, in its three variants (a step-mode :class:`Tracker`).
 
     Parameters
     ----------
@@ -81,6 +82,7 @@ class PolarTracker:
         beta: float | None = None,
         reference_m: tuple[float, float] | None = None,
     ) -> None:
+        self.mode: Literal["step", "continuous"] = "step"
         self.cfg = cfg
         self.acquire_cfg = acquire
         self.start_m = start_m
