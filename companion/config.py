@@ -33,11 +33,15 @@ from fakeautopilot.config import (
 
 __all__ = [
     "AcquireConfig",
+    "AltitudeLimits",
+    "CircleFence",
     "ConfigError",
     "EkfConfig",
     "EstimatorConfig",
+    "FailsafeConfig",
     "MissionConfig",
     "MissionFile",
+    "PolygonFence",
     "TrackerConfig",
     "TrackerMethod",
     "load_mission",
@@ -104,6 +108,45 @@ class EstimatorConfig(Frozen):
     resample_points: int = Field(default=400, ge=16)
 
 
+class CircleFence(Frozen):
+    """A circular geofence in the local frame."""
+
+    kind: Literal["circle"] = "circle"
+    center_m: Vec2 = (0.0, 0.0)
+    radius_m: Positive = 50.0
+
+
+class PolygonFence(Frozen):
+    """A polygonal geofence in the local frame (vertices in order, not repeated)."""
+
+    kind: Literal["polygon"]
+    vertices_m: tuple[Vec2, ...] = Field(min_length=3)
+
+
+class AltitudeLimits(Frozen):
+    """Heights above home the companion never commands outside of [m]."""
+
+    min_m: NonNegative = 1.0
+    max_m: Positive = 120.0
+
+    @model_validator(mode="after")
+    def _ordered(self) -> AltitudeLimits:
+        if not self.min_m < self.max_m:
+            raise ValueError("need min_m < max_m")
+        return self
+
+
+class FailsafeConfig(Frozen):
+    """What the companion does when something goes wrong (see docs/architecture.md)."""
+
+    resume_after_takeover: bool = False  # the pilot may hand back by switching mode again
+    link_timeout_s: Positive = 3.0  # no autopilot heartbeat this long: stop streaming, wait
+    link_wait_s: Positive = 60.0  # ... and abort if the link is not back after this
+    sensor_timeout_s: Positive = 3.0  # sensor silent this long: hold position
+    sensor_hold_s: Positive = 10.0  # ... then abort and return if it stays silent
+    battery_reserve_fraction: Annotated[float, Field(ge=0, le=1)] = 0.25  # return below this
+
+
 class MissionConfig(Frozen):
     """The ``mission`` section."""
 
@@ -117,11 +160,25 @@ class MissionConfig(Frozen):
     cruise_speed_m_s: Positive = 1.0
     sample_dwell_s: NonNegative = 0.4  # step mode: time spent measuring at each target
     time_budget_s: Positive = 1200.0
+    takeoff: Literal["auto", "manual"] = "auto"  # manual: the pilot flies up and hands over
+    return_action: Literal["rtl", "land"] = "rtl"  # at the end: return to launch, or land here
+    setpoint_rate_hz: Annotated[float, Field(ge=5, le=50)] = 10.0  # PX4 offboard needs >= 2 Hz
+    setpoint_frame: Literal["global", "local"] = "global"
+    settle_tolerance_m: Positive = 0.1  # step mode: close enough to a target to measure
+    geofence: CircleFence | PolygonFence | None = None
+    altitude_limits: AltitudeLimits = AltitudeLimits()
+    failsafes: FailsafeConfig = FailsafeConfig()
 
     @model_validator(mode="after")
-    def _positive_threshold(self) -> MissionConfig:
+    def _consistent(self) -> MissionConfig:
         if isinstance(self.threshold, float) and self.threshold <= 0:
             raise ValueError("threshold must be > 0 or 'start'")
+        limits = self.altitude_limits
+        if not limits.min_m <= self.altitude_m <= limits.max_m:
+            raise ValueError(
+                f"altitude_m {self.altitude_m:g} is outside altitude_limits "
+                f"[{limits.min_m:g}, {limits.max_m:g}]"
+            )
         return self
 
 
