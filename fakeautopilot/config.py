@@ -23,6 +23,9 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from fakeautopilot.faults import FaultsConfig
+from fakeautopilot.vehicle_config import VehicleConfig
+
 __all__ = [
     "ConfigError",
     "FieldComponent",
@@ -135,13 +138,13 @@ class FieldConfig(Frozen):
 class SimConfig(Frozen):
     """The ``sim`` section: everything that exists only in simulation.
 
-    ``vehicle`` and ``faults`` are kept as plain mappings here and validated
-    by the fake autopilot's own models when it starts.
+    ``vehicle`` is ``fakeautopilot.vehicle_config.VehicleConfig`` and
+    ``faults`` is ``fakeautopilot.faults.FaultsConfig``.
     """
 
     field: FieldConfig = FieldConfig()
-    vehicle: dict[str, Any] = Field(default_factory=dict)
-    faults: dict[str, Any] = Field(default_factory=dict)
+    vehicle: VehicleConfig = VehicleConfig()
+    faults: FaultsConfig = FaultsConfig()
 
 
 class SimMissionFile(BaseModel):

@@ -797,7 +797,7 @@ class FakeVehicle:
         p1, p2, p3, _, p5, p6, p7 = r.params
         c = r.command
         if c == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
-            force = round(p2) == FORCE_MAGIC
+            force = _whole(p2) == FORCE_MAGIC
             if p1 >= 0.5:
                 return self._arm(now, force)
             return self._disarm(now, force, "Disarmed by external command")
@@ -818,7 +818,7 @@ class FakeVehicle:
             return self._request_mode(decode_set_mode(self.flavour, p1, p2, p3), now)
         if c in (mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES):
             message_id = (
-                int(p1)
+                _whole(p1)
                 if c == mavlink.MAV_CMD_REQUEST_MESSAGE
                 else MESSAGE_IDS["AUTOPILOT_VERSION"]
             )
@@ -826,20 +826,20 @@ class FakeVehicle:
         if c == mavlink.MAV_CMD_GET_HOME_POSITION:
             return self._request_message(MESSAGE_IDS["HOME_POSITION"], now, r.link, replies)
         if c == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
-            return self._set_message_interval(int(p1), p2, r.link)
+            return self._set_message_interval(_whole(p1), _finite(p2), r.link)
         if c == mavlink.MAV_CMD_GET_MESSAGE_INTERVAL:
-            return self._get_message_interval(int(p1), r.link, replies)
+            return self._get_message_interval(_whole(p1), r.link, replies)
         if c == mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN:
-            if round(p1) == 0:
+            if _whole(p1) == 0:
                 return mavlink.MAV_RESULT_ACCEPTED
-            if round(p1) != 1:
+            if _whole(p1) != 1:
                 return mavlink.MAV_RESULT_UNSUPPORTED
             if self._state.armed:
                 return mavlink.MAV_RESULT_DENIED
             self._begin_reboot(now)
             return mavlink.MAV_RESULT_ACCEPTED
         if c == mavlink.MAV_CMD_DO_SET_HOME:
-            return self._set_home(round(p1) == 1, p5, p6, p7)
+            return self._set_home(_whole(p1) == 1, p5, p6, p7)
         if c == mavlink.MAV_CMD_DO_CHANGE_SPEED:
             if p2 > 0:
                 name = "MPC_XY_VEL_MAX" if self.flavour is Flavour.PX4 else "WPNAV_SPEED"
@@ -1036,6 +1036,15 @@ class FakeVehicle:
 def _descend(north_m: float, east_m: float, speed_m_s: float) -> PositionCommand:
     # aim below the ground so the vehicle touches down at speed, the ground stops it
     return PositionCommand((north_m, east_m, 1.0), descent_speed_m_s=speed_m_s)
+
+
+def _whole(value: float) -> int:
+    """A command param as an integer; NaN (MAVSDK's "unused") is 0."""
+    return round(value) if math.isfinite(value) else 0
+
+
+def _finite(value: float) -> float:
+    return value if math.isfinite(value) else 0.0
 
 
 def _param_key(value: float) -> float | str:

@@ -1,0 +1,252 @@
+"""Command line: the fake autopilot, the standalone sensor, and the ground truth.
+
+::
+
+    fakeautopilot MISSION.yaml --listen URL [--listen URL ...] --flavour px4|ardupilot
+                  [--speedup N] [--tlog FILE] [--no-sensor] [fault flags]
+    fakeautopilot sensor MISSION.yaml --attach URL [--speedup N]
+    fakeautopilot truth MISSION.yaml --beta B --out FILE.csv [--interior X Y | --near X Y]
+
+Fault flags override or extend the mission's ``sim.faults`` section and are
+validated by the same model, so errors read the same way.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import logging
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import ValidationError
+
+from fakeautopilot.config import (
+    ConfigError,
+    SimMissionFile,
+    format_validation_error,
+    load_sim_mission,
+)
+from fakeautopilot.faults import FaultsConfig
+from fakeautopilot.modes import Flavour
+
+__all__ = ["build_parser", "main"]
+
+logger = logging.getLogger(__name__)
+
+
+def _window(text: str) -> dict[str, float]:
+    start, _, duration = text.partition(":")
+    return {"start_s": float(start), "duration_s": float(duration)}
+
+
+def _at_value(text: str) -> tuple[float, str]:
+    at, _, value = text.partition(":")
+    return float(at), value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of the main command (``fakeautopilot MISSION ...``)."""
+    p = argparse.ArgumentParser(
+        prog="fakeautopilot", description="A fake PX4/ArduPilot speaking MAVLink 2."
+    )
+    p.add_argument("mission", type=Path, help="mission YAML file")
+    p.add_argument(
+        "--listen",
+        action="append",
+        required=True,
+        metavar="URL",
+        help="udpin:|udpout:|tcpin:|tcp:HOST:PORT",
+    )
+    p.add_argument("--flavour", "--flavor", choices=[f.value for f in Flavour], required=True)
+    p.add_argument("--speedup", type=float, default=1.0, help="sim seconds per wall second")
+    p.add_argument("--tlog", type=Path, help="write a .tlog of every frame")
+    p.add_argument(
+        "--no-sensor", action="store_true", help="do not run the radiation sensor in-process"
+    )
+    p.add_argument("--no-status", action="store_true", help="no status line on stderr")
+    p.add_argument("-v", "--verbose", action="count", default=0)
+    f = p.add_argument_group("faults (added to sim.faults)")
+    f.add_argument("--fault-seed", type=int)
+    f.add_argument("--loss-up", type=float, metavar="P", help="uplink packet loss probability")
+    f.add_argument("--loss-down", type=float, metavar="P", help="downlink packet loss probability")
+    f.add_argument("--duplicate", type=float, metavar="P")
+    f.add_argument("--reorder", type=float, metavar="P")
+    f.add_argument("--latency-s", type=float)
+    f.add_argument(
+        "--blackout", action="append", type=_window, metavar="START:DURATION", default=[]
+    )
+    f.add_argument("--sensor-dropout", type=float, metavar="P")
+    f.add_argument("--sensor-garbage", type=float, metavar="P")
+    f.add_argument(
+        "--deny", action="append", metavar="COMMAND", default=[], help="deny its first attempt"
+    )
+    f.add_argument(
+        "--gps-loss", action="append", type=_window, metavar="START:DURATION", default=[]
+    )
+    f.add_argument(
+        "--battery-drop", action="append", type=_at_value, metavar="T:FRACTION", default=[]
+    )
+    f.add_argument("--takeover", action="append", type=_at_value, metavar="T[:MODE]", default=[])
+    f.add_argument("--reboot-at", action="append", type=float, metavar="T", default=[])
+    return p
+
+
+def _faults_with_flags(mission: SimMissionFile, args: argparse.Namespace) -> FaultsConfig:
+    data: dict[str, Any] = mission.sim.faults.model_dump()
+    link, sensor = data["link"], data["sensor"]
+    if args.fault_seed is not None:
+        data["seed"] = args.fault_seed
+    for flag, key in (
+        ("loss_up", "loss_up_probability"),
+        ("loss_down", "loss_down_probability"),
+        ("duplicate", "duplicate_probability"),
+        ("reorder", "reorder_probability"),
+        ("latency_s", "latency_s"),
+    ):
+        if getattr(args, flag) is not None:
+            link[key] = getattr(args, flag)
+    link["blackouts"] = [*link["blackouts"], *args.blackout]
+    if args.sensor_dropout is not None:
+        sensor["dropout_probability"] = args.sensor_dropout
+    if args.sensor_garbage is not None:
+        sensor["garbage_probability"] = args.sensor_garbage
+    data["deny_commands"] = [*data["deny_commands"], *({"command": c} for c in args.deny)]
+    data["gps_loss"] = [*data["gps_loss"], *args.gps_loss]
+    data["battery_drops"] = [
+        *data["battery_drops"],
+        *({"at_s": t, "remaining_fraction": float(v)} for t, v in args.battery_drop),
+    ]
+    data["pilot_takeovers"] = [
+        *data["pilot_takeovers"],
+        *({"at_s": t, **({"mode": v} if v else {})} for t, v in args.takeover),
+    ]
+    data["reboots"] = [*data["reboots"], *({"at_s": t} for t in args.reboot_at)]
+    try:
+        return FaultsConfig.model_validate(data)
+    except ValidationError as exc:
+        error = format_validation_error("command line", exc)
+        raise ConfigError(error.path, "sim.faults." + error.field, error.message) from exc
+
+
+def _logging(verbose: int) -> None:
+    level = logging.WARNING if verbose == 0 else logging.INFO if verbose == 1 else logging.DEBUG
+    logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+
+
+async def _serve(args: argparse.Namespace, mission: SimMissionFile) -> None:
+    from fakeautopilot.server import FakeAutopilot
+
+    status = None if args.no_status or not sys.stderr.isatty() else sys.stderr
+    fake = FakeAutopilot(
+        mission,
+        flavour=Flavour(args.flavour),
+        listen=args.listen,
+        speedup=args.speedup,
+        tlog=args.tlog,
+        with_sensor=not args.no_sensor,
+        status=status,
+    )
+    async with fake:
+        bound = ", ".join(f"{e} -> {fake.hub.bound.get(str(e))}" for e in fake.endpoints)
+        logger.warning("fake %s serving on %s", args.flavour, bound)
+        await fake.wait_closed()
+
+
+def _main_serve(argv: Sequence[str]) -> int:
+    args = build_parser().parse_args(argv)
+    _logging(args.verbose)
+    mission = load_sim_mission(args.mission)
+    faults = _faults_with_flags(mission, args)
+    sim = mission.sim.model_copy(update={"faults": faults})
+    mission = mission.model_copy(update={"sim": sim})
+    try:
+        asyncio.run(_serve(args, mission))
+    except ValueError as exc:
+        print(f"fakeautopilot: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _main_sensor(argv: Sequence[str]) -> int:
+    p = argparse.ArgumentParser(
+        prog="fakeautopilot sensor", description="The radiation sensor, standalone."
+    )
+    p.add_argument("mission", type=Path)
+    p.add_argument("--attach", required=True, metavar="URL", help="udpin:|udpout:|tcp:HOST:PORT")
+    p.add_argument("--speedup", type=float, default=1.0, help="the autopilot's speedup")
+    p.add_argument("--system-id", type=int, default=1, help="until the autopilot's is known")
+    p.add_argument("-v", "--verbose", action="count", default=0)
+    args = p.parse_args(argv)
+    _logging(args.verbose)
+    mission = load_sim_mission(args.mission)
+
+    async def run() -> None:
+        from fakeautopilot.sensor_node import SensorNode
+
+        async with SensorNode(
+            mission, args.attach, speedup=args.speedup, system_id=args.system_id
+        ) as node:
+            await node.wait_closed()
+
+    try:
+        asyncio.run(run())
+    except ValueError as exc:
+        print(f"fakeautopilot sensor: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _main_truth(argv: Sequence[str]) -> int:
+    p = argparse.ArgumentParser(
+        prog="fakeautopilot truth", description="Ground-truth boundary as CSV."
+    )
+    p.add_argument("mission", type=Path)
+    p.add_argument("--beta", type=float, required=True, help="threshold [counts]")
+    p.add_argument("--out", type=Path, required=True)
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--interior", type=float, nargs=2, metavar=("X", "Y"), help="a point inside [m]"
+    )
+    where.add_argument(
+        "--near", type=float, nargs=2, metavar=("X", "Y"), help="a point on the boundary [m]"
+    )
+    p.add_argument("--spacing-m", type=float, default=0.03)
+    args = p.parse_args(argv)
+    from fakeautopilot.field import RadiationField
+
+    mission = load_sim_mission(args.mission)
+    field = RadiationField.from_config(mission.sim.field)
+    try:
+        ring = field.truth_boundary(
+            args.beta, args.interior, near_m=args.near, spacing_m=args.spacing_m
+        )
+    except ValueError as exc:
+        print(f"fakeautopilot truth: {args.mission}: {exc}", file=sys.stderr)
+        return 1
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    np.savetxt(args.out, ring, delimiter=",", header="x_east_m,y_north_m", comments="", fmt="%.6f")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``fakeautopilot`` console script."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    commands = {"sensor": _main_sensor, "truth": _main_truth}
+    try:
+        if args and args[0] in commands:
+            return commands[args[0]](args[1:])
+        with contextlib.suppress(KeyboardInterrupt):
+            return _main_serve(args)
+        return 130
+    except ConfigError as exc:
+        print(f"fakeautopilot: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,194 @@
+"""The radiation sensor as a MAVLink component (compid 158, MAV_COMP_ID_PERIPHERAL).
+
+MAVLink has no radiation message (a proposal was closed unmerged), so the
+sensor publishes NAMED_VALUE_FLOAT, which PX4 and ArduPilot both forward and
+log: ``name`` from the mission's ``sensor`` section (default ``RAD_CPS``),
+``value`` the field emulator's reading at the vehicle's true position,
+``time_boot_ms`` on the autopilot's clock. It sends its own 1 Hz HEARTBEAT.
+
+Two pure pieces live here:
+
+- ``RadiationSensor.tick(now, xy_m, time_boot_ms)``: the messages due at
+  ``now`` for a vehicle at ``xy_m`` (mission frame, x east, y north [m]).
+- ``AutopilotTracker.apply(msg, t)``: what a standalone sensor learns from an
+  autopilot's telemetry: its system id, position (GLOBAL_POSITION_INT placed
+  in the mission frame through ``origin``) and clock (``time_boot_ms``).
+
+>>> from fakeautopilot.config import SensorConfig
+>>> class Flat:
+...     def reading(self, xy_m, rng):
+...         return 42.0
+>>> sensor = RadiationSensor(SensorConfig(rate_hz=2.0), Flat())
+>>> [m.get_type() for m in sensor.tick(0.0, (1.0, 2.0), 0)]
+['HEARTBEAT', 'NAMED_VALUE_FLOAT']
+>>> [m.value for m in sensor.tick(0.5, (1.0, 2.0), 500)]
+[42.0]
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from fakeautopilot.config import SensorConfig
+from fakeautopilot.faults import FaultPlan
+from fakeautopilot.geodesy import LocalFrame
+
+__all__ = ["AutopilotFix", "AutopilotTracker", "FieldModel", "RadiationSensor"]
+
+
+class FieldModel(Protocol):
+    """What the sensor needs of ``fakeautopilot.field.RadiationField``."""
+
+    def reading(self, xy_m: np.ndarray, rng: np.random.Generator) -> float: ...
+
+
+class RadiationSensor:
+    """Heartbeat at 1 Hz and one NAMED_VALUE_FLOAT per ``1 / rate_hz``, in sim time.
+
+    Parameters
+    ----------
+    config
+        The mission's ``sensor`` section (name, component id, rate).
+    field
+        The radiation field; ``reading(xy_m, rng)`` gives one noisy count.
+    faults
+        Optional plan for dropouts and garbage readings.
+    seed
+        Seed of the reading noise.
+    """
+
+    def __init__(
+        self,
+        config: SensorConfig,
+        field: FieldModel,
+        faults: FaultPlan | None = None,
+        *,
+        seed: int = 0,
+    ) -> None:
+        self.config = config
+        self.field = field
+        self.faults = faults
+        self.rng = np.random.default_rng(np.random.SeedSequence([seed, config.component_id]))
+        self._name = config.name.encode("ascii")
+        self._next_heartbeat_t: float | None = None
+        self._next_reading_t: float | None = None
+        self.published = 0
+
+    @property
+    def component_id(self) -> int:
+        return self.config.component_id
+
+    def heartbeat(self) -> mavlink.MAVLink_heartbeat_message:
+        return mavlink.MAVLink_heartbeat_message(
+            mavlink.MAV_TYPE_GENERIC,
+            mavlink.MAV_AUTOPILOT_INVALID,
+            0,
+            0,
+            mavlink.MAV_STATE_ACTIVE,
+            3,
+        )
+
+    def tick(
+        self, now: float, xy_m: tuple[float, float] | None, time_boot_ms: int
+    ) -> list[mavlink.MAVLink_message]:
+        """Messages due at ``now`` for a vehicle truly at ``xy_m`` (``None``: heartbeat only)."""
+        out: list[mavlink.MAVLink_message] = []
+        if self._next_heartbeat_t is None or now >= self._next_heartbeat_t - 1e-9:
+            out.append(self.heartbeat())
+            self._next_heartbeat_t = _next(self._next_heartbeat_t, 1.0, now)
+        period = 1.0 / self.config.rate_hz
+        if xy_m is None:
+            return out
+        if self._next_reading_t is None or now >= self._next_reading_t - 1e-9:
+            self._next_reading_t = _next(self._next_reading_t, period, now)
+            value: float | None = float(self.field.reading(np.asarray(xy_m, dtype=float), self.rng))
+            if self.faults is not None and value is not None:
+                value = self.faults.sensor_reading(value, now)
+            if value is not None:
+                out.append(
+                    mavlink.MAVLink_named_value_float_message(time_boot_ms, self._name, value)
+                )
+                self.published += 1
+        return out
+
+
+def _next(previous: float | None, period: float, now: float) -> float:
+    if previous is None or previous + period <= now:
+        return now + period
+    return previous + period
+
+
+@dataclass(frozen=True)
+class AutopilotFix:
+    """The autopilot's position at local time ``t`` [s], in the mission frame."""
+
+    t_s: float
+    xy_m: tuple[float, float]
+    velocity_en_m_s: tuple[float, float]
+    time_boot_ms: int
+
+
+class AutopilotTracker:
+    """Follows one autopilot's GLOBAL_POSITION_INT and clock from its telemetry.
+
+    The first HEARTBEAT from a flight controller (``autopilot`` not INVALID)
+    picks the system; messages of other systems are ignored.
+    """
+
+    def __init__(self, frame: LocalFrame) -> None:
+        self.frame = frame
+        self.system_id: int | None = None
+        self.fix: AutopilotFix | None = None
+        self._boot_offset_s: float | None = None  # local t - autopilot boot time
+
+    def apply(self, msg: mavlink.MAVLink_message, t: float) -> None:
+        """Take one received message at local time ``t`` [s]."""
+        kind = msg.get_type()
+        if kind == "HEARTBEAT":
+            if self.system_id is None and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID:
+                self.system_id = msg.get_srcSystem()
+            return
+        if (
+            self.system_id is None
+            or msg.get_srcSystem() != self.system_id
+            or msg.get_srcComponent() != 1
+        ):
+            return
+        boot_ms = getattr(msg, "time_boot_ms", None)
+        if isinstance(boot_ms, int):
+            offset = t - boot_ms / 1000.0
+            # smallest offset seen = least delayed message; a reboot resets it
+            if (
+                self._boot_offset_s is None
+                or offset < self._boot_offset_s
+                or offset > self._boot_offset_s + 5.0
+            ):
+                self._boot_offset_s = offset
+        if kind == "GLOBAL_POSITION_INT":
+            east, north, _ = self.frame.from_geodetic(
+                msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3
+            )
+            velocity = (msg.vy / 100.0, msg.vx / 100.0)  # NED cm/s -> east, north m/s
+            self.fix = AutopilotFix(t, (east, north), velocity, msg.time_boot_ms)
+
+    def time_boot_ms(self, t: float) -> int | None:
+        """The autopilot's ``time_boot_ms`` at local time ``t``, once known."""
+        if self._boot_offset_s is None:
+            return None
+        return max(0, math.floor((t - self._boot_offset_s) * 1000.0))
+
+    def position_xy_m(self, t: float, max_age_s: float = 1.0) -> tuple[float, float] | None:
+        """Position extrapolated to ``t`` with the last velocity; ``None`` if stale."""
+        fix = self.fix
+        if fix is None or t - fix.t_s > max_age_s:
+            return None
+        dt = t - fix.t_s
+        return (
+            fix.xy_m[0] + fix.velocity_en_m_s[0] * dt,
+            fix.xy_m[1] + fix.velocity_en_m_s[1] * dt,
+        )

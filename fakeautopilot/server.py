@@ -1,0 +1,356 @@
+"""The asyncio shell of the fake autopilot: links, routing, the sim clock, the tlog.
+
+``FakeAutopilot`` wires the pure pieces together and owns everything with a
+lifetime: sockets, the tick task, the tlog file. Per received message:
+
+    bytes -> Link.feed -> FaultPlan.uplink -> Router.route -> forward the raw bytes
+                                             -> FakeVehicle.handle -> encode
+                                             -> FaultPlan.downlink -> send
+
+and per tick of sim time: scheduled deliveries, the in-process sensor (as if
+on an internal link, so routing and PX4's re-emission apply), then
+``FakeVehicle.tick``.
+
+Use it as an async context manager::
+
+    listen = ["udpin:127.0.0.1:14550"]
+    async with FakeAutopilot(mission, flavour=Flavour.PX4, listen=listen) as fake:
+        await fake.wait_closed()        # or run a client against it
+
+The task tree: one runner task holds a TaskGroup with the tick loop and (if
+asked for) the status line; transports are protocol callbacks, with no tasks.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import enum
+import heapq
+import itertools
+import logging
+import struct
+import time
+from collections import Counter
+from collections.abc import Sequence
+from pathlib import Path
+from typing import IO, Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from fakeautopilot.clock import SimClock
+from fakeautopilot.config import SimMissionFile
+from fakeautopilot.faults import FaultPlan, FaultRecord
+from fakeautopilot.links import Endpoint, Link, LinkHub, parse_endpoint
+from fakeautopilot.modes import Flavour
+from fakeautopilot.router import Router
+from fakeautopilot.sensor import FieldModel, RadiationSensor
+from fakeautopilot.vehicle import FakeVehicle, Outgoing
+
+__all__ = ["FakeAutopilot", "ServerState", "TlogWriter"]
+
+logger = logging.getLogger(__name__)
+
+INTERNAL_SENSOR_LINK = "internal:sensor"
+DEFAULT_TICK_S = 0.02
+
+
+class ServerState(enum.Enum):
+    """Lifetime of a ``FakeAutopilot``: it cannot be reopened after close."""
+
+    UNOPENED = "unopened"
+    RUNNING = "running"
+    CLOSED = "closed"
+
+
+class TlogWriter:
+    """A MAVProxy-style telemetry log: each frame preceded by its time [us] big-endian."""
+
+    def __init__(self, path: str | Path, epoch_unix_s: float) -> None:
+        self.path = Path(path)
+        self.epoch_unix_s = epoch_unix_s
+        self._file: IO[bytes] | None = self.path.open("wb")
+        self.frames = 0
+
+    def write(self, t: float, frame: bytes) -> None:
+        if self._file is None:
+            return
+        self._file.write(struct.pack(">Q", round((self.epoch_unix_s + t) * 1e6)))
+        self._file.write(frame)
+        self.frames += 1
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+class FakeAutopilot:
+    """A fake PX4 or ArduPilot serving MAVLink 2 on ``listen`` endpoints.
+
+    Parameters
+    ----------
+    mission
+        The loaded mission file (``origin``, ``sensor``, ``sim``).
+    flavour
+        PX4 or ArduPilot.
+    listen
+        Endpoint URLs (``udpin:``, ``udpout:``, ``tcpin:``, ``tcp:``).
+    speedup
+        Sim seconds per wall second.
+    tlog
+        Path of a ``.tlog`` to write every frame sent and received to.
+    field
+        The radiation field; by default ``RadiationField.from_config(mission.sim.field)``.
+    with_sensor
+        Run the radiation sensor in-process (compid 158), as if wired to the autopilot.
+    tick_s
+        Sim time per tick [s].
+    status
+        A text stream to keep a one-line status on (``\\r``-rewritten), or ``None``.
+    """
+
+    def __init__(
+        self,
+        mission: SimMissionFile,
+        *,
+        flavour: Flavour,
+        listen: Sequence[str | Endpoint],
+        speedup: float = 1.0,
+        tlog: str | Path | None = None,
+        field: FieldModel | None = None,
+        with_sensor: bool = True,
+        tick_s: float = DEFAULT_TICK_S,
+        status: Any = None,
+        system_id: int = 1,
+    ) -> None:
+        self.mission = mission
+        self.flavour = flavour
+        self.endpoints = [e if isinstance(e, Endpoint) else parse_endpoint(e) for e in listen]
+        if not self.endpoints:
+            raise ValueError("need at least one endpoint to listen on")
+        self.faults = FaultPlan(mission.sim.faults)
+        self.vehicle = FakeVehicle(
+            flavour, mission.sim.vehicle, mission.origin, faults=self.faults, system_id=system_id
+        )
+        self.router = Router(system_id)
+        self.clock = SimClock(speedup)
+        self.tick_s = tick_s
+        self.sensor: RadiationSensor | None = None
+        if with_sensor:
+            if field is None:
+                from fakeautopilot.field import RadiationField
+
+                field = RadiationField.from_config(mission.sim.field)
+            self.sensor = RadiationSensor(
+                mission.sensor, field, self.faults, seed=mission.sim.field.seed
+            )
+        self._sensor_encoder = mavlink.MAVLink(None, system_id, mission.sensor.component_id)
+        self._tlog_path = tlog
+        self.tlog: TlogWriter | None = None
+        self._status = status
+        self.state = ServerState.UNOPENED
+        self.links: dict[str, Link] = {}
+        self.hub = LinkHub(self._on_message, self._on_open, self._on_close)
+        self._heap: list[tuple[float, int, str, Link, Any]] = []
+        self._order = itertools.count()
+        self._runner: asyncio.Task[None] | None = None
+        self.fault_counts: Counter[str] = Counter()
+        self.fault_log: list[FaultRecord] = []
+        self._last_mode: tuple[str, bool] | None = None
+        self.ticks = 0
+        self.handler_errors = 0
+
+    # -- lifetime ----------------------------------------------------------------
+
+    async def __aenter__(self) -> FakeAutopilot:
+        if self.state is not ServerState.UNOPENED:
+            raise RuntimeError(f"FakeAutopilot is {self.state.value}; make a new one")
+        if self._tlog_path is not None:
+            self.tlog = TlogWriter(self._tlog_path, self.vehicle.epoch_unix_s)
+        try:
+            for endpoint in self.endpoints:
+                await self.hub.open(endpoint)
+        except BaseException:
+            self._close()
+            raise
+        self.state = ServerState.RUNNING
+        self.clock.wall_start_s = time.monotonic()
+        self._step(0.0)
+        self._runner = asyncio.create_task(self._run(), name="fakeautopilot")
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.close()
+
+    async def close(self) -> None:
+        if self._runner is not None:
+            self._runner.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._runner
+            self._runner = None
+        self._close()
+
+    def _close(self) -> None:
+        self.hub.close()
+        if self.tlog is not None:
+            self.tlog.close()
+        if self._status is not None and self.state is ServerState.RUNNING:
+            self._status.write("\n")
+        self.state = ServerState.CLOSED
+
+    async def wait_closed(self) -> None:
+        """Run until cancelled (the CLI's main loop)."""
+        if self._runner is not None:
+            await self._runner
+
+    def address(self, url: str | Endpoint) -> tuple[str, int]:
+        """Local (host, port) an endpoint is bound to: ``udpin:127.0.0.1:0`` picks a free port."""
+        name = str(url if isinstance(url, Endpoint) else parse_endpoint(url))
+        return self.hub.bound[name]
+
+    # -- the loop ------------------------------------------------------------------
+
+    async def _run(self) -> None:
+        async with asyncio.TaskGroup() as tasks:
+            tasks.create_task(self._tick_loop(), name="tick")
+            if self._status is not None:
+                tasks.create_task(self._status_loop(), name="status")
+
+    async def _tick_loop(self) -> None:
+        for k in itertools.count(1):
+            t = k * self.tick_s
+            delay = self.clock.deadline_s(t) - time.monotonic()
+            await asyncio.sleep(delay if delay > 0 else 0)
+            self.clock.advance(t)
+            self._step(t)
+
+    async def _status_loop(self) -> None:
+        while True:
+            self._status.write("\r" + self.status_line() + "\x1b[K")
+            self._status.flush()
+            await asyncio.sleep(0.5)
+
+    def status_line(self) -> str:
+        s = self.vehicle.status(self.clock.t)
+        x, y = s.mission_xy_m
+        height = -s.position_ned_m[2]
+        arm = "ARMED" if s.armed else "disarmed"
+        if s.rebooting:
+            arm = "REBOOTING"
+        return (
+            f"t={s.t_s:8.1f}s {self.flavour.value} {s.mode:<12} {arm:<9} "
+            f"x={x:+7.2f} y={y:+7.2f} h={height:5.2f} m bat={s.battery_fraction * 100:5.1f}% "
+            f"gps={'ok' if s.gps_ok else 'LOST'} links={len(self.links)}"
+        )
+
+    def _step(self, t: float) -> None:
+        self.ticks += 1
+        while self._heap and self._heap[0][0] <= t:
+            _, _, direction, link, payload = heapq.heappop(self._heap)
+            if direction == "up":
+                self._deliver(link, payload)
+            elif not link.closed:
+                link.send(payload)
+        if self.sensor is not None and not self.vehicle.rebooting:
+            xy = self.vehicle.mission_xy_m()
+            for msg in self.sensor.tick(t, xy, self.vehicle.time_boot_ms(t)):
+                self._from_internal_sensor(msg, t)
+        self._emit(self.vehicle.tick(t), t)
+        self._log_faults()
+        self._log_state(t)
+
+    # -- data path -------------------------------------------------------------------
+
+    def _on_open(self, link: Link) -> None:
+        self.links[link.link_id] = link
+        self.vehicle.add_link(link.link_id, link.kind)
+        logger.info("link %s open", link.link_id)
+
+    def _on_close(self, link: Link) -> None:
+        self.links.pop(link.link_id, None)
+        self.vehicle.remove_link(link.link_id)
+        self.router.forget(link.link_id)
+        logger.info("link %s closed", link.link_id)
+
+    def _on_message(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+        now = self.clock.t
+        for delay in self.faults.uplink(now):
+            if delay <= 0:
+                self._deliver(link, msg)
+            else:
+                heapq.heappush(self._heap, (now + delay, next(self._order), "up", link, msg))
+
+    def _deliver(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+        if self.vehicle.rebooting:
+            return  # the autopilot is down: nothing is processed or forwarded
+        now = self.clock.t
+        raw = bytes(msg.get_msgbuf())
+        if self.tlog is not None:
+            self.tlog.write(now, raw)
+        route = self.router.route(link.link_id, msg)
+        for other in route.forward:
+            target = self.links.get(str(other))
+            if target is not None:
+                self._send(target, raw, now)
+        if route.to_autopilot:
+            self._handle(msg, now, link.link_id)
+
+    def _handle(self, msg: mavlink.MAVLink_message, now: float, link_id: str) -> None:
+        try:
+            replies = self.vehicle.handle(msg, now, link_id)
+        except Exception:
+            # a malformed message must not take the autopilot down; count it, tests assert zero
+            self.handler_errors += 1
+            logger.exception("vehicle failed on %s from link %s", msg.get_type(), link_id)
+            return
+        self._emit(replies, now)
+
+    def _from_internal_sensor(self, msg: mavlink.MAVLink_message, now: float) -> None:
+        raw = msg.pack(self._sensor_encoder)
+        self._sensor_encoder.seq = (self._sensor_encoder.seq + 1) % 256
+        if self.tlog is not None:
+            self.tlog.write(now, raw)
+        route = self.router.route(INTERNAL_SENSOR_LINK, msg)
+        for other in route.forward:
+            target = self.links.get(str(other))
+            if target is not None:
+                self._send(target, raw, now)
+        if route.to_autopilot:
+            self._handle(msg, now, INTERNAL_SENSOR_LINK)
+
+    def _emit(self, outgoing: list[Outgoing], now: float) -> None:
+        system_id = self.vehicle.system_id
+        for out in outgoing:
+            if out.link is None:
+                targets = list(self.links.values())
+            else:
+                one = self.links.get(str(out.link))
+                targets = [] if one is None else [one]
+            logged = False
+            for link in targets:
+                data = link.encode(out.message, system_id, out.component_id)
+                if self.tlog is not None and not logged:
+                    self.tlog.write(now, data)
+                    logged = True
+                self._send(link, data, now)
+
+    def _send(self, link: Link, data: bytes, now: float) -> None:
+        for delay in self.faults.downlink(now):
+            if delay <= 0:
+                link.send(data)
+            else:
+                heapq.heappush(self._heap, (now + delay, next(self._order), "down", link, data))
+
+    def _log_faults(self) -> None:
+        for record in self.faults.drain():
+            self.fault_counts[record.kind] += 1
+            if len(self.fault_log) < 100_000:
+                self.fault_log.append(record)
+            logger.info("fault at t=%.3f s: %s %s", record.t_s, record.kind, record.detail)
+
+    def _log_state(self, t: float) -> None:
+        key = (self.vehicle.mode.value, self.vehicle.armed)
+        if key != self._last_mode:
+            self._last_mode = key
+            logger.info("t=%.2f s: %s, %s", t, key[0], "armed" if key[1] else "disarmed")
