@@ -19,10 +19,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from companion.config import MissionFile
-from companion.estimation import estimate_boundary
 from companion.evaluation import hausdorff_m, mean_distance_m, path_length_m
 from companion.tracking.base import make_tracker
-from companion.tracking.records import Measurement, TrackerState, TrackerStatus
+from companion.tracking.records import Measurement, TrackerStatus
 from fakeautopilot.field import RadiationField
 
 __all__ = [
@@ -112,9 +111,8 @@ def simulate(
         path.append((position[0], position[1], value))
         status = tracker.step(Measurement(t, position, value))
     explored = tracker.boundary_points()
-    estimate = None
-    if status.state is TrackerState.CLOSED and len(explored) >= 5:
-        estimate = estimate_boundary(explored, tracker.reference_m, m.estimator)
+    found = tracker.estimate(m.estimator)
+    estimate = None if found is None else found.ring_m
     result = SimulationResult(
         method=m.tracker.method,
         estimator=m.estimator.method,

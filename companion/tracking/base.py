@@ -13,6 +13,7 @@ Both are sans-IO: they take :class:`Measurement` records and return
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal, Protocol
 
 import numpy as np
@@ -21,9 +22,28 @@ from numpy.typing import NDArray
 from companion.tracking.records import Measurement, TrackerState, TrackerStatus
 
 if TYPE_CHECKING:
-    from companion.config import MissionFile
+    from companion.config import EstimatorConfig, MissionFile
 
-__all__ = ["Tracker", "make_tracker"]
+__all__ = ["BoundaryEstimate", "Tracker", "make_tracker"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class BoundaryEstimate:
+    """The estimation phase's answer.
+
+    Attributes
+    ----------
+    ring_m : ndarray (M, 2)
+        The closed boundary [m], first point repeated last.
+    inner_m, outer_m : ndarray (M, 2) or None
+        Rings bounding the uncertainty band [m], where the estimator has one.
+    """
+
+    ring_m: FloatArray
+    inner_m: FloatArray | None = None
+    outer_m: FloatArray | None = None
 
 
 class Tracker(Protocol):
@@ -42,8 +62,12 @@ class Tracker(Protocol):
         """Consume one measurement; say what to do next."""
         ...
 
-    def boundary_points(self) -> NDArray[np.float64]:
+    def boundary_points(self) -> FloatArray:
         """The points (N, 2) [m] the estimator fits, in flight order."""
+        ...
+
+    def estimate(self, cfg: EstimatorConfig) -> BoundaryEstimate | None:
+        """The closed boundary from what was explored; None if the loop never closed."""
         ...
 
 

@@ -17,7 +17,8 @@ The tracker is sans-IO: :meth:`PolarTracker.start` gives the first target,
 :meth:`PolarTracker.step` takes one :class:`Measurement` and returns a
 :class:`TrackerStatus` with the next target. It never reads a clock.
 
->>> from companion.config import AcquireConfig, TrackerConfig
+>>> from companion.config import AcquireConfig, EstimatorConfig, TrackerConfig
+from companion.estimation import estimate_boundary
 >>> tracker = PolarTracker(TrackerConfig(), AcquireConfig(), start_m=(2.0, 0.0),
 ...                        reference_m=(0.0, 0.0))
 >>> tracker.start().target.xy_m
@@ -33,8 +34,10 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from companion.config import AcquireConfig, TrackerConfig
+from companion.config import AcquireConfig, EstimatorConfig, TrackerConfig
+from companion.estimation import estimate_boundary
 from companion.tracking.acquire import ReferenceFinder
+from companion.tracking.base import BoundaryEstimate
 from companion.tracking.ekf import ReadingFilter
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 
@@ -135,6 +138,13 @@ class PolarTracker:
     def boundary_points(self) -> NDArray[np.float64]:
         """The explored tracking positions (N, 2) [m], in flight order."""
         return np.array([p.xy_m for p in self.explored], dtype=np.float64).reshape(-1, 2)
+
+    def estimate(self, cfg: EstimatorConfig) -> BoundaryEstimate | None:
+        """The estimation phase (section 5.2) on the explored points, once the loop closed."""
+        points = self.boundary_points()
+        if self.state is not TrackerState.CLOSED or len(points) < 5:
+            return None
+        return BoundaryEstimate(estimate_boundary(points, self.reference_m, cfg))
 
     # -- acquisition -----------------------------------------------------------
 
