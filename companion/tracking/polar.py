@@ -17,8 +17,7 @@ The tracker is sans-IO: :meth:`PolarTracker.start` gives the first target,
 :meth:`PolarTracker.step` takes one :class:`Measurement` and returns a
 :class:`TrackerStatus` with the next target. It never reads a clock.
 
->>> from companion.config import AcquireConfig, EstimatorConfig, TrackerConfig
-from companion.estimation import estimate_boundary
+>>> from companion.config import AcquireConfig, TrackerConfig
 >>> tracker = PolarTracker(TrackerConfig(), AcquireConfig(), start_m=(2.0, 0.0),
 ...                        reference_m=(0.0, 0.0))
 >>> tracker.start().target.xy_m
