@@ -224,7 +224,7 @@ class _State:
     failsafe_action_t: float | None = None
     offboard: _Offboard = field(default_factory=_Offboard)
     guided: _Guided = field(default_factory=_Guided)
-    accepted: dict[tuple[object, ...], float] = field(default_factory=dict)
+    accepted: dict[tuple[int, int], tuple[object, float]] = field(default_factory=dict)
     critical: bool = False
 
 
@@ -770,21 +770,20 @@ class FakeVehicle:
     # -- commands ----------------------------------------------------------------
 
     def _command(self, request: _CommandRequest, now: float) -> list[Outgoing]:
-        key = (request.source, request.command, tuple(_param_key(p) for p in request.params))
-        accepted_t = self._state.accepted.get(key)
-        if accepted_t is not None and now - accepted_t <= RETRANSMIT_WINDOW_S:
-            # a retransmission: ack it again, act once
+        # A retransmission is the same command again from the same sender with
+        # nothing else in between, within a short window: ack it, act once.
+        key = (request.command, tuple(_param_key(p) for p in request.params))
+        last = self._state.accepted.get(request.source)
+        if last is not None and last[0] == key and now - last[1] <= RETRANSMIT_WINDOW_S:
             return [self._ack(request, mavlink.MAV_RESULT_ACCEPTED)]
+        self._state.accepted.pop(request.source, None)
         denial = self.faults.command_denial(request.command, now)
         if denial is not None:
             return [self._ack(request, denial)]
         replies: list[Outgoing] = []
         result = self._execute(request, now, replies)
         if result == mavlink.MAV_RESULT_ACCEPTED:
-            self._state.accepted = {
-                k: t for k, t in self._state.accepted.items() if now - t <= RETRANSMIT_WINDOW_S
-            }
-            self._state.accepted[key] = now
+            self._state.accepted[request.source] = (key, now)
         return [self._ack(request, result), *replies]
 
     def _ack(self, request: _CommandRequest, result: int) -> Outgoing:
