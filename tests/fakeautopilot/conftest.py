@@ -6,8 +6,9 @@ This folder goes on ``sys.path`` so test modules can ``import fakekit``
 
 from __future__ import annotations
 
+import asyncio
 import sys
-from collections.abc import Iterator
+from collections.abc import AsyncIterator
 from pathlib import Path
 
 import pytest
@@ -23,7 +24,8 @@ def stub_field() -> StubField:
 
 
 @pytest.fixture
-def client() -> Iterator[MavClient]:
+async def client() -> AsyncIterator[MavClient]:
     c = MavClient()
     yield c
     c.close()
+    await asyncio.sleep(0)  # let the transport finish closing on this loop

@@ -291,3 +291,86 @@ class MavClient:
                     return int(ack.result)
                 except TimeoutError:
                     continue
+
+
+PREARM = mavlink.MAV_SYS_STATUS_PREARM_CHECK
+
+
+async def heartbeats(client: MavClient, period_s: float = 0.5) -> None:
+    while True:
+        client.heartbeat()
+        await asyncio.sleep(period_s)
+
+
+async def stream_setpoints(client: MavClient, setpoint: Any, period_s: float) -> None:
+    while True:
+        client.send(setpoint)
+        await asyncio.sleep(period_s)
+
+
+async def fly_with_pymavlink(client: MavClient, flavour: Flavour, speedup: float) -> dict[str, Any]:
+    """The issue's flight with a plain pymavlink client: arm, take off, go to a point, land.
+
+    Returns what was observed: the arrival distance, NAMED_VALUE_FLOAT sources, last states.
+    """
+    target = (1.0, 2.0, -2.5)  # north, east, down [m]
+    seen: dict[str, Any] = {}
+    async with asyncio.TaskGroup() as tasks:
+        beat = tasks.create_task(heartbeats(client))
+        hb = await client.wait("HEARTBEAT", lambda m: m.get_srcComponent() == 1)
+        assert hb.autopilot == flavour.mav_autopilot
+        await client.wait("SYS_STATUS", lambda m: m.onboard_control_sensors_health & PREARM)
+        if flavour is Flavour.ARDUPILOT:
+            client.send(mavlink.MAVLink_request_data_stream_message(1, 1, 0, 10, 1))
+            assert await client.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 4) == 0  # GUIDED
+        assert await client.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
+        if flavour is Flavour.PX4:
+            nan = math.nan
+            takeoff = (nan, nan, nan, nan, nan, nan, nan)
+        else:
+            takeoff = (0, 0, 0, 0, 0, 0, 2.5)
+        assert await client.command(mavlink.MAV_CMD_NAV_TAKEOFF, *takeoff) == 0
+        await client.wait("GLOBAL_POSITION_INT", lambda m: m.relative_alt > 2300)
+        setpoint = mavlink.MAVLink_set_position_target_local_ned_message(
+            0,
+            1,
+            1,
+            mavlink.MAV_FRAME_LOCAL_NED,
+            0b0000_1101_1111_1000,
+            *target,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+        )
+        stream = tasks.create_task(stream_setpoints(client, setpoint, 0.05 / speedup))
+        if flavour is Flavour.PX4:
+            await asyncio.sleep(1.3 / speedup)  # PX4 wants ~1 s of setpoints first
+            assert await client.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6) == 0  # OFFBOARD
+        near = await client.wait(
+            "LOCAL_POSITION_NED", lambda m: math.dist((m.x, m.y, m.z), target) < 0.5, timeout=15.0
+        )
+        seen["arrival_m"] = math.dist((near.x, near.y, near.z), target)
+        nvf = await client.wait("NAMED_VALUE_FLOAT", lambda m: m.get_srcComponent() == 158)
+        seen["nvf"] = nvf
+        if flavour is Flavour.PX4:
+            seen["nvf_1_1"] = await client.wait(
+                "NAMED_VALUE_FLOAT", lambda m: m.get_srcComponent() == 1
+            )
+        stream.cancel()
+        assert await client.command(mavlink.MAV_CMD_NAV_LAND) == 0
+        await client.wait(
+            "HEARTBEAT",
+            lambda m: (
+                m.get_srcComponent() == 1 and not m.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+            ),
+            timeout=20.0,
+        )
+        landed = await client.wait("EXTENDED_SYS_STATE", lambda m: True)
+        seen["landed_state"] = landed.landed_state
+        beat.cancel()
+    return seen

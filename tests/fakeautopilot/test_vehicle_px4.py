@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 from fakekit import Gcs, flying, make_vehicle, position_target_local, wire
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from fakeautopilot.modes import Flavour, FlightMode, decode_custom_mode
-from fakeautopilot.vehicle import LandedState
+from fakeautopilot.vehicle import LandedState, LinkKind
 
 PX4 = Flavour.PX4
 ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
@@ -117,21 +118,12 @@ def test_named_value_float_is_re_emitted_under_1_1_on_every_link_at_stream_rate(
     vehicle = make_vehicle(PX4)
     gcs = Gcs(vehicle, link="gcs")
     vehicle.add_link("sensor-link")
-    from fakeautopilot.vehicle import LinkKind
-
     vehicle.add_link("onboard", LinkKind.ONBOARD)
-    readings = 0
-    for _ in range(100):  # 5 Hz for 4 s
-        gcs.t = round(gcs.t + 0.2, 9)
-        msg = wire(
-            mavlink.MAVLink_named_value_float_message(123, b"RAD_CPS", 42.0 + readings), 1, 158
-        )
+    for k in range(20):  # 5 Hz for 4 s
+        gcs.t = round(0.2 * (k + 1), 9)
+        msg = wire(mavlink.MAVLink_named_value_float_message(123, b"RAD_CPS", 42.0 + k), 1, 158)
         vehicle.handle(msg, gcs.t, "sensor-link")
-        readings += 1
-        out = vehicle.tick(gcs.t)
-        gcs.inbox.extend(out)
-        if gcs.t >= 4.0:
-            break
+        gcs.inbox.extend(vehicle.tick(gcs.t))
     emitted = [o for o in gcs.inbox if o.message.get_type() == "NAMED_VALUE_FLOAT"]
     by_link = {
         link: [o for o in emitted if o.link == link] for link in ("gcs", "sensor-link", "onboard")
@@ -141,7 +133,7 @@ def test_named_value_float_is_re_emitted_under_1_1_on_every_link_at_stream_rate(
     assert len(by_link["onboard"]) >= 18
     assert all(o.component_id == 1 for o in emitted)
     last = by_link["onboard"][-1].message
-    assert last.name == "RAD_CPS" and last.value >= 60.0
+    assert last.name == "RAD_CPS" and last.value == 61.0
     assert last.time_boot_ms != 123  # PX4 stamps it on reception, on its own clock
 
 
@@ -220,7 +212,7 @@ def test_request_message_interval_and_home() -> None:
             1, 1, mavlink.MAV_CMD_GET_HOME_POSITION, 0, 0, 0, 0, 0, 0, 0, 0
         )
     )
-    home = [o.message for o in out if o.message.get_type() == "HOME_POSITION"][0]
+    home = next(o.message for o in out if o.message.get_type() == "HOME_POSITION")
     assert home.latitude == round(36.4440e7) and home.altitude == 10_000
     # ATTITUDE at 50 Hz instead of 10 Hz
     assert gcs.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 20_000) == ACCEPTED
@@ -249,7 +241,7 @@ def test_time_boot_ms_and_rates_follow_sim_time() -> None:
     positions = gcs.messages("GLOBAL_POSITION_INT", out)
     assert 10 <= len(positions) <= 11  # 5 Hz
     stamps = [p.time_boot_ms for p in positions]
-    assert all(b - a == 200 for a, b in zip(stamps, stamps[1:], strict=False))
+    assert all(b - a == 200 for a, b in itertools.pairwise(stamps))
     assert stamps[0] == 20  # the first tick, 0.02 s after boot
 
 
