@@ -66,6 +66,11 @@ class Router:
         """Links that have received at least one message, in order of first contact."""
         return tuple(self._heard)
 
+    @property
+    def known(self) -> frozenset[tuple[int, int]]:
+        """Every (system, component) the router has seen a message from."""
+        return frozenset(key for key, links in self._seen.items() if links)
+
     def forget(self, link: LinkId) -> None:
         """Drop a closed link."""
         if link in self._heard:
