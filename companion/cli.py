@@ -42,7 +42,98 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", type=Path, required=True, help="directory for the output files")
     sim.add_argument("--method", choices=METHODS, help="override mission.tracker.method")
     sim.add_argument("--seed", type=int, help="override sim.field.seed")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("mission", type=Path, help="mission file (YAML)")
+    common.add_argument("--out", type=Path, required=True, help="directory for the output files")
+    common.add_argument("--method", choices=METHODS, help="override mission.tracker.method")
+    common.add_argument("--seed", type=int, help="override sim.field.seed")
+    common.add_argument(
+        "--speedup",
+        type=float,
+        default=1.0,
+        help="the simulator runs this many times faster than real time; "
+        "the companion's rates, waits and timeouts follow it",
+    )
+    f = sub.add_parser(
+        "fly",
+        parents=[common],
+        help="fly the mission: connect to the autopilot and track the boundary",
+    )
+    f.add_argument(
+        "--connect",
+        required=True,
+        metavar="URL",
+        help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE:BAUD",
+    )
+    f.add_argument("--truth", type=Path, help="ground-truth CSV to score against")
+    d = sub.add_parser(
+        "demo",
+        parents=[common],
+        help="start the bundled fake autopilot and fly the mission against it over UDP",
+    )
+    d.add_argument("--flavour", "--flavor", choices=("px4", "ardupilot"), default="px4")
+    r = sub.add_parser("replay", help="re-run the tracker and the estimation from a flight.jsonl")
+    r.add_argument("flight", type=Path, help="the flight record")
+    r.add_argument("--out", type=Path, required=True, help="directory for the output files")
+    c = sub.add_parser("check", help="validate a mission file and print what it will do")
+    c.add_argument("mission", type=Path, help="mission file (YAML)")
     return parser
+
+
+def _fly(args: argparse.Namespace) -> int:
+    from companion.flight import demo, fly, outcome_exit_code, read_truth
+
+    if args.speedup <= 0:
+        print("error: --speedup must be > 0", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    mission = _load(args.mission, args.method, args.seed)
+    m = mission.mission
+    if args.command == "demo":
+        print(
+            f"demo {args.mission}: fake {args.flavour} autopilot on loopback at "
+            f"{args.speedup:g}x, method {m.tracker.method}"
+        )
+        outcome, summary = demo(
+            args.mission, mission, args.out, flavour=args.flavour, speedup=args.speedup
+        )
+    else:
+        truth = read_truth(args.truth) if args.truth else None
+        print(f"fly {args.mission} via {args.connect}: method {m.tracker.method}")
+        outcome, summary = fly(mission, args.connect, args.out, speedup=args.speedup, truth_m=truth)
+    print(
+        f"  outcome: {outcome.phase.value}" + (f" ({outcome.failsafe})" if outcome.failsafe else "")
+    )
+    print(
+        f"  {summary['samples']} samples, path {summary['path_length_m']:.1f} m, "
+        f"flight {summary['flight_time_s']:.0f} s"
+    )
+    if "hausdorff_m" in summary:
+        print(
+            f"  Hausdorff {summary['hausdorff_m']:.3f} m, mean distance "
+            f"{summary['mean_distance_m']:.3f} m against the ground truth"
+        )
+    rejected = summary.get("readings_rejected") or {}
+    if rejected:
+        print(f"  readings rejected: {rejected}")
+    print(f"  wrote {', '.join(summary['files'])}")
+    return outcome_exit_code(outcome)
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from companion.flight import replay
+
+    summary = replay(args.flight, args.out)
+    print(
+        f"replay {args.flight}: {summary['status']}, {summary['samples']} samples; wrote {args.out}"
+    )
+    return EXIT_OK
+
+
+def _check(args: argparse.Namespace) -> int:
+    from companion.flight import check
+
+    print(check(load_mission(args.mission)))
+    return EXIT_OK
 
 
 def _load(path: Path, method: str | None, seed: int | None) -> MissionFile:
@@ -106,6 +197,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "simulate":
             return _simulate(args)
+        if args.command in ("fly", "demo"):
+            return _fly(args)
+        if args.command == "replay":
+            return _replay(args)
+        if args.command == "check":
+            return _check(args)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -17,8 +17,8 @@ a caller can catch the whole family in one clause and let bugs through::
     ├── CommandError              a COMMAND_LONG did not succeed
     │   ├── CommandDenied         the vehicle answered with a non-accepted result
     │   └── CommandTimeout        no final answer after every attempt
-    └── MissionError              the mission cannot go on (the mission layer
-                                  adds its subclasses here)
+    └── MissionError              the mission cannot go on
+        └── FailsafeTriggered     a failsafe ended it (``kind``, ``returns``)
 
 Errors from outside (``OSError``, ``serial.SerialException``, pymavlink's
 ``MAVError``) are translated once, at the edge where they happen, with the
@@ -46,6 +46,7 @@ __all__ = [
     "CommandDenied",
     "CommandError",
     "CommandTimeout",
+    "FailsafeTriggered",
     "IsolineError",
     "LinkClosed",
     "LinkError",
@@ -213,3 +214,26 @@ class CommandTimeout(CommandError):
 
 class MissionError(IsolineError):
     """The mission cannot go on; the mission layer derives its errors from this."""
+
+
+class FailsafeTriggered(MissionError):
+    """A failsafe ended the mission.
+
+    Parameters
+    ----------
+    kind
+        Which failsafe: ``pilot_takeover``, ``link_lost``, ``sensor_silent``,
+        ``time_budget``, ``battery_reserve``, or the phase whose command or
+        wait failed.
+    message
+        What happened, for a person to read.
+    returns
+        Whether the companion commands the return (RTL or land) afterwards;
+        never after a pilot takeover, where the pilot has the vehicle.
+    """
+
+    def __init__(self, kind: str, message: str, *, returns: bool) -> None:
+        super().__init__(f"{kind}: {message}")
+        self.kind = kind
+        self.message = message
+        self.returns = returns

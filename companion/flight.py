@@ -1,0 +1,246 @@
+"""Flights from the command line: ``fly``, ``demo``, ``replay`` and ``check``.
+
+``fly`` connects to an autopilot and runs :class:`MissionRunner`; ``demo``
+starts the bundled fake autopilot for the same mission as a child process on
+loopback and flies it; ``replay`` re-runs the tracker and the estimation from
+a ``flight.jsonl``; ``check`` validates a mission and says what it will cost.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import csv
+import math
+import socket
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from companion.config import MissionFile
+from companion.mavlink.clock import ScaledClock
+from companion.mavlink.connection import MavLink
+from companion.mission.phases import MissionPhase
+from companion.mission.record import FlightRecord, read_records
+from companion.mission.runner import MissionOutcome, MissionRunner, write_flight_outputs
+from companion.tracking.base import make_tracker
+from companion.tracking.records import Measurement
+
+__all__ = ["check", "demo", "fly", "read_truth", "replay"]
+
+FloatArray = NDArray[np.float64]
+
+
+def read_truth(path: Path) -> FloatArray:
+    """A truth polyline CSV (``x_east_m,y_north_m``, as ``fakeautopilot truth`` writes)."""
+    with path.open(encoding="utf-8") as fh:
+        rows = [r for r in csv.reader(line for line in fh if not line.startswith("#"))]
+    return np.array(rows[1:], dtype=float)
+
+
+def _run_flight(mission: MissionFile, url: str, out: Path, speedup: float) -> MissionOutcome:
+    """Fly over the link at ``url``, recording into ``out/flight.jsonl``."""
+    out.mkdir(parents=True, exist_ok=True)
+    record_path = out / "flight.jsonl"
+    record_path.unlink(missing_ok=True)
+
+    async def go() -> MissionOutcome:
+        async with MavLink.from_url(url, clock=ScaledClock(speedup)) as link:
+            with FlightRecord(record_path) as record:
+                runner = MissionRunner(mission, link, record, progress_every_s=2.0 * speedup)
+                return await runner.run()
+
+    return asyncio.run(go())
+
+
+def fly(
+    mission: MissionFile,
+    url: str,
+    out: Path,
+    *,
+    speedup: float = 1.0,
+    truth_m: FloatArray | None = None,
+    title: str = "Isoline flight",
+) -> tuple[MissionOutcome, dict[str, Any]]:
+    """Fly ``mission`` over the link at ``url`` and write the outputs into ``out``."""
+    outcome = _run_flight(mission, url, out, speedup)
+    summary, written = write_flight_outputs(out, mission, outcome, truth_m=truth_m, title=title)
+    summary["files"] = [str(p) for p in [*written, out / "flight.jsonl"]]
+    return outcome, summary
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@contextlib.contextmanager
+def fake_autopilot(
+    mission_path: Path, *, flavour: str, speedup: float, port: int, log: Path
+) -> Iterator[subprocess.Popen[bytes]]:
+    """The bundled fake autopilot as a child process, listening on loopback."""
+    cmd = [
+        sys.executable,
+        "-m",
+        "fakeautopilot.cli",
+        str(mission_path),
+        "--listen",
+        f"udpin:127.0.0.1:{port}",
+        "--flavour",
+        flavour,
+        "--speedup",
+        f"{speedup:g}",
+        "--no-status",
+    ]
+    with log.open("wb") as fh:
+        child = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT)
+        try:
+            yield child
+        finally:
+            child.terminate()
+            try:
+                child.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                child.kill()
+                child.wait()
+
+
+def demo(
+    mission_path: Path, mission: MissionFile, out: Path, *, flavour: str, speedup: float
+) -> tuple[MissionOutcome, dict[str, Any]]:
+    """Start the fake autopilot for ``mission``, fly it, stop it, score the result."""
+    from fakeautopilot.field import RadiationField
+
+    out.mkdir(parents=True, exist_ok=True)
+    port = _free_udp_port()
+    # the child reads the same mission, with the CLI's overrides applied
+    resolved = out / "mission.resolved.yaml"
+    resolved.write_text(yaml.safe_dump(mission.model_dump(mode="json"), sort_keys=False))
+    the_field = RadiationField.from_config(mission.sim.field)
+    with fake_autopilot(
+        resolved, flavour=flavour, speedup=speedup, port=port, log=out / "fakeautopilot.log"
+    ):
+        outcome = _run_flight(mission, f"udpout:127.0.0.1:{port}", out, speedup)
+    truth = None
+    if outcome.beta is not None:
+        with contextlib.suppress(ValueError):
+            truth = the_field.truth_boundary(outcome.beta, near_m=mission.mission.start_m)
+    summary, written = write_flight_outputs(
+        out,
+        mission,
+        outcome,
+        truth_m=truth,
+        field_grid=the_field.grid(),
+        title=f"{mission_path.name}: {mission.mission.tracker.method}, {flavour} (MAVLink)",
+    )
+    summary["files"] = [str(p) for p in [*written, out / "flight.jsonl"]]
+    return outcome, summary
+
+
+def replay(flight: Path, out: Path) -> dict[str, Any]:
+    """Re-run the tracker and the estimation from a flight record; write the outputs."""
+    from companion.outputs import write_outputs
+
+    records = list(read_records(flight))
+    head = next((r for r in records if r["kind"] == "mission"), None)
+    if head is None:
+        raise ValueError(f"{flight}: no mission record: not a flight.jsonl")
+    mission = MissionFile.model_validate(head["mission"])
+    tracker = make_tracker(mission)
+    status = tracker.start()
+    path = []
+    for r in records:
+        if r["kind"] != "measurement":
+            continue
+        m = Measurement(float(r["t"]), (r["xy_m"][0], r["xy_m"][1]), float(r["value"]))
+        path.append((m.xy_m[0], m.xy_m[1], m.value))
+        status = tracker.step(m)
+    estimate = tracker.estimate(mission.mission.estimator)
+    summary: dict[str, Any] = {
+        "replayed_from": str(flight),
+        "method": mission.mission.tracker.method,
+        "status": status.state.value,
+        "beta": tracker.beta,
+        "reference_m": None if tracker.reference_m is None else list(tracker.reference_m),
+        "samples": len(path),
+    }
+    write_outputs(
+        out,
+        origin=mission.origin,
+        summary=summary,
+        path=path,
+        estimate_m=None if estimate is None else estimate.ring_m,
+        reference_m=tracker.reference_m,
+        start_m=mission.mission.start_m,
+        title=f"replay of {flight}",
+    )
+    return summary
+
+
+def check(mission: MissionFile) -> str:
+    """The resolved mission, its geofence and its estimated flight time, as text."""
+    m = mission.mission
+    lines = ["# resolved mission (every default filled in)"]
+    lines.append(yaml.safe_dump(mission.model_dump(mode="json"), sort_keys=False).rstrip())
+    lines.append("")
+    if m.geofence is None:
+        lines.append("geofence: none (targets are not limited)")
+    elif m.geofence.kind == "circle":
+        lines.append(
+            f"geofence: circle of {m.geofence.radius_m:g} m around {tuple(m.geofence.center_m)}"
+        )
+    else:
+        lines.append(f"geofence: polygon of {len(m.geofence.vertices_m)} vertices")
+    transit = math.hypot(*m.start_m) / m.cruise_speed_m_s
+    climb = m.altitude_m / 1.0
+    lines.append(f"take-off and climb: about {climb:.0f} s; transit to the start: {transit:.0f} s")
+    loop = _loop_estimate(mission)
+    if loop is None:
+        lines.append("loop: its length is unknown until flown (no simulated field to measure it)")
+    else:
+        perimeter, loop_s = loop
+        total = climb + 2 * transit + loop_s
+        verdict = "fits in" if total <= m.time_budget_s else "EXCEEDS"
+        lines.append(
+            f"loop: simulated boundary {perimeter:.1f} m long, about {loop_s:.0f} s to fly "
+            f"({m.tracker.method})"
+        )
+        lines.append(
+            f"estimated flight: {total:.0f} s, {verdict} the budget of {m.time_budget_s:g} s"
+        )
+    return "\n".join(lines)
+
+
+def _loop_estimate(mission: MissionFile) -> tuple[float, float] | None:
+    from companion.evaluation import path_length_m
+    from fakeautopilot.field import RadiationField
+
+    m = mission.mission
+    the_field = RadiationField.from_config(mission.sim.field)
+    beta = (
+        float(the_field.expected(np.asarray(m.start_m)))
+        if m.threshold == "start"
+        else float(m.threshold)
+    )
+    try:
+        truth = the_field.truth_boundary(beta, near_m=m.start_m)
+    except ValueError:
+        return None
+    perimeter = path_length_m(truth)
+    loop_s = 1.3 * perimeter / m.cruise_speed_m_s
+    if make_tracker(mission).mode == "step":
+        samples = perimeter / min(m.tracker.max_arc_step_m, 0.3)
+        loop_s += samples * m.sample_dwell_s
+    return perimeter, loop_s
+
+
+def outcome_exit_code(outcome: MissionOutcome) -> int:
+    """0 done with a boundary, 3 aborted or ended without one."""
+    return 0 if outcome.phase is MissionPhase.DONE and outcome.estimate is not None else 3

@@ -1,0 +1,136 @@
+"""Sensor readings from MAVLink: accepted, rejected and counted, placed where taken.
+
+The radiation sensor publishes NAMED_VALUE_FLOAT (see docs/mavlink.md). Only
+messages with the configured name from the configured sensor component
+count: PX4 re-emits every NAMED_VALUE_FLOAT under its own ids (1/1), and a
+router may duplicate frames, so echoes and repeats are dropped, not counted
+twice. A reading is placed where the vehicle was at the reading's
+``time_boot_ms`` (interpolating the position history), not where the vehicle
+is when it arrives. Readings that are NaN, negative or outside the sensor's
+``valid_range`` are rejected and counted by reason.
+
+Pure: no I/O, no clock.
+
+>>> from fakeautopilot.config import SensorConfig
+>>> intake = ReadingIntake(SensorConfig(), autopilot_system_id=1)
+>>> class Msg:
+...     name, value, time_boot_ms = "RAD_CPS", float("nan"), 1000
+...     def get_type(self): return "NAMED_VALUE_FLOAT"
+>>> intake.accept(Msg(), 1, 158) is None
+True
+>>> dict(intake.rejected)
+{'nan': 1}
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter, deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from fakeautopilot.config import SensorConfig
+
+__all__ = ["RawReading", "Reading", "ReadingIntake"]
+
+_RECENT = 64  # (time_boot_ms, value) pairs remembered to drop duplicates
+_WAIT_FOR_POSITION_MS = 2000  # a reading newer than every position may wait this long
+
+
+@dataclass(frozen=True)
+class RawReading:
+    """A valid reading not yet placed: its autopilot time [ms] and value [counts]."""
+
+    time_boot_ms: int
+    value: float
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One accepted sensor reading, placed in the mission frame."""
+
+    time_boot_ms: int  # autopilot time the reading was taken [ms]
+    xy_m: tuple[float, float]  # where the vehicle was then [m]
+    value: float  # [counts]
+
+
+class ReadingIntake:
+    """Filters, validates and places the sensor's NAMED_VALUE_FLOAT messages.
+
+    Attributes
+    ----------
+    accepted : int
+        Readings passed on.
+    rejected : Counter
+        Rejections by reason: ``nan``, ``negative``, ``out_of_range``,
+        ``duplicate``, ``unplaced`` (no position will cover its time).
+    ignored : Counter
+        Messages that were not ours at all: ``echo`` (right name, another
+        component, e.g. PX4's re-emission) and ``other_name``.
+    """
+
+    def __init__(self, cfg: SensorConfig, *, autopilot_system_id: int) -> None:
+        self.cfg = cfg
+        self.system_id = autopilot_system_id
+        self.accepted = 0
+        self.rejected: Counter[str] = Counter()
+        self.ignored: Counter[str] = Counter()
+        self._recent: deque[tuple[int, float]] = deque(maxlen=_RECENT)
+
+    def accept(self, msg: Any, source_system: int, source_component: int) -> RawReading | None:
+        """The reading in ``msg``, or None (and a count) if it does not qualify."""
+        if msg.get_type() != "NAMED_VALUE_FLOAT":
+            return None
+        name = msg.name.decode(errors="replace") if isinstance(msg.name, bytes) else msg.name
+        if name.rstrip("\x00") != self.cfg.name:
+            self.ignored["other_name"] += 1
+            return None
+        if source_component != self.cfg.component_id or source_system != self.system_id:
+            self.ignored["echo"] += 1
+            return None
+        value = float(msg.value)
+        reason = self._invalid(value)
+        if reason:
+            self.rejected[reason] += 1
+            return None
+        key = (int(msg.time_boot_ms), value)
+        if key in self._recent:
+            self.rejected["duplicate"] += 1
+            return None
+        self._recent.append(key)
+        return RawReading(int(msg.time_boot_ms), value)
+
+    def place(
+        self,
+        raw: RawReading,
+        position_at: Callable[[int], tuple[float, float] | None],
+        latest_position_ms: int | None,
+    ) -> Reading | RawReading | None:
+        """Place ``raw`` where the vehicle was when it was taken.
+
+        Returns the placed :class:`Reading`; ``raw`` itself when its time is
+        newer than the newest position (ask again when positions arrive); or
+        None (counted ``unplaced``) when no position will ever cover it.
+        """
+        xy = position_at(raw.time_boot_ms)
+        if xy is not None:
+            self.accepted += 1
+            return Reading(raw.time_boot_ms, xy, raw.value)
+        if (
+            latest_position_ms is not None
+            and 0 < raw.time_boot_ms - latest_position_ms <= _WAIT_FOR_POSITION_MS
+        ):
+            return raw
+        self.rejected["unplaced"] += 1
+        return None
+
+    def _invalid(self, value: float) -> str:
+        low, high = self.cfg.valid_range
+        if not math.isfinite(value):
+            return "nan"
+        if value < 0:
+            return "negative"
+        if not low <= value <= high:
+            return "out_of_range"
+        return ""

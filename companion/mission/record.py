@@ -1,0 +1,89 @@
+"""The flight record: every input to the tracker and every output, as JSON lines.
+
+Each line is written and flushed as it happens, so a crash loses nothing
+already measured; ``companion replay`` re-runs the tracker and the
+estimation from it. The first line holds the resolved mission.
+
+Record kinds: ``mission``, ``phase``, ``measurement`` (a tracker input),
+``status`` (a tracker output), ``event`` (failsafes and other news),
+``end`` (the outcome).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterator
+from pathlib import Path
+from types import TracebackType
+from typing import Any, TextIO
+
+from companion.tracking.records import Measurement, TrackerStatus
+
+__all__ = ["FlightRecord", "read_records"]
+
+
+def _clean(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_clean(v) for v in value]
+    return value
+
+
+class FlightRecord:
+    """An append-only JSON-lines file; use as a context manager."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self._fh: TextIO | None = None
+
+    def __enter__(self) -> FlightRecord:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fh = self.path.open("a", encoding="utf-8")
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+    def write(self, kind: str, t: float, **data: Any) -> None:
+        """Append one record of ``kind`` at time ``t`` [s] and flush it to disk."""
+        if self._fh is None:
+            raise RuntimeError(f"{self.path}: flight record is not open")
+        self._fh.write(json.dumps(_clean({"kind": kind, "t": t, **data})) + "\n")
+        self._fh.flush()
+
+    def measurement(self, m: Measurement) -> None:
+        self.write("measurement", m.t, xy_m=list(m.xy_m), value=m.value)
+
+    def status(self, t: float, s: TrackerStatus) -> None:
+        self.write(
+            "status",
+            t,
+            state=s.state.value,
+            target_m=None if s.target is None else list(s.target.xy_m),
+            beta=s.beta,
+            reference_m=None if s.reference_m is None else list(s.reference_m),
+            swept_fraction=s.swept_fraction,
+            samples=s.samples,
+            message=s.message,
+        )
+
+
+def read_records(path: str | Path) -> Iterator[dict[str, Any]]:
+    """The records of a flight file; a torn last line (a crash mid-write) is skipped."""
+    with Path(path).open(encoding="utf-8") as fh:
+        for line in fh:
+            try:
+                yield json.loads(line)
+            except json.JSONDecodeError:
+                continue

@@ -1,0 +1,752 @@
+"""The mission runner: the asyncio shell that flies a tracker through MAVLink.
+
+It owns no science. Each phase of :mod:`companion.mission.phases` is one
+method; the tracker (sans-IO) decides where to go, the runner gets the
+vehicle there, feeds the readings back, and writes everything down.
+
+Task tree, all inside one ``asyncio.TaskGroup`` (see docs/architecture.md)::
+
+    MissionRunner.run
+    ├── Vehicle (its state task)          companion.mavlink.vehicle
+    ├── _read_sensor    NAMED_VALUE_FLOAT -> ReadingIntake -> queue
+    ├── _stream         setpoints at mission.setpoint_rate_hz, only while in control
+    ├── _report         progress line and STATUSTEXT
+    └── _fly            the phases, in order; failsafes raise out of its waits
+
+Failsafes are checked at every wait of ``_fly`` (:meth:`MissionRunner._guard`).
+A pilot taking over stops the setpoint stream at once: the streamer sends
+only while the heartbeat shows our mode (OFFBOARD on PX4, GUIDED on
+ArduPilot), so the first heartbeat of another mode ends it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from companion.config import MissionFile
+from companion.errors import CommandError, FailsafeTriggered, IsolineError, StateTimeout
+from companion.evaluation import path_length_m
+from companion.mavlink.autopilot import Autopilot
+from companion.mavlink.connection import MavLink
+from companion.mavlink.setpoint import global_position_target, local_position_target
+from companion.mavlink.vehicle import Vehicle
+from companion.mission.frame import MissionFrame
+from companion.mission.geofence import Geofence
+from companion.mission.intake import RawReading, Reading, ReadingIntake
+from companion.mission.phases import MissionPhase, PhaseMachine
+from companion.mission.record import FlightRecord
+from companion.tracking.base import BoundaryEstimate, Tracker, make_tracker
+from companion.tracking.records import Measurement, TrackerState, TrackerStatus
+
+__all__ = ["MissionOutcome", "MissionRunner", "write_flight_outputs"]
+
+logger = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
+
+_ARM_ATTEMPTS = 4
+_TAKEOFF_ATTEMPTS = 3
+_RETRY_WAIT_S = 2.0
+_POLL_S = 0.05  # how often waits look at the state [s, mission clock]
+_PRIME_S = 1.5  # PX4: setpoints streamed this long before OFFBOARD is asked for
+_CONNECT_TIMEOUT_S = 30.0
+_PREFLIGHT_TIMEOUT_S = 180.0
+_PROGRESS_EVERY_S = 2.0
+_STATUSTEXT_EVERY_S = 10.0
+
+
+@dataclass
+class MissionOutcome:
+    """What a flight produced."""
+
+    phase: MissionPhase
+    failsafe: FailsafeTriggered | None
+    status: TrackerStatus | None
+    estimate: BoundaryEstimate | None
+    beta: float | None
+    reference_m: tuple[float, float] | None
+    path: list[tuple[float, float, float]] = field(default_factory=list)  # measured points
+    track_m: list[tuple[float, float]] = field(default_factory=list)  # vehicle positions
+    flight_time_s: float = 0.0
+    counters: dict[str, Any] = field(default_factory=dict)
+    events: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return self.phase is MissionPhase.DONE and self.estimate is not None
+
+    def summary(self) -> dict[str, Any]:
+        s = self.status
+        return {
+            "outcome": self.phase.value,
+            "failsafe": None if self.failsafe is None else str(self.failsafe),
+            "status": None if s is None else s.state.value,
+            "message": "" if s is None else s.message,
+            "beta": self.beta,
+            "reference_m": None if self.reference_m is None else list(self.reference_m),
+            "samples": len(self.path),
+            "path_length_m": path_length_m(self.track_m),
+            "flight_time_s": self.flight_time_s,
+            "swept_fraction": 0.0 if s is None else s.swept_fraction,
+            **self.counters,
+        }
+
+
+class MissionRunner:
+    """Flies ``mission`` with the vehicle on ``link``.
+
+    Parameters
+    ----------
+    mission
+        The validated mission file.
+    link
+        An open :class:`MavLink` (its clock is the mission clock: sim time
+        with ``--speedup``).
+    record
+        The open flight record.
+    say
+        Where progress lines go (default: ``print``).
+    progress_every_s
+        Mission-clock seconds between progress lines.
+    """
+
+    def __init__(
+        self,
+        mission: MissionFile,
+        link: MavLink,
+        record: FlightRecord,
+        *,
+        say: Callable[[str], None] = print,
+        progress_every_s: float = _PROGRESS_EVERY_S,
+    ) -> None:
+        self.mission = mission
+        self.m = mission.mission
+        self.link = link
+        self.clock = link.clock
+        self.record = record
+        self.say = say
+        self.progress_every_s = progress_every_s
+        self.frame = MissionFrame(mission.origin)
+        self.fence = None if self.m.geofence is None else Geofence.from_config(self.m.geofence)
+        self.phases = PhaseMachine()
+        self.tracker: Tracker = make_tracker(mission)
+        self.status: TrackerStatus | None = None
+        self.vehicle: Vehicle | None = None
+        self.intake: ReadingIntake | None = None
+        self.readings: asyncio.Queue[Reading] = asyncio.Queue()
+        self.path: list[tuple[float, float, float]] = []
+        self.track: list[tuple[float, float]] = []
+        self.events: list[str] = []
+        self.fence_clamps = 0
+        self.setpoint_m: tuple[float, float] | None = None  # None: stream nothing
+        self.priming = False  # PX4: stream before OFFBOARD is ours
+        self.setpoints_sent = 0
+        self.setpoints_after_takeover = 0
+        self._took_over_t: float | None = None
+        self._flight_start_t: float | None = None
+        self._last_reading_t: float | None = None
+        self._control_mode = ""
+
+    # -- entry -----------------------------------------------------------------
+
+    async def run(self) -> MissionOutcome:
+        """Fly the whole mission; never raises for a failsafe (see the outcome)."""
+        failsafe: FailsafeTriggered | None = None
+        estimate: BoundaryEstimate | None = None
+        self.record.write("mission", self.clock.now(), mission=self.mission.model_dump(mode="json"))
+        try:
+            vehicle = await Vehicle.connect(self.link, timeout_s=_CONNECT_TIMEOUT_S)
+        except IsolineError as exc:
+            return self._finish(FailsafeTriggered("connect", str(exc), returns=False), None)
+        async with vehicle, asyncio.TaskGroup() as tasks:
+            self.vehicle = vehicle
+            self.intake = ReadingIntake(self.mission.sensor, autopilot_system_id=vehicle.target[0])
+            self._control_mode = "OFFBOARD" if self._px4 else "GUIDED"
+            helpers = [
+                tasks.create_task(self._read_sensor()),
+                tasks.create_task(self._stream()),
+                tasks.create_task(self._report()),
+            ]
+            try:
+                estimate = await self._fly()
+            except FailsafeTriggered as exc:
+                failsafe = exc
+                await self._fail_safe(exc)
+                estimate = self._estimate()
+            except (CommandError, StateTimeout) as exc:
+                failsafe = FailsafeTriggered(
+                    self.phases.phase.value, str(exc), returns=self._airborne
+                )
+                await self._fail_safe(failsafe)
+                estimate = self._estimate()
+            finally:
+                self.setpoint_m = None
+                for task in helpers:
+                    task.cancel()
+        return self._finish(failsafe, estimate)
+
+    # -- the phases --------------------------------------------------------------
+
+    async def _fly(self) -> BoundaryEstimate | None:
+        v = self._vehicle
+        await v.request_telemetry()
+        self._phase(MissionPhase.PREFLIGHT)
+        await self._wait(
+            lambda s: s.is_armable and s.home is not None and s.global_position is not None,
+            "armable with home set",
+            _PREFLIGHT_TIMEOUT_S,
+            guarded=False,
+        )
+        self._phase(MissionPhase.ARM)
+        if self.m.takeoff == "manual":
+            await self._await_handover()
+            self._phase(MissionPhase.TRANSIT)
+        else:
+            await self._arm_and_take_off()
+            self._phase(MissionPhase.TRANSIT)
+        self._flight_start_t = self.clock.now()
+        await self._go_to(self.m.start_m, "the start")
+        self._phase(MissionPhase.ACQUIRE)
+        status = self._tracker_start()
+        if self.tracker.mode == "step":
+            await self._track_in_steps(status)
+        else:
+            await self._track_continuously(status)
+        return await self._estimate_and_return()
+
+    async def _arm_and_take_off(self) -> None:
+        v = self._vehicle
+        if not self._px4:
+            await v.set_mode("GUIDED")
+        for attempt in range(1, _ARM_ATTEMPTS + 1):
+            try:
+                await v.arm()
+                break
+            except CommandError as exc:
+                self._event(f"arm attempt {attempt} refused: {exc}")
+                if attempt == _ARM_ATTEMPTS:
+                    raise
+                await self.clock.sleep(_RETRY_WAIT_S)
+        self._phase(MissionPhase.TAKEOFF)
+        altitude = self._altitude_m
+        home = v.state.home
+        assert home is not None
+        for attempt in range(1, _TAKEOFF_ATTEMPTS + 1):
+            if self._px4:  # param7 is AMSL on PX4, relative on ArduPilot
+                params = (0.0, 0.0, 0.0, math.nan, math.nan, math.nan, home.alt_m + altitude)
+            else:
+                params = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, altitude)
+            try:
+                await v.command(mavlink.MAV_CMD_NAV_TAKEOFF, *params)
+                await self._wait(
+                    lambda s: (
+                        s.global_position is not None and s.global_position.relative_alt_m > 0.3
+                    ),
+                    "climbing",
+                    8.0,
+                    guarded=False,
+                )
+                break
+            except (CommandError, StateTimeout) as exc:
+                # ArduPilot accepts a takeoff before its EKF is settled and then
+                # does not climb: check, wait, retry.
+                self._event(f"takeoff attempt {attempt} failed: {exc}")
+                if attempt == _TAKEOFF_ATTEMPTS:
+                    raise
+                await self.clock.sleep(_RETRY_WAIT_S)
+                if not v.state.armed:
+                    await v.arm()
+        await self._wait(
+            lambda s: (
+                s.global_position is not None and s.global_position.relative_alt_m > 0.9 * altitude
+            ),
+            f"at {altitude:g} m",
+            60.0,
+            guarded=False,
+        )
+        await self._take_control()
+
+    async def _take_control(self) -> None:
+        """Hold here with our setpoints and make our mode the vehicle's."""
+        v = self._vehicle
+        self.setpoint_m = self._position_m()
+        if self._px4:
+            self.priming = True  # PX4 refuses OFFBOARD without a setpoint stream
+            await self.clock.sleep(_PRIME_S)
+            await v.set_mode("OFFBOARD")
+            self.priming = False
+        elif v.state.mode != "GUIDED":
+            await v.set_mode("GUIDED")
+        self._event(f"in control ({self._control_mode})")
+
+    async def _await_handover(self) -> None:
+        """``takeoff: manual``: the pilot flies up and switches to our mode."""
+        self._event(f"waiting for the pilot to take off and switch to {self._control_mode}")
+        self.priming = self._px4
+        self.setpoint_m = None
+        while True:
+            s = self._vehicle.state
+            if self._px4 and s.global_position is not None:
+                self.setpoint_m = self._position_m()  # a live hold point to hand over to
+            if s.armed and s.in_air and s.mode == self._control_mode:
+                break
+            await self.clock.sleep(_POLL_S)
+        self.priming = False
+        self.setpoint_m = self._position_m()
+        self._event("pilot handed over")
+
+    async def _go_to(self, xy_m: tuple[float, float], what: str) -> None:
+        self._set_target(xy_m)
+        distance = math.dist(self._position_m(), xy_m)
+        await self._wait(
+            lambda s: (
+                math.dist(self._position_m(), self.setpoint_m or xy_m) <= self.m.settle_tolerance_m
+            ),
+            what,
+            30.0 + 4.0 * distance / self.m.cruise_speed_m_s,
+        )
+
+    def _tracker_start(self) -> TrackerStatus:
+        status = self.tracker.start()
+        self._note_status(status)
+        return status
+
+    async def _track_in_steps(self, status: TrackerStatus) -> None:
+        """Step mode: fly to each target, settle, dwell, feed the mean reading."""
+        while status.target is not None:
+            await self._go_to(status.target.xy_m, "the next target")
+            m = await self._dwell()
+            status = self._feed(m)
+
+    async def _dwell(self) -> Measurement:
+        self._drain_readings()
+        start_ms = self._vehicle.state.time_boot_ms or 0  # the autopilot's clock
+        got: list[Reading] = []
+        deadline = self.clock.now() + self.m.sample_dwell_s
+        while self.clock.now() < deadline or not got:
+            reading = await self._next_reading()
+            if reading.time_boot_ms >= start_ms - 1:
+                got.append(reading)
+        xs = np.array([r.xy_m for r in got])
+        value = float(np.mean([r.value for r in got]))
+        x, y = xs.mean(axis=0)
+        return Measurement(self.clock.now(), (float(x), float(y)), value)
+
+    async def _track_continuously(self, status: TrackerStatus) -> None:
+        """Continuous mode: every reading goes to the tracker as it arrives."""
+        self._drain_readings()
+        while status.target is not None:
+            self._set_target(status.target.xy_m)
+            reading = await self._next_reading()
+            m = Measurement(reading.time_boot_ms / 1000.0, reading.xy_m, reading.value)
+            status = self._feed(m)
+
+    def _feed(self, m: Measurement) -> TrackerStatus:
+        self.record.measurement(m)
+        self.path.append((m.xy_m[0], m.xy_m[1], m.value))
+        status = self.tracker.step(m)
+        self._note_status(status)
+        return status
+
+    def _note_status(self, status: TrackerStatus) -> None:
+        previous = self.status
+        self.status = status
+        self.record.status(self.clock.now(), status)
+        if status.state is TrackerState.TRACKING and self.phases.phase is MissionPhase.ACQUIRE:
+            self._phase(MissionPhase.TRACK)
+            self._event(f"beta {status.beta:g}, O_ref {status.reference_m}")
+        if status.state.terminal and (previous is None or not previous.state.terminal):
+            self._event(f"tracker {status.state.value} {status.message}".strip())
+
+    async def _estimate_and_return(self) -> BoundaryEstimate | None:
+        self._phase(MissionPhase.ESTIMATE)
+        estimate = self._estimate()
+        self._phase(MissionPhase.RETURN)
+        await self._return()
+        self._phase(MissionPhase.DONE)
+        return estimate
+
+    def _estimate(self) -> BoundaryEstimate | None:
+        try:
+            return self.tracker.estimate(self.m.estimator)
+        except ValueError as exc:
+            self._event(f"no estimate: {exc}")
+            return None
+
+    async def _return(self) -> None:
+        v = self._vehicle
+        self.setpoint_m = None  # stop streaming before handing the vehicle back
+        if not v.state.in_air and not v.state.armed:
+            return
+        if self.m.return_action == "rtl":
+            await v.command(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+        else:
+            await v.command(mavlink.MAV_CMD_NAV_LAND, 0, 0, 0, math.nan, math.nan, math.nan, 0)
+        self._event(f"returning ({self.m.return_action})")
+        home = v.state.home
+        distance = 0.0 if home is None else math.dist(self._position_m(), self._home_m())
+        await self._wait(
+            lambda s: not s.armed and not s.in_air,
+            "landed and disarmed",
+            90.0 + 3.0 * distance / self.m.cruise_speed_m_s,
+            guarded=False,
+        )
+
+    async def _fail_safe(self, failsafe: FailsafeTriggered) -> None:
+        """After a failsafe: stop commanding; return if it asks for it."""
+        self.setpoint_m = None
+        self._event(f"FAILSAFE {failsafe}", severity=mavlink.MAV_SEVERITY_CRITICAL)
+        if failsafe.returns and self._airborne:
+            try:
+                await self._return()
+            except (CommandError, StateTimeout, FailsafeTriggered) as exc:
+                self._event(f"return after failsafe failed: {exc}")
+
+    def _finish(
+        self, failsafe: FailsafeTriggered | None, estimate: BoundaryEstimate | None
+    ) -> MissionOutcome:
+        if failsafe is not None and not self.phases.phase.terminal:
+            self.phases.advance(MissionPhase.ABORTED)
+        end = self.clock.now()
+        outcome = MissionOutcome(
+            phase=self.phases.phase,
+            failsafe=failsafe,
+            status=self.status,
+            estimate=estimate,
+            beta=self.tracker.beta,
+            reference_m=self.tracker.reference_m,
+            path=list(self.path),
+            track_m=list(self.track),
+            flight_time_s=0.0 if self._flight_start_t is None else end - self._flight_start_t,
+            counters=self._counters(),
+            events=list(self.events),
+        )
+        self.record.write("end", end, **outcome.summary())
+        return outcome
+
+    def _counters(self) -> dict[str, Any]:
+        intake = self.intake
+        return {
+            "readings_accepted": 0 if intake is None else intake.accepted,
+            "readings_rejected": {} if intake is None else dict(intake.rejected),
+            "messages_ignored": {} if intake is None else dict(intake.ignored),
+            "geofence_clamps": self.fence_clamps,
+            "setpoints_sent": self.setpoints_sent,
+            "setpoints_after_takeover": self.setpoints_after_takeover,
+        }
+
+    # -- waiting, with the failsafes -----------------------------------------------
+
+    async def _wait(
+        self, condition: Callable[[Any], bool], what: str, timeout_s: float, *, guarded: bool = True
+    ) -> None:
+        deadline = self.clock.now() + timeout_s
+        while True:
+            if guarded:
+                await self._guard()
+            state = self._vehicle.state
+            if condition(state):
+                return
+            if self.clock.now() > deadline:
+                raise StateTimeout(what, timeout_s)
+            await self.clock.sleep(_POLL_S)
+
+    async def _next_reading(self) -> Reading:
+        """The next accepted reading; the sensor failsafe guards the wait."""
+        while True:
+            await self._guard()
+            try:
+                return self.readings.get_nowait()
+            except asyncio.QueueEmpty:
+                await self.clock.sleep(_POLL_S)
+
+    def _drain_readings(self) -> None:
+        while not self.readings.empty():
+            self.readings.get_nowait()
+
+    async def _guard(self) -> None:
+        """Check every failsafe; pause, or raise :class:`FailsafeTriggered`."""
+        s = self._vehicle.state
+        f = self.m.failsafes
+        now = self.clock.now()
+        # the pilot took the vehicle: never fight them
+        if s.mode != self._control_mode and not self.priming and self.setpoint_m is not None:
+            self.setpoint_m = None
+            self._took_over_t = now
+            self._event(f"pilot took over (mode {s.mode}): stopped commanding")
+            if not f.resume_after_takeover:
+                raise FailsafeTriggered(
+                    "pilot_takeover", f"mode changed to {s.mode}", returns=False
+                )
+            await self._wait_for_handback()
+        # the link: no heartbeat for link_timeout_s
+        if s.last_heartbeat_t is not None and now - s.last_heartbeat_t > f.link_timeout_s:
+            await self._ride_out_link_loss()
+        # the sensor: silent for sensor_timeout_s
+        if self._last_reading_t is not None and now - self._last_reading_t > f.sensor_timeout_s:
+            await self._hold_for_sensor()
+        # budget and battery trigger the return
+        if self._flight_start_t is not None and now - self._flight_start_t > self.m.time_budget_s:
+            raise FailsafeTriggered("time_budget", f"{self.m.time_budget_s:g} s used", returns=True)
+        remaining = None if s.battery is None else s.battery.remaining
+        if remaining is not None and remaining < f.battery_reserve_fraction and self._airborne:
+            raise FailsafeTriggered(
+                "battery_reserve",
+                f"{100 * remaining:.0f} % left, reserve {100 * f.battery_reserve_fraction:.0f} %",
+                returns=True,
+            )
+
+    async def _wait_for_handback(self) -> None:
+        self._event(f"waiting for the pilot to switch back to {self._control_mode}")
+        while self._vehicle.state.mode != self._control_mode:
+            await self.clock.sleep(_POLL_S)
+        self._set_target(self._position_m())
+        self._event("pilot handed back: resuming")
+
+    async def _ride_out_link_loss(self) -> None:
+        f = self.m.failsafes
+        held, self.setpoint_m = self.setpoint_m, None
+        self._event("link lost: stopped streaming, keeping the data, waiting")
+        lost_at = self.clock.now()
+        while True:
+            s = self._vehicle.state
+            if s.last_heartbeat_t is not None and self.clock.now() - s.last_heartbeat_t < 1.5:
+                break
+            if self.clock.now() - lost_at > f.link_wait_s:
+                raise FailsafeTriggered(
+                    "link_lost", f"no heartbeat for {f.link_wait_s:g} s", returns=False
+                )
+            await self.clock.sleep(_POLL_S)
+        self._event(f"link back after {self.clock.now() - lost_at:.1f} s")
+        await self.clock.sleep(0.5)  # let the state catch up
+        mode = self._vehicle.state.mode
+        if mode != self._control_mode:
+            raise FailsafeTriggered(
+                "link_lost", f"the autopilot left {self._control_mode} (now {mode})", returns=False
+            )
+        self.setpoint_m = held
+        self._last_reading_t = self.clock.now()
+
+    async def _hold_for_sensor(self) -> None:
+        f = self.m.failsafes
+        target = self.setpoint_m
+        self._set_target(self._position_m())
+        self._event("sensor silent: holding position")
+        silent_at = self.clock.now()
+        while self.readings.empty():
+            if self.clock.now() - silent_at > f.sensor_hold_s:
+                raise FailsafeTriggered(
+                    "sensor_silent",
+                    f"no valid reading for {f.sensor_timeout_s + f.sensor_hold_s:g} s",
+                    returns=True,
+                )
+            await self.clock.sleep(_POLL_S)
+        self._event("sensor back: resuming")
+        if target is not None:
+            self._set_target(target)
+
+    # -- background tasks ------------------------------------------------------------
+
+    async def _read_sensor(self) -> None:
+        intake = self.intake
+        assert intake is not None
+        pending: list[RawReading] = []
+        with self.link.subscribe("NAMED_VALUE_FLOAT", maxlen=1024) as sub:
+            while True:
+                with contextlib.suppress(TimeoutError):
+                    async with self.clock.timeout(_POLL_S):
+                        msg = await sub.get()
+                        raw = intake.accept(msg, msg.get_srcSystem(), msg.get_srcComponent())
+                        if raw is not None:
+                            pending.append(raw)
+                # place what the position history now covers, in time order
+                latest = self._vehicle.state.global_position
+                latest_ms = None if latest is None else latest.time_boot_ms
+                still: list[RawReading] = []
+                for raw in pending:
+                    placed = intake.place(raw, self._position_at, latest_ms)
+                    if isinstance(placed, Reading):
+                        self._last_reading_t = self.clock.now()
+                        self.readings.put_nowait(placed)
+                    elif placed is not None:
+                        still.append(placed)
+                pending = still
+
+    def _position_at(self, time_boot_ms: int) -> tuple[float, float] | None:
+        p = self._vehicle.global_position_at(time_boot_ms)
+        return None if p is None else self.frame.to_local(p.lat_deg, p.lon_deg)
+
+    async def _stream(self) -> None:
+        """Setpoints at the mission's rate, only while we hold the vehicle."""
+        period = 1.0 / self.m.setpoint_rate_hz
+        while True:
+            await self.clock.sleep(period)
+            s = self._vehicle.state
+            if s.global_position is not None:
+                xy = self.frame.to_local(s.global_position.lat_deg, s.global_position.lon_deg)
+                if not self.track or math.dist(xy, self.track[-1]) > 0.02:
+                    self.track.append(xy)
+            if self.setpoint_m is None:
+                continue
+            if not self.priming and s.mode != self._control_mode:
+                continue  # the pilot (or the autopilot) has it: send nothing
+            self._send_setpoint(self.setpoint_m)
+
+    def _send_setpoint(self, xy_m: tuple[float, float]) -> None:
+        v = self._vehicle
+        alt = self._altitude_m
+        if self.m.setpoint_frame == "global":
+            lat, lon = self.frame.to_global(xy_m)
+            msg = global_position_target(
+                lat, lon, alt, target=v.target, time_boot_ms=self.link.time_boot_ms
+            )
+        else:
+            home = v.state.home
+            assert home is not None
+            hx, hy = self._home_m()
+            msg = local_position_target(
+                home.north_m + (xy_m[1] - hy),
+                home.east_m + (xy_m[0] - hx),
+                home.down_m - alt,
+                target=v.target,
+                time_boot_ms=self.link.time_boot_ms,
+            )
+        if self._took_over_t is not None and self._vehicle.state.mode != self._control_mode:
+            self.setpoints_after_takeover += 1
+        self.link.send(msg)
+        self.setpoints_sent += 1
+
+    async def _report(self) -> None:
+        last_text = -math.inf
+        while True:
+            await self.clock.sleep(self.progress_every_s)
+            line = self._progress_line()
+            self.say(line)
+            now = self.clock.now()
+            if now - last_text >= _STATUSTEXT_EVERY_S:
+                self._statustext(line[:50])
+                last_text = now
+
+    def _progress_line(self) -> str:
+        s = self.status
+        swept = 0.0 if s is None else s.swept_fraction
+        left = ""
+        if self._flight_start_t is not None:
+            remaining = self.m.time_budget_s - (self.clock.now() - self._flight_start_t)
+            left = f", {remaining:.0f} s of budget left"
+        return (
+            f"[{self.phases.phase.value:8s}] loop {100 * swept:3.0f} %, "
+            f"{len(self.path)} samples, path {path_length_m(self.track):.1f} m{left}"
+        )
+
+    # -- small things -------------------------------------------------------------
+
+    @property
+    def _vehicle(self) -> Vehicle:
+        assert self.vehicle is not None
+        return self.vehicle
+
+    @property
+    def _px4(self) -> bool:
+        return self._vehicle.autopilot.autopilot is Autopilot.PX4
+
+    @property
+    def _airborne(self) -> bool:
+        return self.vehicle is not None and (self.vehicle.state.in_air or self.vehicle.state.armed)
+
+    @property
+    def _altitude_m(self) -> float:
+        limits = self.m.altitude_limits
+        return min(max(self.m.altitude_m, limits.min_m), limits.max_m)
+
+    def _position_m(self) -> tuple[float, float]:
+        p = self._vehicle.state.global_position
+        if p is None:
+            raise StateTimeout("a position fix", 0.0)
+        return self.frame.to_local(p.lat_deg, p.lon_deg)
+
+    def _home_m(self) -> tuple[float, float]:
+        home = self._vehicle.state.home
+        assert home is not None
+        return self.frame.to_local(home.lat_deg, home.lon_deg)
+
+    def _set_target(self, xy_m: tuple[float, float]) -> None:
+        if self.fence is not None and not self.fence.contains(xy_m):
+            clamped = self.fence.clamp(xy_m)
+            self.fence_clamps += 1
+            if self.fence_clamps == 1 or self.fence_clamps % 20 == 0:
+                self._event(
+                    f"geofence: target ({xy_m[0]:.1f}, {xy_m[1]:.1f}) moved inside "
+                    f"({self.fence_clamps} so far)",
+                    severity=mavlink.MAV_SEVERITY_WARNING,
+                )
+            xy_m = clamped
+        self.setpoint_m = xy_m
+
+    def _phase(self, to: MissionPhase) -> None:
+        self.phases.advance(to)
+        self.record.write("phase", self.clock.now(), phase=to.value)
+        self.say(f"phase: {to.value}")
+
+    def _event(self, text: str, *, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
+        logger.info("%s", text)
+        self.events.append(text)
+        self.record.write("event", self.clock.now(), text=text)
+        self.say(text)
+        self._statustext(text)
+
+    def _statustext(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
+        with contextlib.suppress(IsolineError):
+            self.link.send(
+                mavlink.MAVLink_statustext_message(severity, ("Isoline: " + text)[:50].encode())
+            )
+
+
+def write_flight_outputs(
+    out_dir: Path,
+    mission: MissionFile,
+    outcome: MissionOutcome,
+    *,
+    truth_m: FloatArray | None = None,
+    field_grid: tuple[FloatArray, FloatArray, FloatArray] | None = None,
+    title: str = "Isoline flight",
+) -> tuple[dict[str, Any], list[Path]]:
+    """The same files as ``companion simulate``, from a flight's outcome."""
+    from companion.evaluation import hausdorff_m, mean_distance_m
+    from companion.outputs import write_outputs
+
+    summary = outcome.summary()
+    summary["method"] = mission.mission.tracker.method
+    summary["estimator"] = mission.mission.estimator.method
+    ring = None if outcome.estimate is None else outcome.estimate.ring_m
+    if truth_m is not None:
+        perimeter = path_length_m(truth_m)
+        summary["true_perimeter_m"] = perimeter
+        summary["perimeter_ratio"] = summary["path_length_m"] / perimeter
+        if ring is not None:
+            summary["hausdorff_m"] = hausdorff_m(ring, truth_m)
+            summary["mean_distance_m"] = mean_distance_m(ring, truth_m)
+    written = write_outputs(
+        out_dir,
+        origin=mission.origin,
+        summary=summary,
+        path=outcome.path,
+        estimate_m=ring,
+        truth_m=truth_m,
+        field_grid=field_grid,
+        reference_m=outcome.reference_m,
+        start_m=mission.mission.start_m,
+        title=title,
+    )
+    return summary, written
