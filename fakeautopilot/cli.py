@@ -17,6 +17,7 @@ import argparse
 import asyncio
 import contextlib
 import logging
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -138,6 +139,14 @@ def _logging(verbose: int) -> None:
     logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
 
 
+async def _until_terminated(run: Any) -> None:
+    """Await ``run``; SIGTERM (like SIGINT, through asyncio.run) cancels it cleanly."""
+    task = asyncio.ensure_future(run)
+    asyncio.get_running_loop().add_signal_handler(signal.SIGTERM, task.cancel)
+    with contextlib.suppress(asyncio.CancelledError):
+        await task
+
+
 async def _serve(args: argparse.Namespace, mission: SimMissionFile) -> None:
     from fakeautopilot.server import FakeAutopilot
 
@@ -165,7 +174,7 @@ def _main_serve(argv: Sequence[str]) -> int:
     sim = mission.sim.model_copy(update={"faults": faults})
     mission = mission.model_copy(update={"sim": sim})
     try:
-        asyncio.run(_serve(args, mission))
+        asyncio.run(_until_terminated(_serve(args, mission)))
     except ValueError as exc:
         print(f"fakeautopilot: {exc}", file=sys.stderr)
         return 2
@@ -194,7 +203,7 @@ def _main_sensor(argv: Sequence[str]) -> int:
             await node.wait_closed()
 
     try:
-        asyncio.run(run())
+        asyncio.run(_until_terminated(run()))
     except ValueError as exc:
         print(f"fakeautopilot sensor: {exc}", file=sys.stderr)
         return 2
@@ -234,18 +243,22 @@ def _main_truth(argv: Sequence[str]) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``fakeautopilot`` console script."""
+    """Entry point of the ``fakeautopilot`` console script.
+
+    Exit status: 0 done (SIGINT and SIGTERM shut down cleanly, files closed),
+    1 no truth boundary, 2 bad mission file or arguments.
+    """
     args = list(sys.argv[1:] if argv is None else argv)
     commands = {"sensor": _main_sensor, "truth": _main_truth}
     try:
         if args and args[0] in commands:
             return commands[args[0]](args[1:])
-        with contextlib.suppress(KeyboardInterrupt):
-            return _main_serve(args)
-        return 130
+        return _main_serve(args)
     except ConfigError as exc:
         print(f"fakeautopilot: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        return 130
 
 
 if __name__ == "__main__":
