@@ -144,7 +144,7 @@ class MissionRunner:
         self.status: TrackerStatus | None = None
         self.vehicle: Vehicle | None = None
         self.intake: ReadingIntake | None = None
-        self.readings: asyncio.Queue[Reading] = asyncio.Queue()
+        self.readings: asyncio.Queue[tuple[float, Reading]] = asyncio.Queue()  # (arrival, r)
         self.path: list[tuple[float, float, float]] = []
         self.track: list[tuple[float, float]] = []
         self.events: list[str] = []
@@ -153,6 +153,9 @@ class MissionRunner:
         self.priming = False  # PX4: stream before OFFBOARD is ours
         self.setpoints_sent = 0
         self.setpoints_after_takeover = 0
+        self.latencies_s: list[float] = []  # reading arrival -> next setpoint [s, clock]
+        self._fed_arrival_t: float | None = None
+        self._target_changed = asyncio.Event()
         self._took_over_t: float | None = None
         self._flight_start_t: float | None = None
         self._last_reading_t: float | None = None
@@ -444,6 +447,9 @@ class MissionRunner:
             "geofence_clamps": self.fence_clamps,
             "setpoints_sent": self.setpoints_sent,
             "setpoints_after_takeover": self.setpoints_after_takeover,
+            "reading_to_setpoint_median_s": (
+                float(np.median(self.latencies_s)) if self.latencies_s else None
+            ),
         }
 
     # -- waiting, with the failsafes -----------------------------------------------
@@ -467,7 +473,9 @@ class MissionRunner:
         while True:
             await self._guard()
             try:
-                return self.readings.get_nowait()
+                arrival_t, reading = self.readings.get_nowait()
+                self._fed_arrival_t = arrival_t
+                return reading
             except asyncio.QueueEmpty:
                 await self.clock.sleep(_POLL_S)
 
@@ -561,7 +569,7 @@ class MissionRunner:
     async def _read_sensor(self) -> None:
         intake = self.intake
         assert intake is not None
-        pending: list[RawReading] = []
+        pending: list[tuple[float, RawReading]] = []  # (arrival [s], reading)
         with self.link.subscribe("NAMED_VALUE_FLOAT", maxlen=1024) as sub:
             while True:
                 with contextlib.suppress(TimeoutError):
@@ -569,18 +577,18 @@ class MissionRunner:
                         msg = await sub.get()
                         raw = intake.accept(msg, msg.get_srcSystem(), msg.get_srcComponent())
                         if raw is not None:
-                            pending.append(raw)
+                            pending.append((self.clock.now(), raw))
                 # place what the position history now covers, in time order
                 latest = self._vehicle.state.global_position
                 latest_ms = None if latest is None else latest.time_boot_ms
-                still: list[RawReading] = []
-                for raw in pending:
+                still: list[tuple[float, RawReading]] = []
+                for arrival_t, raw in pending:
                     placed = intake.place(raw, self._position_at, latest_ms)
                     if isinstance(placed, Reading):
                         self._last_reading_t = self.clock.now()
-                        self.readings.put_nowait(placed)
+                        self.readings.put_nowait((arrival_t, placed))
                     elif placed is not None:
-                        still.append(placed)
+                        still.append((arrival_t, placed))
                 pending = still
 
     def _position_at(self, time_boot_ms: int) -> tuple[float, float] | None:
@@ -591,7 +599,11 @@ class MissionRunner:
         """Setpoints at the mission's rate, only while we hold the vehicle."""
         period = 1.0 / self.m.setpoint_rate_hz
         while True:
-            await self.clock.sleep(period)
+            # at the stream's rate, and at once when a new target is set
+            with contextlib.suppress(TimeoutError):
+                async with self.clock.timeout(period):
+                    await self._target_changed.wait()
+            self._target_changed.clear()
             s = self._vehicle.state
             if s.global_position is not None:
                 xy = self.frame.to_local(s.global_position.lat_deg, s.global_position.lon_deg)
@@ -626,6 +638,9 @@ class MissionRunner:
             self.setpoints_after_takeover += 1
         self.link.send(msg)
         self.setpoints_sent += 1
+        if self._fed_arrival_t is not None:
+            self.latencies_s.append(self.clock.now() - self._fed_arrival_t)
+            self._fed_arrival_t = None
 
     async def _report(self) -> None:
         last_text = -math.inf
@@ -692,6 +707,8 @@ class MissionRunner:
                     severity=mavlink.MAV_SEVERITY_WARNING,
                 )
             xy_m = clamped
+        if xy_m != self.setpoint_m:
+            self._target_changed.set()
         self.setpoint_m = xy_m
 
     def _phase(self, to: MissionPhase) -> None:
