@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import enum
 
-__all__ = ["TRANSITIONS", "MissionPhase", "PhaseError", "PhaseMachine"]
+__all__ = ["TRANSITIONS", "MissionPhase", "PhaseError", "PhaseMachine", "transition_table"]
 
 
 class MissionPhase(enum.Enum):
@@ -48,7 +48,7 @@ TRANSITIONS: dict[MissionPhase, frozenset[MissionPhase]] = {
     P.ARM: frozenset({P.TAKEOFF, P.TRANSIT}),  # TRANSIT: the pilot took off (manual)
     P.TAKEOFF: frozenset({P.TRANSIT}),
     P.TRANSIT: frozenset({P.ACQUIRE}),
-    P.ACQUIRE: frozenset({P.TRACK, P.ESTIMATE, P.RETURN}),
+    P.ACQUIRE: frozenset({P.TRACK, P.ESTIMATE}),  # ESTIMATE: no region, or a budget
     P.TRACK: frozenset({P.ESTIMATE}),
     P.ESTIMATE: frozenset({P.RETURN}),
     P.RETURN: frozenset({P.DONE}),
@@ -78,3 +78,14 @@ class PhaseMachine:
             raise PhaseError(f"{self.phase.value} -> {to.value} is not a mission transition")
         self.phase = to
         self.history.append(to)
+
+
+def transition_table() -> str:
+    """:data:`TRANSITIONS` as a Markdown table (docs/architecture.md holds this text)."""
+    lines = ["| phase | may move to |", "|---|---|"]
+    for phase, targets in TRANSITIONS.items():
+        moves = [t.value for t in MissionPhase if t in targets]
+        if not phase.terminal:
+            moves.append(MissionPhase.ABORTED.value)
+        lines.append(f"| {phase.value} | {', '.join(moves) or '(terminal)'} |")
+    return "\n".join(lines)
