@@ -1,0 +1,40 @@
+"""An honest public surface (httpx's test_all_imports_are_exported), and no companion import."""
+
+from __future__ import annotations
+
+import ast
+import importlib
+from pathlib import Path
+
+import fakeautopilot
+
+PACKAGE = Path(fakeautopilot.__file__).parent
+
+
+def test_all_names_are_exported_and_exist() -> None:
+    for name in fakeautopilot.__all__:
+        assert getattr(fakeautopilot, name) is not None
+    assert sorted(fakeautopilot.__all__) == fakeautopilot.__all__
+
+
+def test_every_module_has_an_all_that_resolves() -> None:
+    for path in sorted(PACKAGE.glob("*.py")):
+        if path.name == "__init__.py":
+            continue
+        module = importlib.import_module(f"fakeautopilot.{path.stem}")
+        assert hasattr(module, "__all__"), path.name
+        for name in module.__all__:
+            assert hasattr(module, name), f"{path.name}: {name}"
+
+
+def test_fakeautopilot_never_imports_companion() -> None:
+    for path in sorted(PACKAGE.glob("*.py")):
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                names = [node.module or ""]
+            else:
+                continue
+            assert not any(n == "companion" or n.startswith("companion.") for n in names), path.name
