@@ -168,3 +168,23 @@ async def test_a_closed_fake_cannot_be_reopened() -> None:
         async with fake:
             pass
     assert math.isfinite(fake.clock.t)
+
+
+async def test_status_line_is_kept_current() -> None:
+    import io
+
+    stream = io.StringIO()
+    fake = FakeAutopilot(
+        sim_mission(),
+        flavour=Flavour.ARDUPILOT,
+        listen=["udpin:127.0.0.1:0"],
+        speedup=5.0,
+        field=StubField(),
+        status=stream,
+    )
+    async with fake:
+        await asyncio.sleep(0.6)
+        line = fake.status_line()
+    assert "STABILIZE" in line and "disarmed" in line and "bat=" in line and "links=1" in line
+    written = stream.getvalue()
+    assert written.count("\r") >= 2 and "\x1b[K" in written and written.endswith("\n")
