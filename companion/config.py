@@ -12,7 +12,7 @@ Errors name the file and the dotted field::
 
 >>> mission = MissionFile.model_validate({"mission": {"start_m": [3.0, 2.0]}})
 >>> mission.mission.tracker.method
-'adaptive_ekf'
+'contour'
 """
 
 from __future__ import annotations
@@ -36,9 +36,11 @@ __all__ = [
     "AltitudeLimits",
     "CircleFence",
     "ConfigError",
+    "ContourConfig",
     "EkfConfig",
     "EstimatorConfig",
     "FailsafeConfig",
+    "LawnmowerConfig",
     "MissionConfig",
     "MissionFile",
     "PolygonFence",
@@ -50,7 +52,7 @@ __all__ = [
 Vec2 = tuple[float, float]
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
-TrackerMethod = Literal["deterministic", "adaptive", "adaptive_ekf"]
+TrackerMethod = Literal["deterministic", "adaptive", "adaptive_ekf", "contour", "lawnmower"]
 
 
 class Frozen(BaseModel):
@@ -66,10 +68,50 @@ class EkfConfig(Frozen):
     initial_gradient_per_m: float = -1.0  # dz/drho prior [beta/m]: the field falls outward
 
 
-class TrackerConfig(Frozen):
-    """The boundary tracker and its gains (the paper's eqs. (10)-(14))."""
+class ContourConfig(Frozen):
+    """The Cartesian contour follower (``contour``); see docs/algorithm.md, "Beyond the paper"."""
 
-    method: TrackerMethod = "adaptive_ekf"
+    lookahead_m: Positive = 1.0  # target this far ahead of the vehicle along the heading
+    approach_length_m: Positive = 0.2  # L_c: heading offset atan(d / L_c) for cross-track d
+    max_turn_rate_rad_s: Positive = 3.0  # the commanded heading turns at most this fast
+    fit_window_s: Positive = 0.6  # the local value/gradient fit uses readings this recent
+    gp_length_m: Positive = 0.5  # length scale of the Gaussian process on ln z (estimation)
+    max_shift_m: Positive = 0.6  # a reading further than this from the level set is not placed
+    probe_radius_m: Positive = 0.2  # first, a circle this big around x0 to find the gradient
+    search_max_m: Positive = 10.0  # threshold given: climb/descend the gradient this far at most
+    closure_radius_m: Positive = 0.5  # closed once back this near the first boundary point ...
+    closure_turn_rad: Positive = 5.0  # ... after the heading turned at least this much
+    band_sigmas: Positive = 2.0  # the band is +/- this many standard deviations
+    second_look: bool = True  # re-fly the worst stretch when the budget allows
+    second_look_max_fraction: NonNegative = 0.25  # of the loop's length: longest second look
+    second_look_length_m: Positive = 1.5  # length of the stretch re-flown
+    max_path_m: Positive = 300.0  # budget: status budget_exhausted past this path ...
+    max_time_s: Positive = 900.0  # ... or this time since the first reading
+
+
+class LawnmowerConfig(Frozen):
+    """The boustrophedon survey baseline (``lawnmower``)."""
+
+    box_m: tuple[Vec2, Vec2] = ((-2.0, -1.0), (5.0, 6.0))  # [[x_min, y_min], [x_max, y_max]]
+    line_spacing_m: Positive = 0.5  # distance between survey lines (along x)
+    waypoint_tolerance_m: Positive = 0.15  # a line's end counts as reached this near
+    grid_spacing_m: Positive = 0.05  # the interpolation grid of the readings
+    interpolation: Literal["linear", "cubic"] = "linear"  # scipy griddata method
+    max_path_m: Positive = 2000.0  # budget: status budget_exhausted past this path
+    max_time_s: Positive = 3600.0  # ... or this time since the first reading
+
+    @model_validator(mode="after")
+    def _box(self) -> LawnmowerConfig:
+        (x0, y0), (x1, y1) = self.box_m
+        if not (x0 < x1 and y0 < y1):
+            raise ValueError("box_m must be [[x_min, y_min], [x_max, y_max]] with min < max")
+        return self
+
+
+class TrackerConfig(Frozen):
+    """The boundary tracker: the paper's polar PID (eqs. (10)-(14)) or one of ours."""
+
+    method: TrackerMethod = "contour"
     kp_m: Positive = 0.6  # eq. (10): metres of radius per unit normalised error
     ki_m: NonNegative = 0.02
     kd_m: NonNegative = 0.1
@@ -82,6 +124,8 @@ class TrackerConfig(Frozen):
     min_radius_m: Positive = 0.05
     max_steps: int = Field(default=1500, ge=10)  # budget: the loop ends with a status
     ekf: EkfConfig = EkfConfig()
+    contour: ContourConfig = ContourConfig()
+    lawnmower: LawnmowerConfig = LawnmowerConfig()
 
     @model_validator(mode="after")
     def _ordered(self) -> TrackerConfig:

@@ -105,6 +105,7 @@ class PeriodicFit:
         penalty: float,
         s: FloatArray,
         residuals_m: FloatArray,
+        spread: FloatArray | None = None,
     ) -> None:
         self.coefficients = coefficients
         self.harmonics = harmonics
@@ -112,6 +113,25 @@ class PeriodicFit:
         self.s = s
         self.residuals_m = residuals_m
         self.residual_std_m = float(np.sqrt(np.mean(np.sum(residuals_m**2, axis=1))))
+        # C = (G + lambda R)^-1 G (G + lambda R)^-1: Cov(coefficients) = sigma^2 C for
+        # independent point errors of variance sigma^2 per coordinate
+        self.spread = spread
+
+    def leverage(self, s: ArrayLike) -> FloatArray:
+        """``b(s)^T C b(s)``: the fit's variance at ``s`` per unit point variance."""
+        if self.spread is None:
+            raise ValueError("this fit kept no spread matrix")
+        b = _basis(np.asarray(s, dtype=np.float64), self.harmonics)
+        return np.asarray(np.einsum("ij,jk,ik->i", b, self.spread, b), dtype=np.float64)
+
+    def derivative(self, s: ArrayLike) -> FloatArray:
+        """Tangent vectors (M, 2) dx/ds, dy/ds [m per unit s] at parameters ``s``."""
+        s = np.asarray(s, dtype=np.float64)
+        cols = [np.zeros_like(s)]
+        for k in range(1, self.harmonics + 1):
+            w = 2 * math.pi * k
+            cols += [-w * np.sin(w * s), w * np.cos(w * s)]
+        return np.stack(cols, axis=1) @ self.coefficients
 
     def __call__(self, s: ArrayLike) -> FloatArray:
         """Points (M, 2) [m] at parameters ``s``."""
@@ -139,30 +159,44 @@ def chord_parameter(points_m: FloatArray) -> FloatArray:
     return np.concatenate([[0.0], np.cumsum(steps[:-1])]) / total
 
 
-def fit_periodic_model(points_m: ArrayLike, *, max_harmonics: int = 24) -> PeriodicFit:
+def fit_periodic_model(
+    points_m: ArrayLike, *, max_harmonics: int = 24, s: ArrayLike | None = None
+) -> PeriodicFit:
     """Penalised Fourier fit of a closed point sequence, smoothing chosen by GCV.
 
     The penalty is ``lambda * sum_k (2 pi k)^4 (a_k^2 + b_k^2)``, the integral
     of the squared second derivative; ``lambda`` minimises the generalised
     cross-validation score ``N RSS / (N - tr H)^2`` over a log grid.
+
+    Parameters
+    ----------
+    points_m
+        Points (N, 2) [m]; in order around the curve unless ``s`` is given.
+    max_harmonics
+        Upper bound on the harmonics K.
+    s
+        The parameter of each point in [0, 1) (N,); the normalised chord
+        length of the sequence when None. Given, the points may come in any
+        order and go round more than once (a second look).
     """
     pts = np.asarray(points_m, dtype=np.float64)
     n = len(pts)
     if n < 5:
         raise ValueError(f"a closed fit needs at least 5 points, got {n}")
-    s = chord_parameter(pts)
+    s = chord_parameter(pts) if s is None else np.mod(np.asarray(s, dtype=np.float64), 1.0)
     # No harmonic shorter than twice the widest gap between points (Nyquist on
     # the sparsest stretch) and at most N/4: beyond that, the fit is free to
     # oscillate between the points, and GCV, which only sees the points, cannot tell.
-    widest_gap = float(np.max(np.diff(np.concatenate([s, [1.0]]))))
-    harmonics = max(1, min(max_harmonics, n // 4, int(0.5 / widest_gap)))
+    ordered = np.sort(s)
+    widest_gap = float(np.max(np.diff(np.concatenate([ordered, [ordered[0] + 1.0]]))))
+    harmonics = max(1, min(max_harmonics, n // 4, int(0.5 / max(widest_gap, 1e-9))))
     basis = _basis(s, harmonics)
     gram = basis.T @ basis
     rhs = basis.T @ pts
     k = np.repeat(np.arange(1, harmonics + 1), 2)
     roughness = np.diag(np.concatenate([[0.0], (2 * math.pi * k) ** 4]))
     scale = np.trace(gram) / max(np.trace(roughness), 1e-300)
-    best: tuple[float, float, FloatArray] | None = None
+    best: tuple[float, float, FloatArray, FloatArray] | None = None
     for lam in np.logspace(-10, 2, 49) * scale:
         system = gram + lam * roughness
         coeffs = np.linalg.solve(system, rhs)
@@ -170,10 +204,11 @@ def fit_periodic_model(points_m: ArrayLike, *, max_harmonics: int = 24) -> Perio
         rss = float(np.sum((basis @ coeffs - pts) ** 2))
         gcv = n * rss / max(n - trace_h, 1e-9) ** 2
         if best is None or gcv < best[0]:
-            best = (gcv, float(lam), coeffs)
+            best = (gcv, float(lam), coeffs, system)
     assert best is not None
-    _, lam, coeffs = best
-    return PeriodicFit(coeffs, harmonics, lam, s, pts - basis @ coeffs)
+    _, lam, coeffs, system = best
+    inverse = np.linalg.inv(system)
+    return PeriodicFit(coeffs, harmonics, lam, s, pts - basis @ coeffs, inverse @ gram @ inverse)
 
 
 def fit_periodic(points_m: ArrayLike, *, max_harmonics: int = 24, samples: int = 400) -> FloatArray:

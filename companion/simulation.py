@@ -1,9 +1,19 @@
 """Offline simulation: the tracking core flown against the field emulator in-process.
 
-Motion is point to point: the vehicle goes straight to each target at cruise
-speed, dwells, and reads the field there. No MAVLink, no clock: the same
-seed gives the same flight. This is what ``companion simulate`` runs and what
-the paper's experiments (``benchmarks/paper_table1.py``) are made of.
+Two kinds of motion, one per tracker mode:
+
+- ``step``: point to point. The vehicle goes straight to each target at cruise
+  speed, dwells, and reads the field there (the paper's experiments,
+  ``benchmarks/paper_table1.py``, are made of these).
+- ``continuous``: the vehicle is the fake autopilot's point mass
+  (:mod:`fakeautopilot.dynamics`, speed capped at the cruise speed and the
+  airframe's ``sim.vehicle`` limits, acceleration limited) chasing the
+  tracker's latest target; the sensor reads at ``sensor.rate_hz`` with
+  jittered timestamps and the odd dropped reading, each reading placed where
+  the vehicle was when it was taken, and every one fed to the tracker.
+
+No MAVLink, no clock: the same seed gives the same flight. This is what
+``companion simulate`` runs.
 
 This module and the CLI are the only places in ``companion`` that import the
 simulator's field (``fakeautopilot.field``): a real flight never does.
@@ -16,17 +26,21 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
-from numpy.typing import NDArray
+from matplotlib.path import Path as PolygonPath
+from numpy.typing import ArrayLike, NDArray
 
 from companion.config import MissionFile
-from companion.evaluation import hausdorff_m, mean_distance_m, path_length_m
-from companion.tracking.base import make_tracker
-from companion.tracking.records import Measurement, TrackerStatus
+from companion.evaluation import hausdorff_m, mean_distance_m, path_length_m, resample_polyline
+from companion.tracking.base import Tracker, make_tracker
+from companion.tracking.records import Measurement, TrackerState, TrackerStatus
+from fakeautopilot.dynamics import Kinematics, MotionLimits, PositionCommand, advance
 from fakeautopilot.field import RadiationField
 
 __all__ = [
     "FieldLike",
+    "SensorTiming",
     "SimulationResult",
+    "band_coverage",
     "random_starts",
     "score_against_truth",
     "simulate",
@@ -57,6 +71,11 @@ class SimulationResult:
     flight_time_s: float
     truth_m: FloatArray | None = None
     metrics: dict[str, float] = field(default_factory=dict)
+    flown_length_m: float | None = None  # continuous mode: the vehicle's own path [m]
+    inner_m: FloatArray | None = None  # the estimate's uncertainty band, where it has one
+    outer_m: FloatArray | None = None
+    first_pass_m: FloatArray | None = None  # contour: the estimate before the second look
+    extra: dict[str, Any] = field(default_factory=dict)  # band and second-look detail
 
     def summary(self) -> dict[str, Any]:
         """The ``summary.json`` record."""
@@ -69,10 +88,37 @@ class SimulationResult:
             "reference_m": list(self.reference_m) if self.reference_m else None,
             "samples": len(self.path),
             "tracking_samples": len(self.explored_m),
-            "path_length_m": path_length_m([(x, y) for x, y, _ in self.path]),
+            "path_length_m": self.path_length_m,
             "flight_time_s": self.flight_time_s,
             **self.metrics,
+            **self.extra,
         }
+
+    @property
+    def path_length_m(self) -> float:
+        """Flown path [m]: the vehicle's own (continuous) or target to target (step)."""
+        if self.flown_length_m is not None:
+            return self.flown_length_m
+        return path_length_m([(x, y) for x, y, _ in self.path])
+
+
+@dataclass(frozen=True)
+class SensorTiming:
+    """How the simulated sensor's readings arrive in continuous mode.
+
+    Attributes
+    ----------
+    jitter_fraction
+        Each interval is the period times 1 + U(-j, j).
+    drop_probability
+        Chance that a reading is lost (never reaches the tracker).
+    physics_step_s
+        Integration step of the vehicle [s].
+    """
+
+    jitter_fraction: float = 0.1
+    drop_probability: float = 0.02
+    physics_step_s: float = 0.02
 
 
 def simulate(
@@ -81,6 +127,7 @@ def simulate(
     field_model: FieldLike | None = None,
     rng: np.random.Generator | None = None,
     score: bool = True,
+    timing: SensorTiming | None = None,
 ) -> SimulationResult:
     """Fly ``mission`` offline and score it against the ground truth.
 
@@ -94,11 +141,27 @@ def simulate(
         Generator for the sensor noise; seeded from the field's seed if None.
     score
         Compare with the ground truth when the field is a :class:`RadiationField`.
+    timing
+        Continuous mode: the sensor's jitter and drops (:class:`SensorTiming`).
     """
     m = mission.mission
     the_field: FieldLike = field_model or RadiationField.from_config(mission.sim.field)
     rng = rng or np.random.default_rng(mission.sim.field.seed + 1)
     tracker = make_tracker(mission)
+    if tracker.mode == "continuous":
+        result = _fly_continuous(mission, tracker, the_field, rng, timing or SensorTiming())
+    else:
+        result = _fly_steps(mission, tracker, the_field, rng)
+    if score and isinstance(the_field, RadiationField) and tracker.beta is not None:
+        score_against_truth(result, the_field, m.start_m)
+    return result
+
+
+def _fly_steps(
+    mission: MissionFile, tracker: Tracker, the_field: FieldLike, rng: np.random.Generator
+) -> SimulationResult:
+    """Step mode: straight to each target at cruise speed, dwell, read (unchanged since Table 1)."""
+    m = mission.mission
     status = tracker.start()
     position = m.start_m
     t = 0.0
@@ -113,7 +176,7 @@ def simulate(
     explored = tracker.boundary_points()
     found = tracker.estimate(m.estimator)
     estimate = None if found is None else found.ring_m
-    result = SimulationResult(
+    return SimulationResult(
         method=m.tracker.method,
         estimator=m.estimator.method,
         status=status,
@@ -125,8 +188,88 @@ def simulate(
         delta_theta=[(p.t, p.delta_theta_rad) for p in getattr(tracker, "explored", [])],
         flight_time_s=t,
     )
-    if score and isinstance(the_field, RadiationField) and tracker.beta is not None:
-        score_against_truth(result, the_field, m.start_m)
+
+
+def _fly_continuous(
+    mission: MissionFile,
+    tracker: Tracker,
+    the_field: FieldLike,
+    rng: np.random.Generator,
+    timing: SensorTiming,
+) -> SimulationResult:
+    """Continuous mode: a point mass chases the target; every reading is fed as it comes."""
+    m = mission.mission
+    vehicle = mission.sim.vehicle
+    limits = MotionLimits(
+        speed_horizontal_m_s=min(m.cruise_speed_m_s, vehicle.max_speed_horizontal_m_s),
+        speed_up_m_s=vehicle.max_speed_up_m_s,
+        speed_down_m_s=vehicle.max_speed_down_m_s,
+        accel_horizontal_m_s2=vehicle.max_accel_horizontal_m_s2,
+        accel_vertical_m_s2=vehicle.max_accel_vertical_m_s2,
+    )
+    period_s = 1.0 / mission.sensor.rate_hz
+    timing_rng = np.random.default_rng(mission.sim.field.seed + 7)
+    x0, y0 = m.start_m
+    state = Kinematics.at_rest((y0, x0, -m.altitude_m))  # NED: north = y, east = x
+    status = tracker.start()
+    t = 0.0
+    flown_m = 0.0
+    path: list[tuple[float, float, float]] = []
+    turns: list[tuple[float, float]] = []
+    while status.target is not None and t < m.time_budget_s:
+        tx, ty = status.target.xy_m
+        command = PositionCommand((ty, tx, -m.altitude_m), speed_limit_m_s=m.cruise_speed_m_s)
+        interval_s = period_s * (1.0 + timing_rng.uniform(-1.0, 1.0) * timing.jitter_fraction)
+        before = state.position_ned_m
+        state = advance(state, command, limits, interval_s, timing.physics_step_s)
+        flown_m += math.hypot(
+            state.position_ned_m[0] - before[0], state.position_ned_m[1] - before[1]
+        )
+        t += interval_s
+        if path and timing_rng.uniform() < timing.drop_probability:
+            continue  # the reading was lost: the vehicle flew on, the tracker saw nothing
+        north, east, _ = state.position_ned_m
+        value = the_field.reading(np.array([east, north]), rng)
+        path.append((east, north, value))
+        status = tracker.step(Measurement(t, (east, north), value))
+        turns.append((t, status.delta_theta_rad))
+    if status.target is not None:
+        status = TrackerStatus(
+            state=TrackerState.BUDGET_EXHAUSTED,
+            target=None,
+            beta=status.beta,
+            reference_m=status.reference_m,
+            swept_fraction=status.swept_fraction,
+            delta_theta_rad=status.delta_theta_rad,
+            samples=status.samples,
+            message=f"mission.time_budget_s ({m.time_budget_s:g} s) ran out",
+        )
+    found = tracker.estimate(m.estimator) if status.state is TrackerState.CLOSED else None
+    result = SimulationResult(
+        method=m.tracker.method,
+        estimator=m.estimator.method,
+        status=status,
+        path=path,
+        explored_m=tracker.boundary_points(),
+        estimate_m=None if found is None else found.ring_m,
+        reference_m=tracker.reference_m,
+        beta=tracker.beta,
+        delta_theta=turns,
+        flight_time_s=t,
+        flown_length_m=flown_m,
+        inner_m=None if found is None else found.inner_m,
+        outer_m=None if found is None else found.outer_m,
+    )
+    first_pass = getattr(tracker, "first_pass", None)
+    if first_pass is not None:
+        result.first_pass_m = first_pass.ring_m
+    second_look = getattr(tracker, "second_look", None)
+    if second_look:
+        result.extra["second_look"] = {k: v for k, v in second_look.items() if k != "stretch_m"}
+    if found is not None and found.inner_m is not None and found.outer_m is not None:
+        width = np.hypot(*(found.outer_m - found.inner_m).T) / 2.0
+        result.extra["band_half_width_mean_m"] = float(width.mean())
+        result.extra["band_half_width_max_m"] = float(width.max())
     return result
 
 
@@ -142,11 +285,24 @@ def score_against_truth(
     result.truth_m = truth
     perimeter = path_length_m(truth)
     result.metrics["true_perimeter_m"] = perimeter
-    flown = path_length_m([(x, y) for x, y, _ in result.path])
-    result.metrics["perimeter_ratio"] = flown / perimeter
+    result.metrics["perimeter_ratio"] = result.path_length_m / perimeter
     if result.estimate_m is not None:
         result.metrics["hausdorff_m"] = hausdorff_m(result.estimate_m, truth)
         result.metrics["mean_distance_m"] = mean_distance_m(result.estimate_m, truth)
+    if result.inner_m is not None and result.outer_m is not None:
+        result.metrics["band_coverage"] = band_coverage(truth, result.inner_m, result.outer_m)
+    if result.first_pass_m is not None and "second_look" in result.extra:
+        look = result.extra["second_look"]
+        look["hausdorff_first_pass_m"] = hausdorff_m(result.first_pass_m, truth)
+        look["mean_distance_first_pass_m"] = mean_distance_m(result.first_pass_m, truth)
+
+
+def band_coverage(truth_m: ArrayLike, inner_m: ArrayLike, outer_m: ArrayLike) -> float:
+    """Fraction of the true boundary's points inside the band (outside inner, inside outer)."""
+    pts = resample_polyline(truth_m, 0.02)
+    outside_inner = ~PolygonPath(np.asarray(inner_m)).contains_points(pts)
+    inside_outer = PolygonPath(np.asarray(outer_m)).contains_points(pts)
+    return float(np.mean(outside_inner & inside_outer))
 
 
 def random_starts(

@@ -72,11 +72,21 @@ class Tracker(Protocol):
 
 
 def make_tracker(mission: MissionFile) -> Tracker:
-    """The tracker a mission file asks for (``mission.tracker.method``)."""
+    """The tracker a mission file asks for (``mission.tracker.method``).
+
+    ``contour`` and ``lawnmower`` are continuous-mode trackers; the paper's
+    three (``deterministic``, ``adaptive``, ``adaptive_ekf``) are step-mode.
+    """
+    from companion.tracking.contour import ContourTracker
+    from companion.tracking.lawnmower import LawnmowerTracker
     from companion.tracking.polar import PolarTracker
 
     m = mission.mission
     beta = None if m.threshold == "start" else float(m.threshold)
+    if m.tracker.method == "contour":
+        return ContourTracker(m.tracker.contour, start_m=m.start_m, beta=beta)
+    if m.tracker.method == "lawnmower":
+        return LawnmowerTracker(m.tracker.lawnmower, start_m=m.start_m, beta=beta)
     return PolarTracker(
         m.tracker, m.acquire, start_m=m.start_m, beta=beta, reference_m=m.reference_point_m
     )

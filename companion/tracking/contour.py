@@ -1,0 +1,649 @@
+"""A Cartesian contour follower: fly along the isoline itself, measuring on the move.
+
+The paper's tracker steps around a reference point in polar coordinates, so it
+can only follow a boundary that point sees whole. This one follows the level
+set ``{z = beta}`` in the plane, keeping the region on its left (counter-
+clockwise), from a local estimate of the field built from the last readings:
+
+==============  ==============================================  ==============
+symbol          meaning                                         code
+==============  ==============================================  ==============
+p               vehicle position at the reading                 ``m.xy_m``
+a, g            fitted value at p, gradient                     ``value``, ``gradient``
+e               (a - beta) / beta, normalised error             ``error``
+d               (a - beta) / abs(g): cross-track distance [m]   ``cross_track_m``
+tau             unit tangent, g turned by -90 deg               ``tangent``
+psi             commanded heading [rad]                         ``heading_rad``
+L_c             approach length [m]                             ``approach_length_m``
+omega_max       turn-rate limit [rad/s]                         ``max_turn_rate_rad_s``
+==============  ==============================================  ==============
+
+Each reading moves the heading towards ``psi_d = angle(tau) - atan(d / L_c)``
+(a vector-field guidance law: along the tangent on the boundary, turning
+outward when inside and inward when outside), by at most ``omega_max dt``, and
+puts the target ``lookahead_m`` ahead of the vehicle along ``psi``. The local
+model is a weighted least-squares plane through the readings of the last
+``fit_window_s`` seconds, with a ridge prior pulling the gradient towards its
+previous value, so the component across a straight stretch of path (which
+the readings there cannot see) is kept rather than lost.
+
+The start: a small probe circle through x0 gives the first gradient (and, with
+``threshold: start``, beta = z(x0), as in the paper). With a threshold given,
+the vehicle then climbs or descends the gradient until the reading crosses
+beta. The loop closes when the vehicle is back within ``closure_radius_m`` of
+its first boundary point, after its heading turned by ``closure_turn_rad``
+(one turn of the tangent is 2 pi for any simple closed curve). A budget on
+path and time ends any flight that does not close.
+
+The estimate places every reading on the level set by one Newton step along
+its local gradient, ``q = p - (a - beta) g / abs(g)^2``, and fits a closed
+Fourier curve to the placed points (:func:`companion.estimation.fit_periodic_model`),
+with a pointwise band from the local scatter of the points about it.
+
+>>> import math
+>>> from companion.config import ContourConfig
+>>> tracker = ContourTracker(ContourConfig(), start_m=(2.0, 0.0))
+>>> tracker.start().target.measure
+False
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from companion.config import ContourConfig, EstimatorConfig
+from companion.estimation import PeriodicFit, fit_periodic_model
+from companion.evaluation import path_length_m
+from companion.tracking.base import BoundaryEstimate
+from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
+
+__all__ = ["BandedFit", "ContourTracker", "fit_local_plane", "fit_with_band"]
+
+FloatArray = NDArray[np.float64]
+TWO_PI = 2.0 * math.pi
+PRIOR_LENGTH_M = 0.1  # the gradient prior weighs as much as the window's readings at 0.1 m
+MIN_GRADIENT_PER_M = 0.2  # abs(grad ln z) is floored at this in d = (u - ln beta) / abs(g) [1/m]
+PROBE_LEAD_RAD = 1.5  # the probe target leads the vehicle round the circle by this angle
+PROBE_SPREAD_M = 0.06  # the probe ends once the readings spread this far in both directions
+OVERDUE_TURN_RAD = 1.0  # past 2 pi + this, the loop is closed wherever the vehicle is
+
+
+def _wrap_pi(angle: float) -> float:
+    return (angle + math.pi) % TWO_PI - math.pi
+
+
+def fit_local_plane(
+    offsets_m: FloatArray,
+    values: FloatArray,
+    weights: FloatArray,
+    prior_gradient: FloatArray,
+    prior_weight: float,
+) -> tuple[float, FloatArray]:
+    """Weighted least-squares plane ``z = a + g . d`` with a ridge prior on ``g``.
+
+    Minimises ``sum_i w_i (z_i - a - g . d_i)^2 + lambda abs(g - g0)^2``.
+
+    Parameters
+    ----------
+    offsets_m
+        Reading positions relative to the point of interest, d_i (N, 2) [m].
+    values
+        Readings z_i (N,) [counts].
+    weights
+        w_i (N,).
+    prior_gradient
+        g0 (2,) [counts/m].
+    prior_weight
+        lambda [counts^0 m^2 per unit weight].
+
+    Returns
+    -------
+    a : float
+        The value at the point of interest [counts].
+    g : ndarray (2,)
+        The gradient [counts/m].
+
+    >>> d = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    >>> a, g = fit_local_plane(d, 3.0 + 2.0 * d[:, 0] - d[:, 1], np.ones(3), np.zeros(2), 0.0)
+    >>> round(a, 6), np.round(g, 6).tolist()
+    (3.0, [2.0, -1.0])
+    """
+    design = np.c_[np.ones(len(values)), offsets_m]
+    weighted = design.T * weights
+    normal = weighted @ design
+    rhs = weighted @ values
+    # (A^T W A + Lambda) [a, g] = A^T W z + Lambda [0, g0]
+    normal[1:, 1:] += prior_weight * np.eye(2)
+    rhs[1:] += prior_weight * prior_gradient
+    solution = np.linalg.lstsq(normal, rhs, rcond=None)[0]
+    return float(solution[0]), np.asarray(solution[1:], dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class BandedFit:
+    """A closed fit with its uncertainty band.
+
+    Attributes
+    ----------
+    fit : PeriodicFit
+    s : ndarray (M,)
+        Parameters of the ring's points (the last repeats the first).
+    ring_m, inner_m, outer_m : ndarray (M, 2)
+        The estimate and the band's rings [m].
+    half_width_m : ndarray (M,)
+        The band's half-width at each ring point [m].
+    """
+
+    fit: PeriodicFit
+    s: FloatArray
+    ring_m: FloatArray
+    inner_m: FloatArray
+    outer_m: FloatArray
+    half_width_m: FloatArray
+
+
+def _nearest_parameter(
+    fit: PeriodicFit,
+    points_m: FloatArray,
+    samples: int = 2000,
+    *,
+    around: FloatArray | None = None,
+    reach: float = 0.08,
+) -> FloatArray:
+    """Parameter of each point's nearest place on ``fit``; within ``reach`` of ``around``.
+
+    The window keeps a point by a thin neck on its own side of it.
+    """
+    grid = np.arange(samples) / samples
+    curve = fit(grid)
+    d2 = np.sum((points_m[:, None, :] - curve[None, :, :]) ** 2, axis=2)
+    if around is not None:
+        gap = np.abs((grid[None, :] - around[:, None] + 0.5) % 1.0 - 0.5)
+        d2 = np.where(gap <= reach, d2, np.inf)
+    return np.asarray(grid[np.argmin(d2, axis=1)], dtype=np.float64)
+
+
+def fit_with_band(
+    points_m: FloatArray,
+    *,
+    point_std_m: FloatArray,
+    band_sigmas: float,
+    max_harmonics: int = 24,
+    samples: int = 400,
+    s: FloatArray | None = None,
+) -> BandedFit:
+    """Closed fit of placed boundary points, its parameter corrected once, with a band.
+
+    The first fit uses the chord parameter (or ``s``); every point's parameter is
+    then moved to its nearest place on that curve, and the curve refitted. The
+    band's half-width at ``s`` is
+
+        h(s) = k * sqrt(sigma_gp(s)^2 + sigma_n(s)^2 * b(s)^T C b(s))
+
+    with ``sigma_gp(s)`` the points' own standard deviation across the level set
+    (``point_std_m``, from the field model) and ``sigma_n(s)`` the RMS of their
+    normal residuals about the curve, both smoothed along the curve by a
+    periodic Gaussian kernel of 0.5 m in arc length; ``b(s)^T C b(s)`` is the
+    fit's leverage (:meth:`PeriodicFit.leverage`) and ``k`` = ``band_sigmas``.
+    """
+    first = fit_periodic_model(points_m, max_harmonics=max_harmonics, s=s)
+    s_points = _nearest_parameter(first, points_m, around=first.s)
+    fit = fit_periodic_model(points_m, max_harmonics=max_harmonics, s=s_points)
+    grid = np.arange(samples) / samples
+    curve = fit(grid)
+    tangent = fit.derivative(grid)
+    length_m = float(np.sum(np.hypot(*tangent.T)) / samples)
+    area = 0.5 * float(np.sum(curve[:, 0] * tangent[:, 1] - curve[:, 1] * tangent[:, 0]))
+    # outward normal: the tangent turned by -90 deg on a counter-clockwise curve
+    unit = tangent / np.maximum(np.hypot(*tangent.T), 1e-12)[:, None]
+    outward = np.c_[unit[:, 1], -unit[:, 0]] * (1.0 if area > 0 else -1.0)
+    point_normal = fit.derivative(fit.s)
+    point_normal /= np.maximum(np.hypot(*point_normal.T), 1e-12)[:, None]
+    residual_n = np.abs(
+        fit.residuals_m[:, 0] * point_normal[:, 1] - fit.residuals_m[:, 1] * point_normal[:, 0]
+    )
+    bandwidth = 0.5 / max(length_m, 1e-9)  # [unit s]
+    gap = (grid[:, None] - fit.s[None, :] + 0.5) % 1.0 - 0.5
+    kernel = np.exp(-0.5 * (gap / bandwidth) ** 2)
+    total = np.maximum(kernel.sum(axis=1), 1e-12)
+    local_var = (kernel @ residual_n**2) / total
+    gp_var = (kernel @ np.asarray(point_std_m) ** 2) / total
+    leverage = np.maximum(fit.leverage(grid), 0.0)
+    half = band_sigmas * np.sqrt(gp_var + local_var * leverage)
+    ring = np.vstack([curve, curve[:1]])
+    inner = curve - half[:, None] * outward
+    outer = curve + half[:, None] * outward
+    return BandedFit(
+        fit=fit,
+        s=np.append(grid, 1.0),
+        ring_m=ring,
+        inner_m=np.vstack([inner, inner[:1]]),
+        outer_m=np.vstack([outer, outer[:1]]),
+        half_width_m=np.append(half, half[:1]),
+    )
+
+
+class LogFieldModel:
+    """``u(x) = ln z(x)`` near the flown path: a quadratic trend plus a Gaussian process.
+
+    ==========  ===============================================  ==========
+    symbol      meaning                                          code
+    ==========  ===============================================  ==========
+    u_i         ln max(z_i, 1), the log reading                  ``u``
+    m(x)        quadratic trend, weighted least squares          ``trend``
+    k(x, x')    s_f^2 exp(-abs(x - x')^2 / (2 l^2))              ``length_m``
+    s_n,i^2     1 / max(z_i, 1): a count's variance, in ln z     ``noise_var``
+    mu, var     posterior mean (+ trend) and variance at x       ``predict``
+    ==========  ===============================================  ==========
+
+    A single Gaussian's ``ln z`` is exactly quadratic, so the trend carries most
+    of the field and the process only the mixture's departures from it.
+    """
+
+    def __init__(self, xy_m: FloatArray, z: FloatArray, *, length_m: float) -> None:
+        counts = np.maximum(z, 1.0)
+        self.u = np.log(counts)
+        self.noise_var = 1.0 / counts
+        self.centre = xy_m.mean(axis=0)
+        self.xy = xy_m
+        self.length_m = length_m
+        design = self._design(xy_m)
+        w = 1.0 / self.noise_var
+        self.trend = np.linalg.lstsq(design * np.sqrt(w)[:, None], self.u * np.sqrt(w), rcond=None)[
+            0
+        ]
+        residual = self.u - design @ self.trend
+        self.signal_var = max(float(np.var(residual)) - float(np.mean(self.noise_var)), 1e-4)
+        gram = self._kernel(xy_m, xy_m) + np.diag(self.noise_var)
+        self._chol = np.linalg.cholesky(gram)
+        self._alpha = np.linalg.solve(self._chol.T, np.linalg.solve(self._chol, residual))
+
+    def _design(self, xy_m: FloatArray) -> FloatArray:
+        dx, dy = (xy_m - self.centre).T
+        return np.c_[np.ones_like(dx), dx, dy, dx * dx, dx * dy, dy * dy]
+
+    def _kernel(self, a: FloatArray, b: FloatArray) -> FloatArray:
+        d2 = np.sum((a[:, None, :] - b[None, :, :]) ** 2, axis=2)
+        return np.asarray(self.signal_var * np.exp(-0.5 * d2 / self.length_m**2))
+
+    def predict(self, q_m: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Mean ``mu`` (M,), gradient (M, 2) [1/m] and variance (M,) of ``u`` at ``q_m``."""
+        k = self._kernel(q_m, self.xy)  # (M, N)
+        dx, dy = (q_m - self.centre).T
+        c = self.trend
+        mean = self._design(q_m) @ c + k @ self._alpha
+        trend_grad = np.c_[c[1] + 2 * c[3] * dx + c[4] * dy, c[2] + c[4] * dx + 2 * c[5] * dy]
+        diff = self.xy[None, :, :] - q_m[:, None, :]  # d k / d q = k (x_i - q) / l^2
+        gp_grad = np.einsum("mn,mnj,n->mj", k, diff, self._alpha) / self.length_m**2
+        v = np.linalg.solve(self._chol, k.T)
+        var = np.maximum(self.signal_var - np.sum(v * v, axis=0), 1e-12)
+        return mean, trend_grad + gp_grad, var
+
+    def level_points(
+        self, seeds_m: FloatArray, level: float, *, max_shift_m: float, iterations: int = 4
+    ) -> tuple[FloatArray, FloatArray, NDArray[np.intp]]:
+        """Newton steps from each seed onto ``{mu = level}``.
+
+        ``q <- q - (mu(q) - level) grad mu / abs(grad mu)^2``, each step at most
+        0.25 m. Returns the points (K, 2) [m] that converged within ``max_shift_m``
+        of their seed, each one's standard deviation across the level set,
+        ``sqrt(var(q)) / abs(grad mu(q))`` [m], and the indices of their seeds.
+        """
+        q = seeds_m.copy()
+        for _ in range(iterations):
+            mean, grad, _ = self.predict(q)
+            g2 = np.maximum(np.sum(grad**2, axis=1), 1e-12)
+            step = -((mean - level) / g2)[:, None] * grad
+            norm = np.hypot(*step.T)
+            q += step * np.minimum(1.0, 0.25 / np.maximum(norm, 1e-12))[:, None]
+        mean, grad, var = self.predict(q)
+        g = np.hypot(*grad.T)
+        ok = (
+            (np.hypot(*(q - seeds_m).T) <= max_shift_m)
+            & (g >= MIN_GRADIENT_PER_M)
+            & (np.abs(mean - level) < 0.02)
+        )
+        return q[ok], np.sqrt(var[ok]) / g[ok], np.flatnonzero(ok)
+
+
+class ContourTracker:
+    """The contour follower (a continuous-mode :class:`~companion.tracking.base.Tracker`).
+
+    Parameters
+    ----------
+    cfg
+        Gains, windows and budget (``mission.tracker.contour``).
+    start_m
+        The start x0 [m].
+    beta
+        The threshold [counts]; None for beta = z(x0).
+    """
+
+    def __init__(
+        self, cfg: ContourConfig, *, start_m: tuple[float, float], beta: float | None = None
+    ) -> None:
+        self.mode: Literal["step", "continuous"] = "continuous"
+        self.cfg = cfg
+        self.start_m = start_m
+        self.beta = beta
+        self._beta_from_start = beta is None
+        self.reference_m: tuple[float, float] | None = None
+        self.state = TrackerState.ACQUIRING
+        self.phase = "probe"  # probe -> (seek) -> follow -> (second_look) -> done
+        self.message = ""
+        self.readings: list[Measurement] = []
+        self.gradients: list[FloatArray] = []  # the causal gradient estimate at each reading
+        self.heading_rad = 0.0
+        self.turn_rad = 0.0  # heading turned since the loop began
+        self.path_m = 0.0
+        self.loop_start = 0  # index of the first reading of the loop
+        self.loop_end: int | None = None  # index of the reading that closed it
+        self.first_boundary_m: tuple[float, float] | None = None
+        self.first_pass: BandedFit | None = None
+        self.second_look: dict[str, Any] = {}
+        self._gradient = np.zeros(2)
+        self._probe_centre = (start_m[0] - cfg.probe_radius_m, start_m[1])
+        self._probe_swept_rad = 0.0
+        self._probe_angle: float | None = None
+        self._seek_sign = 0.0
+        self._seek_start_path_m = 0.0
+        self._closest_m = math.inf
+        self._second_look_path_m = 0.0
+        self._closure_path_m = 0.0
+        self._last_turn_rad = 0.0
+        self._target: PositionTarget | None = None
+
+    # -- protocol ------------------------------------------------------------
+
+    def start(self) -> TrackerStatus:
+        """The first target: x0 itself; the first reading there sets beta if asked."""
+        self._target = PositionTarget(self.start_m, measure=False)
+        return self._status()
+
+    def step(self, m: Measurement) -> TrackerStatus:
+        """Consume one reading, taken at ``m.xy_m`` at time ``m.t``; return the next target."""
+        if self.state.terminal:
+            return self._status()
+        previous = self.readings[-1] if self.readings else None
+        dt = 0.0 if previous is None else min(max(m.t - previous.t, 0.0), 1.0)
+        if previous is not None:
+            self.path_m += math.dist(previous.xy_m, m.xy_m)
+        self.readings.append(m)
+        if self.beta is None:
+            self.beta = m.value  # the paper: beta = z(x0)
+        value, gradient = self._local_model(m)
+        self._gradient = gradient
+        self.gradients.append(gradient)
+        if self.phase == "probe":
+            self._probe(m)
+        elif self.phase == "seek":
+            self._seek(m, value, gradient, dt)
+        else:
+            self._follow(m, value, gradient, dt)
+        if not self.state.terminal:
+            elapsed_s = m.t - self.readings[0].t
+            if self.path_m > self.cfg.max_path_m or elapsed_s > self.cfg.max_time_s:
+                self._finish(
+                    TrackerState.BUDGET_EXHAUSTED,
+                    f"no loop closure within {self.path_m:.1f} m and {elapsed_s:.0f} s",
+                )
+        return self._status()
+
+    @property
+    def swept_fraction(self) -> float:
+        if self.loop_end is not None:
+            return 1.0
+        return min(1.0, max(0.0, self.turn_rad / TWO_PI))
+
+    def boundary_points(self) -> FloatArray:
+        """The loop's readings placed on the level set (N, 2) [m], in flight order."""
+        return self._placed_points(self.loop_start, len(self.readings))
+
+    def estimate(self, cfg: EstimatorConfig) -> BoundaryEstimate | None:
+        """The closed curve through the placed points, with its band; None unless closed."""
+        banded = self.banded_estimate(cfg)
+        if banded is None:
+            return None
+        return BoundaryEstimate(banded.ring_m, banded.inner_m, banded.outer_m)
+
+    def banded_estimate(
+        self, cfg: EstimatorConfig, *, first_pass: bool = False
+    ) -> BandedFit | None:
+        """:meth:`estimate` with the band's detail; ``first_pass`` ignores the second look."""
+        if self.loop_end is None:
+            return None
+        stop = self.loop_end + 1 if first_pass else len(self.readings)
+        points, std, index = self._placed(self.loop_start, stop)
+        if len(points) < 8:
+            return None
+        # the parameter: path flown along the first loop, normalised; later points
+        # (a second look) take their nearest place on the first pass's curve
+        xy = np.array([r.xy_m for r in self.readings[self.loop_start : stop]])
+        flown = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+        loop = index <= self.loop_end - self.loop_start
+        s = flown[index] / max(float(flown[self.loop_end - self.loop_start]), 1e-9)
+        if not loop.all() and self.first_pass is not None:
+            s[~loop] = _nearest_parameter(self.first_pass.fit, points[~loop])
+        return fit_with_band(
+            points,
+            point_std_m=std,
+            band_sigmas=self.cfg.band_sigmas,
+            max_harmonics=cfg.max_harmonics,
+            samples=cfg.resample_points,
+            s=s,
+        )
+
+    # -- the local field model -------------------------------------------------
+
+    def _local_model(self, m: Measurement) -> tuple[float, FloatArray]:
+        """Value and gradient at ``m.xy_m`` from the readings of the last ``fit_window_s``."""
+        window = [r for r in self.readings[-60:] if m.t - r.t <= self.cfg.fit_window_s]
+        here = np.asarray(m.xy_m)
+        offsets = np.array([r.xy_m for r in window]) - here
+        values = np.log(np.maximum([r.value for r in window], 1.0))
+        # newer readings weigh more: a linear ramp over the window
+        weights = 1.0 - np.array([m.t - r.t for r in window]) / (1.5 * self.cfg.fit_window_s)
+        prior = float(weights.sum()) * PRIOR_LENGTH_M**2
+        if self.phase == "probe":
+            prior *= 1e-3  # nothing is known yet: let the probe's readings speak
+        return fit_local_plane(offsets, values, weights, self._gradient, prior)
+
+    def _placed_points(self, start: int, stop: int) -> FloatArray:
+        """Readings start..stop-1 moved onto the level set (see :class:`LogFieldModel`)."""
+        return self._placed(start, stop)[0]
+
+    def _placed(self, start: int, stop: int) -> tuple[FloatArray, FloatArray, NDArray[np.intp]]:
+        """Placed points, their std across the level set [m], and their reading index - start."""
+        assert self.beta is not None
+        window = self.readings[start:stop]
+        if len(window) < 3:
+            return np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=np.intp)
+        xy = np.array([r.xy_m for r in window], dtype=np.float64)
+        z = np.array([r.value for r in window], dtype=np.float64)
+        model = LogFieldModel(xy, z, length_m=self.cfg.gp_length_m)
+        return model.level_points(xy, math.log(self.beta), max_shift_m=self.cfg.max_shift_m)
+
+    # -- phases -----------------------------------------------------------------
+
+    def _ahead(self, m: Measurement) -> PositionTarget:
+        x, y = m.xy_m
+        look = self.cfg.lookahead_m
+        return PositionTarget(
+            (x + look * math.cos(self.heading_rad), y + look * math.sin(self.heading_rad)),
+            measure=False,
+        )
+
+    def _turn_towards(self, desired_rad: float, dt: float) -> None:
+        limit = self.cfg.max_turn_rate_rad_s * dt
+        turn = min(max(_wrap_pi(desired_rad - self.heading_rad), -limit), limit)
+        self.heading_rad += turn
+        self._last_turn_rad = turn
+        if self.phase in ("follow", "second_look"):
+            self.turn_rad += turn
+
+    def _probe(self, m: Measurement) -> None:
+        """Fly a small circle through x0 until the readings span both directions."""
+        cx, cy = self._probe_centre
+        angle = math.atan2(m.xy_m[1] - cy, m.xy_m[0] - cx)
+        if self._probe_angle is not None:
+            self._probe_swept_rad += abs(_wrap_pi(angle - self._probe_angle))
+        self._probe_angle = angle
+        xy = np.array([r.xy_m for r in self.readings])
+        spread = np.sqrt(np.maximum(np.linalg.eigvalsh(np.cov(xy.T)), 0.0)) if len(xy) > 2 else [0]
+        if (min(spread) >= PROBE_SPREAD_M and len(xy) >= 6) or self._probe_swept_rad >= TWO_PI:
+            self._begin_after_probe(m)
+            return
+        r = self.cfg.probe_radius_m
+        lead = angle + PROBE_LEAD_RAD
+        self._target = PositionTarget((cx + r * math.cos(lead), cy + r * math.sin(lead)), False)
+
+    def _begin_after_probe(self, m: Measurement) -> None:
+        assert self.beta is not None
+        g = self._gradient
+        self.state = TrackerState.TRACKING
+        if float(np.hypot(*g)) == 0.0:
+            g = np.array([1.0, 0.0])
+        value, _ = self._local_model(m)
+        error = math.exp(value) / self.beta - 1.0
+        if self._beta_from_start or abs(error) < 0.05:
+            self._begin_loop(m, g)
+        else:
+            self.state = TrackerState.ACQUIRING
+            self.phase = "seek"
+            self._seek_sign = 1.0 if error < 0 else -1.0
+            self.heading_rad = math.atan2(self._seek_sign * g[1], self._seek_sign * g[0])
+            self._seek_start_path_m = self.path_m
+            self._target = self._ahead(m)
+
+    def _seek(self, m: Measurement, value: float, gradient: FloatArray, dt: float) -> None:
+        """Climb (or descend) the gradient until the reading crosses beta."""
+        assert self.beta is not None
+        if (value - math.log(self.beta)) * self._seek_sign >= 0:
+            self.state = TrackerState.TRACKING
+            self._begin_loop(m, gradient)
+            return
+        if self.path_m - self._seek_start_path_m > self.cfg.search_max_m:
+            self._finish(
+                TrackerState.NO_REGION,
+                f"no crossing of beta={self.beta:g} within {self.cfg.search_max_m:g} m "
+                "along the gradient",
+            )
+            return
+        self._turn_towards(
+            math.atan2(self._seek_sign * gradient[1], self._seek_sign * gradient[0]), dt
+        )
+        self._target = self._ahead(m)
+
+    def _begin_loop(self, m: Measurement, gradient: FloatArray) -> None:
+        self.phase = "follow"
+        self.loop_start = len(self.readings) - 1
+        self.first_boundary_m = m.xy_m
+        self.heading_rad = math.atan2(-gradient[0], gradient[1])  # the tangent
+        self.turn_rad = 0.0
+        self._target = self._ahead(m)
+
+    def _follow(self, m: Measurement, value: float, gradient: FloatArray, dt: float) -> None:
+        """The guidance law of the module docstring, then closure and the second look."""
+        assert self.beta is not None and self.first_boundary_m is not None
+        g_norm = max(float(np.hypot(*gradient)), MIN_GRADIENT_PER_M)
+        cross_track_m = (value - math.log(self.beta)) / g_norm  # d > 0: inside the region
+        tangent_rad = math.atan2(-gradient[0], gradient[1])  # g turned by -90 deg
+        # psi_d = angle(tau) - atan(d / L_c): inside, turn outward (right); outside, inward
+        self._turn_towards(tangent_rad - math.atan(cross_track_m / self.cfg.approach_length_m), dt)
+        self._target = self._ahead(m)
+        if self.phase == "follow":
+            self._check_closure(m)
+        elif self.path_m - self._closure_path_m >= self._second_look_path_m:
+            self._end_second_look()
+
+    def _check_closure(self, m: Measurement) -> None:
+        assert self.first_boundary_m is not None
+        if self.turn_rad < self.cfg.closure_turn_rad:
+            return
+        distance_m = math.dist(m.xy_m, self.first_boundary_m)
+        overdue = self.turn_rad >= TWO_PI + OVERDUE_TURN_RAD
+        if distance_m > self.cfg.closure_radius_m and not overdue:
+            self._closest_m = math.inf
+            return
+        if distance_m < self._closest_m and not overdue:
+            self._closest_m = distance_m  # still closing in: wait for the closest approach
+            return
+        self.loop_end = len(self.readings) - 1
+        self._closure_path_m = self.path_m
+        self._plan_second_look()
+
+    def _plan_second_look(self) -> None:
+        """Pick the stretch with the widest band within reach; or end here."""
+        banded = self.banded_estimate(EstimatorConfig(), first_pass=True)
+        self.first_pass = banded
+        if banded is None:
+            self._finish(TrackerState.CLOSED, "")
+            return
+        half = banded.half_width_m[:-1]
+        samples = len(half)
+        length_m = path_length_m(banded.ring_m)
+        # the vehicle is back at the loop's start, s ~ 0 of the first-pass fit
+        here_s = float(_nearest_parameter(banded.fit, np.array([self.readings[-1].xy_m]))[0])
+        window = max(1, round(self.cfg.second_look_length_m / length_m * samples))
+        reach = int(self.cfg.second_look_max_fraction * samples)
+        self.second_look = {
+            "enabled": self.cfg.second_look,
+            "first_pass_band_mean_m": float(half.mean()),
+            "first_pass_band_max_m": float(half.max()),
+        }
+        if not self.cfg.second_look or reach < window:
+            self._finish(TrackerState.CLOSED, "")
+            return
+        start = round(here_s * samples)
+        best, best_mean = 0, -1.0
+        for offset in range(0, reach - window + 1):
+            idx = (start + offset + np.arange(window)) % samples
+            mean = float(half[idx].mean())
+            if mean > best_mean:
+                best, best_mean = offset, mean
+        idx = (start + best + np.arange(window)) % samples
+        self._second_look_path_m = (best + window) / samples * length_m
+        self.second_look.update(
+            stretch_s=[float(idx[0] / samples), float((idx[-1] + 1) / samples)],
+            stretch_m=banded.ring_m[idx].tolist(),
+            planned_path_m=self._second_look_path_m,
+            stretch_band_before_m=best_mean,
+            global_worst_band_m=float(half.max()),
+        )
+        self.phase = "second_look"
+
+    def _end_second_look(self) -> None:
+        self.second_look["flown_path_m"] = self.path_m - self._closure_path_m
+        final = self.banded_estimate(EstimatorConfig())
+        if final is not None and "stretch_m" in self.second_look:
+            stretch = np.asarray(self.second_look["stretch_m"])
+            ring = final.ring_m[:-1]
+            nearest = np.argmin(np.sum((stretch[:, None] - ring[None]) ** 2, axis=2), axis=1)
+            self.second_look["stretch_band_after_m"] = float(final.half_width_m[nearest].mean())
+            self.second_look["final_band_mean_m"] = float(final.half_width_m[:-1].mean())
+        self._finish(TrackerState.CLOSED, "")
+
+    # -- status ----------------------------------------------------------------
+
+    def _finish(self, state: TrackerState, message: str) -> None:
+        self.state = state
+        self.phase = "done"
+        self.message = message
+        self._target = None
+
+    def _status(self) -> TrackerStatus:
+        return TrackerStatus(
+            state=self.state,
+            target=self._target,
+            beta=self.beta,
+            reference_m=self.reference_m,
+            swept_fraction=self.swept_fraction,
+            delta_theta_rad=self._last_turn_rad,
+            samples=len(self.readings),
+            message=self.message,
+        )

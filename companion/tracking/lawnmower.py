@@ -1,0 +1,188 @@
+"""The survey baseline: a boustrophedon (lawnmower) over a box, then a contour of the map.
+
+What a crew flies when it does not trust a boundary follower: parallel lines
+along x across the box ``box_m``, ``line_spacing_m`` apart, alternating in
+direction, readings taken continuously all the way. The boundary is then the
+level set ``{z = beta}`` of the readings interpolated on a grid (scipy's
+``griddata``), traced by contourpy; of its closed rings the one enclosing the
+largest area is the answer (small rings are noise).
+
+It is a continuous-mode :class:`~companion.tracking.base.Tracker`: the
+target is the current line's end, and every reading is kept.
+
+>>> from companion.config import LawnmowerConfig
+>>> cfg = LawnmowerConfig(box_m=((0.0, 0.0), (2.0, 1.0)), line_spacing_m=0.5)
+>>> [tuple(round(v, 2) for v in p) for p in survey_waypoints(cfg, start_m=(0.0, 0.0))]
+[(0.0, 0.0), (2.0, 0.0), (2.0, 0.5), (0.0, 0.5), (0.0, 1.0), (2.0, 1.0)]
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import contourpy
+import numpy as np
+from numpy.typing import NDArray
+from scipy.interpolate import griddata
+
+from companion.config import EstimatorConfig, LawnmowerConfig
+from companion.tracking.base import BoundaryEstimate
+from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
+
+__all__ = ["LawnmowerTracker", "contour_from_readings", "survey_waypoints"]
+
+FloatArray = NDArray[np.float64]
+
+
+def survey_waypoints(
+    cfg: LawnmowerConfig, *, start_m: tuple[float, float]
+) -> list[tuple[float, float]]:
+    """The lines' ends in flight order, beginning at the box corner nearest the start [m]."""
+    (x0, y0), (x1, y1) = cfg.box_m
+    lines = math.floor((y1 - y0) / cfg.line_spacing_m + 1e-9) + 1
+    ys = [y0 + k * cfg.line_spacing_m for k in range(lines)]
+    if abs(start_m[1] - y1) < abs(start_m[1] - y0):
+        ys = ys[::-1]
+    left_first = abs(start_m[0] - x0) <= abs(start_m[0] - x1)
+    points = []
+    for k, y in enumerate(ys):
+        ends = (x0, x1) if (k % 2 == 0) == left_first else (x1, x0)
+        points += [(ends[0], y), (ends[1], y)]
+    return points
+
+
+def _signed_area(ring: FloatArray) -> float:
+    x, y = ring[:, 0], ring[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def contour_from_readings(
+    points_m: FloatArray,
+    values: FloatArray,
+    beta: float,
+    box_m: tuple[tuple[float, float], tuple[float, float]],
+    *,
+    grid_spacing_m: float = 0.05,
+    method: Literal["linear", "cubic"] = "linear",
+) -> FloatArray | None:
+    """The largest closed ring (M, 2) [m] of ``{z = beta}`` in the interpolated readings.
+
+    Returns None when no closed ring exists (the region is not inside the box).
+
+    >>> xy = np.stack(np.meshgrid(np.linspace(-2, 2, 21), np.linspace(-2, 2, 21)), -1)
+    >>> xy = xy.reshape(-1, 2)
+    >>> z = 100 * np.exp(-np.sum(xy**2, axis=1) / 2)
+    >>> ring = contour_from_readings(xy, z, 100 * np.exp(-0.5), ((-2, -2), (2, 2)))
+    >>> bool(abs(np.hypot(*ring.T).mean() - 1.0) < 0.02)
+    True
+    """
+    (x0, y0), (x1, y1) = box_m
+    xs = np.arange(x0, x1 + grid_spacing_m / 2, grid_spacing_m)
+    ys = np.arange(y0, y1 + grid_spacing_m / 2, grid_spacing_m)
+    xx, yy = np.meshgrid(xs, ys)
+    z = griddata(points_m, values, (xx, yy), method=method)
+    masked = np.ma.masked_invalid(z)
+    rings = []
+    for raw in contourpy.contour_generator(xs, ys, masked).lines(beta):
+        line = np.asarray(raw, dtype=np.float64)
+        if len(line) >= 4 and np.allclose(line[0], line[-1]):
+            rings.append(line)
+    if not rings:
+        return None
+    best = max(rings, key=lambda r: abs(_signed_area(r)))
+    return best if _signed_area(best) > 0 else best[::-1].copy()
+
+
+class LawnmowerTracker:
+    """The boustrophedon survey (a continuous-mode tracker).
+
+    Parameters
+    ----------
+    cfg
+        The box, line spacing and budget (``mission.tracker.lawnmower``).
+    start_m
+        Where the vehicle begins [m]; with beta None, the first reading there is beta.
+    beta
+        The threshold [counts]; None for beta = z(x0).
+    """
+
+    def __init__(
+        self, cfg: LawnmowerConfig, *, start_m: tuple[float, float], beta: float | None = None
+    ) -> None:
+        self.mode: Literal["step", "continuous"] = "continuous"
+        self.cfg = cfg
+        self.start_m = start_m
+        self.beta = beta
+        self.reference_m: tuple[float, float] | None = None
+        self.state = TrackerState.TRACKING
+        self.message = ""
+        self.waypoints = survey_waypoints(cfg, start_m=start_m)
+        self.next_waypoint = 0
+        self.readings: list[Measurement] = []
+        self.path_m = 0.0
+
+    def start(self) -> TrackerStatus:
+        """The first target: the first line's start."""
+        return self._status()
+
+    def step(self, m: Measurement) -> TrackerStatus:
+        """Keep the reading; move on to the next line end once this one is reached."""
+        if self.state.terminal:
+            return self._status()
+        if self.readings:
+            self.path_m += math.dist(self.readings[-1].xy_m, m.xy_m)
+        self.readings.append(m)
+        if self.beta is None:
+            self.beta = m.value
+        if math.dist(m.xy_m, self.waypoints[self.next_waypoint]) <= self.cfg.waypoint_tolerance_m:
+            self.next_waypoint += 1
+            if self.next_waypoint == len(self.waypoints):
+                self._finish(TrackerState.CLOSED, "")
+                return self._status()
+        elapsed_s = m.t - self.readings[0].t
+        if self.path_m > self.cfg.max_path_m or elapsed_s > self.cfg.max_time_s:
+            self._finish(
+                TrackerState.BUDGET_EXHAUSTED,
+                f"survey unfinished after {self.path_m:.1f} m and {elapsed_s:.0f} s",
+            )
+        return self._status()
+
+    @property
+    def swept_fraction(self) -> float:
+        return self.next_waypoint / len(self.waypoints)
+
+    def boundary_points(self) -> FloatArray:
+        """Every reading's position (N, 2) [m]: the survey has no boundary samples as such."""
+        return np.array([r.xy_m for r in self.readings], dtype=np.float64).reshape(-1, 2)
+
+    def estimate(self, cfg: EstimatorConfig) -> BoundaryEstimate | None:
+        """The level set of the interpolated survey; None if unfinished or not closed in the box."""
+        if self.state is not TrackerState.CLOSED or self.beta is None or len(self.readings) < 4:
+            return None
+        ring = contour_from_readings(
+            self.boundary_points(),
+            np.array([r.value for r in self.readings]),
+            self.beta,
+            self.cfg.box_m,
+            grid_spacing_m=self.cfg.grid_spacing_m,
+            method=self.cfg.interpolation,
+        )
+        return None if ring is None else BoundaryEstimate(ring)
+
+    def _finish(self, state: TrackerState, message: str) -> None:
+        self.state = state
+        self.message = message
+
+    def _status(self) -> TrackerStatus:
+        done = self.state.terminal
+        return TrackerStatus(
+            state=self.state,
+            target=None if done else PositionTarget(self.waypoints[self.next_waypoint], False),
+            beta=self.beta,
+            reference_m=None,
+            swept_fraction=self.swept_fraction,
+            delta_theta_rad=0.0,
+            samples=len(self.readings),
+            message=self.message,
+        )
