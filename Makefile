@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/companion simulate missions/paper-scene2.yaml --out out/demo
+	$(BIN)/companion demo missions/demo.yaml --out out/demo --speedup 10
 
 lint: $(STAMP)
 	$(BIN)/ruff check companion fakeautopilot tests benchmarks
