@@ -39,7 +39,7 @@ __all__ = [
 logger = logging.getLogger(__name__)
 
 TELEMETRY_HZ: dict[str, float] = {
-    "GLOBAL_POSITION_INT": 10.0,
+    "GLOBAL_POSITION_INT": 20.0,  # readings are placed by it: the faster, the sooner
     "LOCAL_POSITION_NED": 10.0,
     "ATTITUDE": 10.0,
     "SYS_STATUS": 2.0,
