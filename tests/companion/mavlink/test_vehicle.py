@@ -146,7 +146,7 @@ async def test_px4_telemetry_mode_and_denied_arm(wired: Wired, clock: FakeClock)
         for m in fake.received
         if m.get_type() == "COMMAND_LONG" and m.command == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL
     }
-    assert intervals[mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT] == pytest.approx(100_000)
+    assert intervals[mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT] == pytest.approx(50_000)  # 20 Hz
     assert mavlink.MAVLINK_MSG_ID_EKF_STATUS_REPORT not in intervals
     assert not any(m.get_type() == "REQUEST_DATA_STREAM" for m in fake.received)
 
