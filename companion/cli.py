@@ -31,6 +31,9 @@ def _parser() -> argparse.ArgumentParser:
         prog="companion",
         description="Isoline: fly a UAV around the boundary where radiation equals a threshold.",
     )
+    parser.add_argument(
+        "-v", "--verbose", action="store_true", help="log every event (INFO) on stderr too"
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     sim = sub.add_parser(
         "simulate",
@@ -192,8 +195,11 @@ def _fmt(xy: tuple[float, float] | None) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``companion`` console script."""
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     args = _parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
     try:
         if args.command == "simulate":
             return _simulate(args)
