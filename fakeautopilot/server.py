@@ -17,6 +17,17 @@ Use it as an async context manager::
     async with FakeAutopilot(mission, flavour=Flavour.PX4, listen=listen) as fake:
         await fake.wait_closed()        # or run a client against it
 
+Without sockets or wall time, for tests that own the clock: ``ticking=False``
+starts no tick loop, ``attach(send)`` adds a link whose bytes go to a
+callback (feed its peer's bytes with ``receive``), and ``run_until(t)``
+steps the sim to sim time ``t``::
+
+    fake = FakeAutopilot(mission, flavour=Flavour.PX4, listen=[], ticking=False)
+    async with fake:
+        link = fake.attach(peer.deliver)   # bytes out, to the peer
+        fake.receive(link, data)           # bytes in, from the peer
+        fake.run_until(10.0)               # 500 ticks of 20 ms
+
 The task tree: one runner task holds a TaskGroup with the tick loop and (if
 asked for) the status line; transports are protocol callbacks, with no tasks.
 """
@@ -32,7 +43,7 @@ import logging
 import struct
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import IO, Any
 
@@ -45,7 +56,7 @@ from fakeautopilot.links import Endpoint, Link, LinkHub, parse_endpoint
 from fakeautopilot.modes import Flavour
 from fakeautopilot.router import Router
 from fakeautopilot.sensor import FieldModel, RadiationSensor
-from fakeautopilot.vehicle import FakeVehicle, Outgoing
+from fakeautopilot.vehicle import FakeVehicle, LinkKind, Outgoing
 
 __all__ = ["FakeAutopilot", "ServerState", "TlogWriter"]
 
@@ -108,6 +119,10 @@ class FakeAutopilot:
         Sim time per tick [s].
     status
         A text stream to keep a one-line status on (``\\r``-rewritten), or ``None``.
+    ticking
+        Run the tick loop on wall time (``speedup``). ``False``: the caller
+        steps the sim with `run_until`, and ``listen`` may be empty (links
+        come from `attach`).
     """
 
     def __init__(
@@ -123,12 +138,15 @@ class FakeAutopilot:
         tick_s: float = DEFAULT_TICK_S,
         status: Any = None,
         system_id: int = 1,
+        ticking: bool = True,
     ) -> None:
         self.mission = mission
         self.flavour = flavour
         self.endpoints = [e if isinstance(e, Endpoint) else parse_endpoint(e) for e in listen]
-        if not self.endpoints:
+        if not self.endpoints and ticking:
             raise ValueError("need at least one endpoint to listen on")
+        self.ticking = ticking
+        self._tick = 0  # ticks stepped since start
         self.faults = FaultPlan(mission.sim.faults)
         self.vehicle = FakeVehicle(
             flavour, mission.sim.vehicle, mission.origin, faults=self.faults, system_id=system_id
@@ -177,7 +195,8 @@ class FakeAutopilot:
         self.state = ServerState.RUNNING
         self.clock.wall_start_s = time.monotonic()
         self._step(0.0)
-        self._runner = asyncio.create_task(self._run(), name="fakeautopilot")
+        if self.ticking:
+            self._runner = asyncio.create_task(self._run(), name="fakeautopilot")
         return self
 
     async def __aexit__(self, *exc: object) -> None:
@@ -203,6 +222,42 @@ class FakeAutopilot:
         """Run until cancelled (the CLI's main loop)."""
         if self._runner is not None:
             await self._runner
+
+    def attach(
+        self,
+        send: Callable[[bytes], None],
+        *,
+        name: str = "attached",
+        kind: LinkKind = LinkKind.GCS,
+    ) -> Link:
+        """A new link whose outgoing bytes go to ``send`` (an in-memory peer, a test's tap).
+
+        The link is routed, streamed to and faulted like a socket link; give
+        what its peer sends to `receive`.
+        """
+        if self.state is not ServerState.RUNNING:
+            raise RuntimeError(f"FakeAutopilot is {self.state.value}; attach while running")
+        link = Link(name, kind, _send=send)
+        self.hub.links.append(link)
+        self._on_open(link)
+        return link
+
+    def receive(self, link: Link, data: bytes) -> None:
+        """Bytes from the peer of an attached ``link``: decoded and handled at sim time now."""
+        if link.closed:
+            return
+        for msg in link.feed(data):
+            self._on_message(link, msg)
+
+    def run_until(self, t: float) -> None:
+        """Step the sim, tick by tick, up to sim time ``t`` [s] (only with ``ticking=False``)."""
+        if self.ticking:
+            raise RuntimeError("the tick loop owns the sim clock; make it with ticking=False")
+        while (self._tick + 1) * self.tick_s <= t + 1e-9:
+            self._tick += 1
+            step_t = self._tick * self.tick_s
+            self.clock.advance(step_t)
+            self._step(step_t)
 
     def address(self, url: str | Endpoint) -> tuple[str, int]:
         """Local (host, port) an endpoint is bound to: ``udpin:127.0.0.1:0`` picks a free port."""
