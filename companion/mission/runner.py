@@ -60,6 +60,11 @@ _TAKEOFF_ATTEMPTS = 3
 _RETRY_WAIT_S = 2.0
 _POLL_S = 0.05  # how often waits look at the state [s, mission clock]
 _PRIME_S = 1.5  # PX4: setpoints streamed this long before OFFBOARD is asked for
+# Settled = within the mission's settle tolerance *and* at rest. Within the
+# tolerance alone is not enough: the paper's arc step (0.1 m) is no longer
+# than the default tolerance, so the vehicle "arrived" at once and dwelt
+# while still closing in, measuring ~5 cm short of every target.
+_SETTLE_SPEED_M_S = 0.05  # [m/s, horizontal]
 _CONNECT_TIMEOUT_S = 30.0
 _PREFLIGHT_TIMEOUT_S = 180.0
 _PROGRESS_EVERY_S = 2.0
@@ -310,15 +315,17 @@ class MissionRunner:
         self._event("pilot handed over")
 
     async def _go_to(self, xy_m: tuple[float, float], what: str) -> None:
+        """Fly to ``xy_m`` and settle there: within the tolerance and at rest."""
         self._set_target(xy_m)
         distance = math.dist(self._position_m(), xy_m)
-        await self._wait(
-            lambda s: (
-                math.dist(self._position_m(), self.setpoint_m or xy_m) <= self.m.settle_tolerance_m
-            ),
-            what,
-            30.0 + 4.0 * distance / self.m.cruise_speed_m_s,
-        )
+
+        def settled(s: Any) -> bool:
+            near = math.dist(self._position_m(), self.setpoint_m or xy_m)
+            v = s.velocity
+            speed = math.inf if v is None else math.hypot(v.north_m_s, v.east_m_s)
+            return near <= self.m.settle_tolerance_m and speed <= _SETTLE_SPEED_M_S
+
+        await self._wait(settled, what, 30.0 + 4.0 * distance / self.m.cruise_speed_m_s)
 
     def _tracker_start(self) -> TrackerStatus:
         status = self.tracker.start()

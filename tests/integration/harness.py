@@ -1,0 +1,224 @@
+"""The companion flown against the fake autopilot, in memory, on a fake clock.
+
+``fly_in_memory`` wires a :class:`MissionRunner` to a :class:`FakeAutopilot`
+through ``memory_pair`` (no sockets) and drives both from one
+:class:`FakeClock`: each step runs the fake's ticks up to the new time, then
+advances the companion's clock by the same amount, so sim time and mission
+time are the same number and a flight is deterministic (the fake's faults
+are seeded). A paper-scene flight takes a few seconds of CPU.
+
+Everything that crosses the link is decoded again here (``Wire``), so tests
+assert on what was actually sent, e.g. every SET_POSITION_TARGET_GLOBAL_INT.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import copy
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from companion.config import MissionFile, load_mission
+from companion.mavlink.clock import FakeClock
+from companion.mavlink.connection import MavLink
+from companion.mavlink.transport import memory_pair
+from companion.mission.record import FlightRecord
+from companion.mission.runner import MissionOutcome, MissionRunner
+from fakeautopilot.config import load_sim_mission
+from fakeautopilot.modes import Flavour
+from fakeautopilot.server import FakeAutopilot
+
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
+
+SETPOINT_TYPES = ("SET_POSITION_TARGET_GLOBAL_INT", "SET_POSITION_TARGET_LOCAL_NED")
+
+
+def merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``extra`` merged in, recursively (dicts merge, the rest replaces)."""
+    out = copy.deepcopy(base)
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def write_mission(
+    directory: Path, overrides: dict[str, Any] | None = None, base: str = "paper-scene2.yaml"
+) -> Path:
+    """A copy of ``missions/<base>`` with ``overrides`` merged in, written to ``directory``."""
+    data = yaml.safe_load((MISSIONS / base).read_text())
+    data = merge(data, overrides or {})
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / "mission.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+@dataclass
+class Wire:
+    """Messages seen on the link, each with the sim time it was sent [s]."""
+
+    up: list[tuple[float, Any]] = field(default_factory=list)  # companion -> autopilot
+    down_heartbeats: list[tuple[float, Any]] = field(default_factory=list)  # autopilot's own
+    down_counts: Counter[tuple[str, int]] = field(default_factory=Counter)  # (type, compid)
+
+    def setpoints(self) -> list[tuple[float, Any]]:
+        return [(t, m) for t, m in self.up if m.get_type() in SETPOINT_TYPES]
+
+    def commands(self, command: int) -> list[tuple[float, Any]]:
+        return [
+            (t, m)
+            for t, m in self.up
+            if m.get_type() in ("COMMAND_LONG", "COMMAND_INT") and m.command == command
+        ]
+
+
+@dataclass
+class Flight:
+    """What one in-memory flight left behind."""
+
+    mission: MissionFile
+    mission_path: Path
+    outcome: MissionOutcome
+    fake: FakeAutopilot
+    wire: Wire
+    record_path: Path
+    sim_t: float
+    lines: list[str]
+
+    @property
+    def summary(self) -> dict[str, Any]:
+        return self.outcome.summary()
+
+
+class _Decoder:
+    def __init__(self) -> None:
+        self.parser = mavlink.MAVLink(None)
+        self.parser.robust_parsing = True
+
+    def decode(self, data: bytes) -> list[Any]:
+        return [m for m in self.parser.parse_buffer(data) or [] if m.get_type() != "BAD_DATA"]
+
+
+async def fly_in_memory(
+    mission_path: Path,
+    flavour: Flavour | str = Flavour.PX4,
+    *,
+    out: Path,
+    step_s: float = 0.02,
+    max_sim_s: float = 1500.0,
+    watch_downlink: bool = False,
+    during: Callable[[FakeAutopilot, float], None] | None = None,
+    settle_rounds: int = 8,
+) -> Flight:
+    """Fly ``mission_path`` against the fake autopilot in memory; see the module docstring.
+
+    Parameters
+    ----------
+    mission_path
+        A mission file (both the companion and the fake read it).
+    flavour
+        PX4 or ArduPilot.
+    out
+        Where ``flight.jsonl`` goes.
+    step_s
+        Sim time per step of the driver [s] (the fake ticks every 20 ms inside it).
+    max_sim_s
+        The test fails if the mission is not over by this sim time.
+    watch_downlink
+        Also decode the autopilot's heartbeats (``wire.down_heartbeats``).
+    during
+        Called after every step with the fake and the sim time (a test's hand
+        on the vehicle, e.g. a pilot's stick).
+    settle_rounds
+        Event-loop rounds the fake clock lets run after each wake-up.
+    """
+    mission = load_mission(mission_path)
+    sim_mission = load_sim_mission(mission_path)
+    clock = FakeClock(settle_rounds=settle_rounds)
+    companion_end, vehicle_end = memory_pair("companion", "vehicle")
+    fake = FakeAutopilot(sim_mission, flavour=Flavour(flavour), listen=[], ticking=False)
+    wire = Wire()
+    lines: list[str] = []
+    out.mkdir(parents=True, exist_ok=True)
+    record_path = out / "flight.jsonl"
+    record_path.unlink(missing_ok=True)
+    up, down = _Decoder(), _Decoder()
+
+    def to_companion(data: bytes) -> None:
+        if watch_downlink:
+            for msg in down.decode(data):
+                wire.down_counts[(msg.get_type(), msg.get_srcComponent())] += 1
+                if msg.get_type() == "HEARTBEAT" and msg.get_srcComponent() == 1:
+                    wire.down_heartbeats.append((clock.now(), msg))
+        vehicle_end.send(data)
+
+    async with fake:
+        link = fake.attach(to_companion, name="memory")
+
+        async def pump() -> None:
+            while True:
+                data = await vehicle_end.recv()
+                for msg in up.decode(data):
+                    wire.up.append((clock.now(), msg))
+                fake.receive(link, data)
+
+        async with MavLink(companion_end, clock=clock) as mav:
+            with FlightRecord(record_path) as record:
+                runner = MissionRunner(mission, mav, record, say=lines.append)
+                async with asyncio.TaskGroup() as tasks:
+                    pumping = tasks.create_task(pump())
+                    flying = tasks.create_task(runner.run())
+                    t = 0.0
+                    while not flying.done():
+                        if t > max_sim_s:
+                            flying.cancel()
+                            pumping.cancel()
+                            raise AssertionError(f"mission not over after {max_sim_s} s of sim")
+                        t += step_s
+                        fake.run_until(t)
+                        if during is not None:
+                            during(fake, t)
+                        await clock.advance(step_s)
+                    pumping.cancel()
+                outcome = flying.result()
+    return Flight(mission, mission_path, outcome, fake, wire, record_path, clock.now(), lines)
+
+
+def setpoints_m(flight: Flight) -> list[tuple[float, float, float]]:
+    """Every SET_POSITION_TARGET_GLOBAL_INT on the wire as (t [s], x [m], y [m]), mission frame."""
+    from companion.mission.frame import MissionFrame
+
+    frame = MissionFrame(flight.mission.origin)
+    out = []
+    for t, msg in flight.wire.setpoints():
+        assert msg.get_type() == "SET_POSITION_TARGET_GLOBAL_INT"
+        x, y = frame.to_local(msg.lat_int / 1e7, msg.lon_int / 1e7)
+        out.append((t, x, y))
+    return out
+
+
+def flight_hausdorff_m(mission: MissionFile, outcome: MissionOutcome) -> float:
+    """The flown estimate's Hausdorff distance to the true boundary at the flight's beta [m]."""
+    from companion.evaluation import hausdorff_m
+    from fakeautopilot.field import RadiationField
+
+    assert outcome.beta is not None and outcome.estimate is not None
+    the_field = RadiationField.from_config(mission.sim.field)
+    truth = the_field.truth_boundary(outcome.beta, near_m=mission.mission.start_m)
+    return hausdorff_m(outcome.estimate.ring_m, truth)
+
+
+def offline_hausdorff_m(mission: MissionFile) -> float:
+    """The offline simulation's Hausdorff distance for the same mission, method and seed [m]."""
+    from companion.simulation import simulate
+
+    return float(simulate(mission).metrics["hausdorff_m"])

@@ -1,0 +1,112 @@
+"""A whole paper-scene flight in memory (PX4): the wire, the sensor's echo, the outputs, replay.
+
+One flight (module fixture, a few seconds of CPU on the fake clock) is
+looked at from several sides.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from harness import Flight, fly_in_memory, write_mission
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from companion.cli import main
+from companion.flight import outcome_exit_code
+from companion.mavlink.setpoint import POSITION_ONLY_TYPE_MASK
+from companion.mission.phases import MissionPhase
+from companion.mission.runner import write_flight_outputs
+from fakeautopilot.modes import Flavour
+
+
+@pytest.fixture(scope="module")
+def flight(tmp_path_factory: pytest.TempPathFactory) -> Flight:
+    directory = tmp_path_factory.mktemp("px4")
+    path = write_mission(directory)
+    return asyncio.run(fly_in_memory(path, Flavour.PX4, out=directory, watch_downlink=True))
+
+
+def test_the_paper_scene_is_flown_from_takeoff_to_landing(flight: Flight) -> None:
+    outcome = flight.outcome
+    assert outcome.phase is MissionPhase.DONE, outcome.events
+    assert outcome.failsafe is None
+    assert outcome.status is not None and outcome.status.state.value == "closed"
+    assert outcome_exit_code(outcome) == 0
+    assert not flight.fake.vehicle.armed  # landed and disarmed at home
+    assert math.dist(flight.fake.vehicle.mission_xy_m(), (0.0, 0.0)) < 0.5
+    phases = [json.loads(line) for line in flight.record_path.read_text().splitlines()]
+    flown = [r["phase"] for r in phases if r["kind"] == "phase"]
+    assert flown == [
+        "preflight", "arm", "takeoff", "transit", "acquire", "track", "estimate", "return", "done"
+    ]  # fmt: skip
+
+
+def test_setpoints_on_the_wire_are_position_only_at_the_mission_altitude(flight: Flight) -> None:
+    setpoints = flight.wire.setpoints()
+    assert len(setpoints) == flight.summary["setpoints_sent"] > 500
+    for _, msg in setpoints:
+        assert msg.type_mask == POSITION_ONLY_TYPE_MASK
+        assert msg.coordinate_frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+        assert msg.alt == pytest.approx(flight.mission.mission.altitude_m)
+        assert (msg.target_system, msg.target_component) == (1, 1)
+
+
+def test_the_stream_keeps_px4_offboard_alive(flight: Flight) -> None:
+    """No gap in the stream longer than COM_OF_LOSS_T (1 s) while the vehicle is ours."""
+    times = [t for t, _ in flight.wire.setpoints()]
+    landing = next(t for t, m in flight.wire.commands(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH))
+    gaps = np.diff([t for t in times if t < landing])
+    assert gaps.max() < 0.5
+    assert flight.summary["reading_to_setpoint_median_s"] < 0.2
+
+
+def test_px4_echo_of_the_sensor_is_ignored_not_counted_twice(flight: Flight) -> None:
+    wire, summary = flight.wire, flight.summary
+    from_sensor = wire.down_counts[("NAMED_VALUE_FLOAT", 158)]
+    echoes = wire.down_counts[("NAMED_VALUE_FLOAT", 1)]
+    assert echoes > 50 and from_sensor > 5 * echoes / 2  # PX4 re-emits at 1 Hz on a GCS link
+    rejected = sum(summary["readings_rejected"].values())
+    assert summary["readings_accepted"] + rejected <= from_sensor
+    assert summary["readings_accepted"] >= 0.95 * from_sensor
+    assert summary["readings_rejected"].get("duplicate", 0) == 0
+    assert 0.95 * echoes <= summary["messages_ignored"]["echo"] <= echoes
+
+
+def test_every_reading_fed_is_placed_where_the_vehicle_was(flight: Flight) -> None:
+    """Step mode: each measurement is taken settled at its target."""
+    records = [json.loads(line) for line in flight.record_path.read_text().splitlines()]
+    target = None
+    errors = []
+    for r in records:
+        if r["kind"] == "status":
+            target = r["target_m"]
+        elif r["kind"] == "measurement":
+            assert target is not None
+            errors.append(math.dist(target, r["xy_m"]))
+    assert len(errors) == flight.summary["samples"]
+    assert max(errors) <= flight.mission.mission.settle_tolerance_m
+    assert float(np.median(errors)) < 0.02
+
+
+def test_outputs_and_replay_reproduce_the_estimate(flight: Flight, tmp_path: Path) -> None:
+    summary, written = write_flight_outputs(tmp_path / "flight", flight.mission, flight.outcome)
+    names = {p.name for p in written}
+    assert {"boundary_local.csv", "boundary.geojson", "path_local.csv", "summary.json"} <= names
+    out = tmp_path / "replayed"
+    assert main(["replay", str(flight.record_path), "--out", str(out)]) == 0
+    replayed = json.loads((out / "summary.json").read_text())
+    assert replayed["samples"] == summary["samples"]
+    assert replayed["status"] == "closed"
+    assert replayed["beta"] == pytest.approx(flight.outcome.beta)
+    with (out / "boundary_local.csv").open() as fh:
+        ring = np.array([row for row in csv.reader(fh)][1:], dtype=float)
+    assert flight.outcome.estimate is not None
+    np.testing.assert_allclose(ring, flight.outcome.estimate.ring_m, atol=1e-6)  # CSV digits
+    flown = (tmp_path / "flight" / "boundary_local.csv").read_text()
+    assert (out / "boundary_local.csv").read_text() == flown
