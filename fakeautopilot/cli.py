@@ -239,6 +239,11 @@ def _main_truth(argv: Sequence[str]) -> int:
         return 1
     args.out.parent.mkdir(parents=True, exist_ok=True)
     np.savetxt(args.out, ring, delimiter=",", header="x_east_m,y_north_m", comments="", fmt="%.6f")
+    perimeter = float(np.sum(np.hypot(*np.diff(ring, axis=0).T)))
+    print(
+        f"wrote {args.out}: the closed boundary at beta={args.beta:g}, "
+        f"{len(ring)} points, {perimeter:.2f} m long"
+    )
     return 0
 
 
