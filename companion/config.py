@@ -74,17 +74,17 @@ class ContourConfig(Frozen):
     lookahead_m: Positive = 1.0  # target this far ahead of the vehicle along the heading
     approach_length_m: Positive = 0.2  # L_c: heading offset atan(d / L_c) for cross-track d
     max_turn_rate_rad_s: Positive = 3.0  # the commanded heading turns at most this fast
-    fit_window_s: Positive = 0.6  # the local value/gradient fit uses readings this recent
+    fit_window_s: Positive = 0.8  # the local value/gradient fit uses readings this recent
     gp_length_m: Positive = 0.5  # length scale of the Gaussian process on ln z (estimation)
     max_shift_m: Positive = 0.6  # a reading further than this from the level set is not placed
-    probe_radius_m: Positive = 0.2  # first, a circle this big around x0 to find the gradient
+    probe_radius_m: Positive = 0.3  # first, a circle this big around x0 to find the gradient
     search_max_m: Positive = 10.0  # threshold given: climb/descend the gradient this far at most
     closure_radius_m: Positive = 0.5  # closed once back this near the first boundary point ...
-    closure_turn_rad: Positive = 5.0  # ... after the heading turned at least this much
+    closure_away_m: Positive = 0.6  # ... having first been at least this far from it
     band_sigmas: Positive = 2.0  # the band is +/- this many standard deviations
     second_look: bool = True  # re-fly the worst stretch when the budget allows
-    second_look_max_fraction: NonNegative = 0.25  # of the loop's length: longest second look
-    second_look_length_m: Positive = 1.5  # length of the stretch re-flown
+    second_look_max_fraction: NonNegative = 0.15  # of the loop's length: longest second look
+    second_look_length_m: Positive = 1.0  # length of the stretch re-flown
     max_path_m: Positive = 300.0  # budget: status budget_exhausted past this path ...
     max_time_s: Positive = 900.0  # ... or this time since the first reading
 

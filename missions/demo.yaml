@@ -1,12 +1,10 @@
-# The demo: the paper's scene 2 (Fig. 2b), flown through MAVLink against the
-# bundled fake autopilot by `make demo`, with the paper's adaptive + EKF tracker.
+# The demo: the paper's scene 2 (Fig. 2(b)) flown with our contour follower.
+# mu1 = [1, 2], mu2 = [2.0, 2.0], pi1 = pi2 = 1, Sigma1 = [2, 0; 0, .5], Sigma2 = I.
 origin: {lat_deg: 36.4440, lon_deg: 136.5930, alt_m: 0.0}  # local frame: x east, y north [m]
 mission:
-  start_m: [3.4, 2.0]      # x0, on the boundary: beta = z(x0)
+  start_m: [3.4, 2.0]            # x0, on the boundary: beta = z(x0)
   threshold: start
-  tracker: {method: adaptive_ekf}
-  altitude_m: 3.0
-  geofence: {kind: circle, center_m: [1.5, 2.0], radius_m: 8.0}
+  tracker: {method: contour}
 sim:
   field:
     particles: 20000
@@ -14,5 +12,6 @@ sim:
     components:
       - {weight: 1.0, mean_m: [1.0, 2.0], cov_m2: [[2.0, 0.0], [0.0, 0.5]]}
       - {weight: 1.0, mean_m: [2.0, 2.0], cov_m2: [[1.0, 0.0], [0.0, 1.0]]}
+    background_per_m2: 0.0
     noise: {kind: particles}
     seed: 1

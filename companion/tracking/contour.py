@@ -31,8 +31,9 @@ The start: a small probe circle through x0 gives the first gradient (and, with
 ``threshold: start``, beta = z(x0), as in the paper). With a threshold given,
 the vehicle then climbs or descends the gradient until the reading crosses
 beta. The loop closes when the vehicle is back within ``closure_radius_m`` of
-its first boundary point, after its heading turned by ``closure_turn_rad``
-(one turn of the tangent is 2 pi for any simple closed curve). A budget on
+its first boundary point, travelling the same way as it did there, after
+having been ``closure_away_m`` from it (see :meth:`ContourTracker._check_closure`
+for why the turn of the heading is reported but not relied on). A budget on
 path and time ends any flight that does not close.
 
 The estimate places every reading on the level set by one Newton step along
@@ -68,9 +69,15 @@ FloatArray = NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
 PRIOR_LENGTH_M = 0.1  # the gradient prior weighs as much as the window's readings at 0.1 m
 MIN_GRADIENT_PER_M = 0.2  # abs(grad ln z) is floored at this in d = (u - ln beta) / abs(g) [1/m]
-PROBE_LEAD_RAD = 1.5  # the probe target leads the vehicle round the circle by this angle
+PROBE_LEAD_RAD = 2.0  # the probe target leads the vehicle round the circle by this angle
 PROBE_SPREAD_M = 0.06  # the probe ends once the readings spread this far in both directions
-OVERDUE_TURN_RAD = 1.0  # past 2 pi + this, the loop is closed wherever the vehicle is
+SEED_SPACING_M = 0.05  # the level set is sought from a seed this often along the path
+REPARAMETRISATIONS = 2  # times each point's parameter moves to its nearest place on the fit
+ANCHOR_READINGS = 4  # the closure anchors begin this many readings into the loop ...
+ANCHORS = 10  # ... and are this many consecutive readings
+TRAVEL_READINGS = 3  # the direction of travel is taken over this many readings
+MIN_LOOKAHEAD_FRACTION = 0.35  # the lookahead shrinks to this in a hard turn
+CLOSURE_ALIGN_RAD = 1.2  # closing, the heading is within this of the loop's first heading
 
 
 def _wrap_pi(angle: float) -> float:
@@ -180,7 +187,7 @@ def fit_with_band(
     """Closed fit of placed boundary points, its parameter corrected once, with a band.
 
     The first fit uses the chord parameter (or ``s``); every point's parameter is
-    then moved to its nearest place on that curve, and the curve refitted. The
+    then moved to its nearest place on that curve, and the curve refitted (twice). The
     band's half-width at ``s`` is
 
         h(s) = k * sqrt(sigma_gp(s)^2 + sigma_n(s)^2 * b(s)^T C b(s))
@@ -191,9 +198,10 @@ def fit_with_band(
     periodic Gaussian kernel of 0.5 m in arc length; ``b(s)^T C b(s)`` is the
     fit's leverage (:meth:`PeriodicFit.leverage`) and ``k`` = ``band_sigmas``.
     """
-    first = fit_periodic_model(points_m, max_harmonics=max_harmonics, s=s)
-    s_points = _nearest_parameter(first, points_m, around=first.s)
-    fit = fit_periodic_model(points_m, max_harmonics=max_harmonics, s=s_points)
+    fit = fit_periodic_model(points_m, max_harmonics=max_harmonics, s=s)
+    for _ in range(REPARAMETRISATIONS):
+        s_points = _nearest_parameter(fit, points_m, around=fit.s)
+        fit = fit_periodic_model(points_m, max_harmonics=max_harmonics, s=s_points)
     grid = np.arange(samples) / samples
     curve = fit(grid)
     tangent = fit.derivative(grid)
@@ -285,7 +293,7 @@ class LogFieldModel:
         return mean, trend_grad + gp_grad, var
 
     def level_points(
-        self, seeds_m: FloatArray, level: float, *, max_shift_m: float, iterations: int = 4
+        self, seeds_m: FloatArray, level: float, *, max_shift_m: float, iterations: int = 8
     ) -> tuple[FloatArray, FloatArray, NDArray[np.intp]]:
         """Newton steps from each seed onto ``{mu = level}``.
 
@@ -353,6 +361,10 @@ class ContourTracker:
         self._seek_sign = 0.0
         self._seek_start_path_m = 0.0
         self._closest_m = math.inf
+        self._closing_anchor = 0
+        self.anchor_index = 0  # the reading the loop closed on (s = 0 of the estimate)
+        self._anchors: list[tuple[int, tuple[float, float], float]] = []
+        self._farthest_m = 0.0
         self._second_look_path_m = 0.0
         self._closure_path_m = 0.0
         self._last_turn_rad = 0.0
@@ -401,7 +413,7 @@ class ContourTracker:
         return min(1.0, max(0.0, self.turn_rad / TWO_PI))
 
     def boundary_points(self) -> FloatArray:
-        """The loop's readings placed on the level set (N, 2) [m], in flight order."""
+        """The loop's path placed on the level set (N, 2) [m], in flight order."""
         return self._placed_points(self.loop_start, len(self.readings))
 
     def estimate(self, cfg: EstimatorConfig) -> BoundaryEstimate | None:
@@ -418,15 +430,18 @@ class ContourTracker:
         if self.loop_end is None:
             return None
         stop = self.loop_end + 1 if first_pass else len(self.readings)
-        points, std, index = self._placed(self.loop_start, stop)
+        points, std, flown = self._placed(self.loop_start, stop)
         if len(points) < 8:
             return None
-        # the parameter: path flown along the first loop, normalised; later points
-        # (a second look) take their nearest place on the first pass's curve
+        # the parameter: path flown along the first loop, normalised, s = 0 at the
+        # anchor and 1 back at it (what was flown before the anchor wraps to s ~ 1);
+        # later points (a second look) take their nearest place on the first pass's curve
         xy = np.array([r.xy_m for r in self.readings[self.loop_start : stop]])
-        flown = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
-        loop = index <= self.loop_end - self.loop_start
-        s = flown[index] / max(float(flown[self.loop_end - self.loop_start]), 1e-9)
+        along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+        anchor = along[self.anchor_index - self.loop_start]
+        end = along[self.loop_end - self.loop_start]
+        loop = flown <= end + 1e-9
+        s = (flown - anchor) / max(float(end - anchor), 1e-9)
         if not loop.all() and self.first_pass is not None:
             s[~loop] = _nearest_parameter(self.first_pass.fit, points[~loop])
         return fit_with_band(
@@ -454,19 +469,30 @@ class ContourTracker:
         return fit_local_plane(offsets, values, weights, self._gradient, prior)
 
     def _placed_points(self, start: int, stop: int) -> FloatArray:
-        """Readings start..stop-1 moved onto the level set (see :class:`LogFieldModel`)."""
+        """The path along readings start..stop-1 moved onto the level set."""
         return self._placed(start, stop)[0]
 
-    def _placed(self, start: int, stop: int) -> tuple[FloatArray, FloatArray, NDArray[np.intp]]:
-        """Placed points, their std across the level set [m], and their reading index - start."""
+    def _placed(self, start: int, stop: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Seeds along the flown path, moved onto the level set (see :class:`LogFieldModel`).
+
+        The seeds are the path between readings start..stop-1, every
+        ``SEED_SPACING_M``; returns the placed points (K, 2) [m], their standard
+        deviation across the level set [m] and the path flown to each seed [m].
+        """
         assert self.beta is not None
         window = self.readings[start:stop]
         if len(window) < 3:
-            return np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=np.intp)
+            return np.zeros((0, 2)), np.zeros(0), np.zeros(0)
         xy = np.array([r.xy_m for r in window], dtype=np.float64)
         z = np.array([r.value for r in window], dtype=np.float64)
+        along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+        flown = np.arange(0.0, along[-1] + 1e-9, SEED_SPACING_M)
+        seeds = np.c_[np.interp(flown, along, xy[:, 0]), np.interp(flown, along, xy[:, 1])]
         model = LogFieldModel(xy, z, length_m=self.cfg.gp_length_m)
-        return model.level_points(xy, math.log(self.beta), max_shift_m=self.cfg.max_shift_m)
+        points, std, kept = model.level_points(
+            seeds, math.log(self.beta), max_shift_m=self.cfg.max_shift_m
+        )
+        return points, std, flown[kept]
 
     # -- phases -----------------------------------------------------------------
 
@@ -549,7 +575,7 @@ class ContourTracker:
 
     def _follow(self, m: Measurement, value: float, gradient: FloatArray, dt: float) -> None:
         """The guidance law of the module docstring, then closure and the second look."""
-        assert self.beta is not None and self.first_boundary_m is not None
+        assert self.beta is not None
         g_norm = max(float(np.hypot(*gradient)), MIN_GRADIENT_PER_M)
         cross_track_m = (value - math.log(self.beta)) / g_norm  # d > 0: inside the region
         tangent_rad = math.atan2(-gradient[0], gradient[1])  # g turned by -90 deg
@@ -562,20 +588,50 @@ class ContourTracker:
             self._end_second_look()
 
     def _check_closure(self, m: Measurement) -> None:
-        assert self.first_boundary_m is not None
-        if self.turn_rad < self.cfg.closure_turn_rad:
+        """Closed: back near the anchor, travelling the same way, past the closest approach.
+
+        One loop of a simple closed curve turns the tangent by 2 pi, but the path
+        is not the curve: a tight turn-about at a concave corner (a small loop in
+        the path) adds 2 pi without going round, so the heading's turn cannot be
+        counted on. What tells the return from a mere pass near the anchor is the
+        direction of travel: on the far side of a thin neck, and on a turn-about,
+        the vehicle goes the other way. The vehicle must also have been
+        ``closure_away_m`` from the anchor first.
+        """
+        index = len(self.readings) - 1 - self.loop_start
+        if ANCHOR_READINGS + TRAVEL_READINGS <= index < ANCHOR_READINGS + TRAVEL_READINGS + ANCHORS:
+            # the anchors: where the vehicle was a little after it began, and the way it
+            # went on from each (several, in case it was turning about at one of them)
+            anchor = len(self.readings) - 1 - TRAVEL_READINGS
+            self._anchors.append((anchor, self.readings[anchor].xy_m, self._travel_rad()))
+        if len(self._anchors) < ANCHORS:
             return
-        distance_m = math.dist(m.xy_m, self.first_boundary_m)
-        overdue = self.turn_rad >= TWO_PI + OVERDUE_TURN_RAD
-        if distance_m > self.cfg.closure_radius_m and not overdue:
+        here = m.xy_m
+        travel = self._travel_rad()
+        distances = [math.dist(here, xy) for _, xy, _ in self._anchors]
+        self._farthest_m = max(self._farthest_m, min(distances))
+        near = [
+            (d, i)
+            for d, (i, _, way) in zip(distances, self._anchors, strict=True)
+            if d <= self.cfg.closure_radius_m and abs(_wrap_pi(travel - way)) <= CLOSURE_ALIGN_RAD
+        ]
+        if self._farthest_m < self.cfg.closure_away_m or not near:
             self._closest_m = math.inf
             return
-        if distance_m < self._closest_m and not overdue:
+        distance_m, anchor = min(near)
+        if distance_m < self._closest_m:
             self._closest_m = distance_m  # still closing in: wait for the closest approach
+            self._closing_anchor = anchor
             return
         self.loop_end = len(self.readings) - 1
+        self.anchor_index = self._closing_anchor
         self._closure_path_m = self.path_m
         self._plan_second_look()
+
+    def _travel_rad(self) -> float:
+        """Direction of travel over the last few readings [rad]."""
+        a, b = self.readings[-1 - TRAVEL_READINGS].xy_m, self.readings[-1].xy_m
+        return math.atan2(b[1] - a[1], b[0] - a[0])
 
     def _plan_second_look(self) -> None:
         """Pick the stretch with the widest band within reach; or end here."""

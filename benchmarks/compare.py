@@ -1,0 +1,349 @@
+"""Every method on the paper's scenes and ours: accuracy, path, samples, flight time.
+
+The contour follower, the paper's three polar trackers and the lawnmower survey,
+each from N random starts per scene (``random_starts``, beta = z(x0)). For the
+lawnmower, a sweep of line spacings finds the widest that matches the contour
+follower's mean Hausdorff distance on each scene, and the path that costs.
+
+    python benchmarks/compare.py --runs 10 --json out/compare.json
+
+prints the tables, writes the JSON, ``docs/results/compare.md`` and
+``docs/results/compare_scenes.png`` (unless ``--no-figures``).
+
+Flights are offline (:func:`companion.simulation.simulate`: a point mass at the
+sensor rate for continuous trackers). The flight is one function,
+:data:`Flight`; a flight through MAVLink against the fake autopilot can be
+passed to :func:`run` in its place once the mission runner exists.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from companion.config import MissionFile, load_mission
+from companion.simulation import SimulationResult, random_starts, score_against_truth, simulate
+from fakeautopilot.field import RadiationField
+
+RESULTS = Path("docs/results")
+METHODS = ("contour", "adaptive", "deterministic", "adaptive_ekf", "lawnmower")
+SPACINGS_M = (1.0, 0.7, 0.5, 0.35, 0.25)  # lawnmower line spacings swept
+LAWNMOWER_SPACING_M = 0.5  # the one shown in the main table
+BOX_MARGIN_M = 0.5  # the lawnmower's box: the true region's bounding box plus this
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A mission file and the range of start levels (fractions of the peak) it is flown at."""
+
+    name: str
+    path: str
+    level_range: tuple[float, float] = (0.3, 0.6)
+
+
+SCENES = (
+    Scene("paper 1", "missions/paper-scene1.yaml"),
+    Scene("paper 2", "missions/paper-scene2.yaml"),
+    Scene("paper 3", "missions/paper-scene3.yaml"),
+    Scene("notch", "missions/scene-notch.yaml"),
+    Scene("neck", "missions/scene-neck.yaml", (0.3, 0.45)),  # above, the neck breaks
+    Scene("lobes", "missions/scene-lobes.yaml", (0.3, 0.45)),  # above, the lobes part
+    Scene("small", "missions/scene-small.yaml"),
+    Scene("background", "missions/scene-background.yaml"),
+    Scene("elongated", "missions/scene-elongated.yaml"),
+)
+
+# (mission, field, seed) -> a flown, unscored result
+Flight = Callable[[MissionFile, RadiationField, int], SimulationResult]
+
+
+def fly_offline(mission: MissionFile, the_field: RadiationField, seed: int) -> SimulationResult:
+    """The offline flight: :func:`simulate`, unscored."""
+    return simulate(mission, field_model=the_field, rng=np.random.default_rng(seed), score=False)
+
+
+def configure(
+    base: MissionFile,
+    method: str,
+    start: tuple[float, float],
+    *,
+    box_m: tuple[tuple[float, float], tuple[float, float]] | None = None,
+    spacing_m: float | None = None,
+) -> MissionFile:
+    """``base`` with the method, the start and (lawnmower) the box and spacing set."""
+    mission = base.with_overrides(method=method)  # type: ignore[arg-type]
+    tracker = mission.mission.tracker
+    if method == "lawnmower":
+        assert box_m is not None and spacing_m is not None
+        mower = tracker.lawnmower.model_copy(update={"box_m": box_m, "line_spacing_m": spacing_m})
+        tracker = tracker.model_copy(update={"lawnmower": mower})
+    m = mission.mission.model_copy(update={"start_m": start, "tracker": tracker})
+    return mission.model_copy(update={"mission": m})
+
+
+def survey_box(
+    the_field: RadiationField, start: tuple[float, float]
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The box a crew who knew roughly where the region is would survey."""
+    beta = float(the_field.expected(np.asarray(start)))
+    truth = the_field.truth_boundary(beta, near_m=start)
+    low, high = truth.min(axis=0) - BOX_MARGIN_M, truth.max(axis=0) + BOX_MARGIN_M
+    return (float(low[0]), float(low[1])), (float(high[0]), float(high[1]))
+
+
+def row(result: SimulationResult, cruise_speed_m_s: float) -> dict[str, float]:
+    """One flight's scores."""
+    m = result.metrics
+    look = result.extra.get("second_look", {})
+    perimeter = m.get("true_perimeter_m", np.nan)
+    return {
+        "closed": float(result.estimate_m is not None),
+        "hausdorff_m": m.get("hausdorff_m", np.nan),
+        "mean_distance_m": m.get("mean_distance_m", np.nan),
+        "perimeter_ratio": m.get("perimeter_ratio", np.nan),
+        "path_length_m": result.path_length_m,
+        "samples": float(len(result.path)),
+        "flight_time_s": result.flight_time_s,
+        "time_ratio": result.flight_time_s / (perimeter / cruise_speed_m_s),
+        "band_coverage": m.get("band_coverage", np.nan),
+        "band_half_width_mean_m": result.extra.get("band_half_width_mean_m", np.nan),
+        "hausdorff_first_pass_m": look.get("hausdorff_first_pass_m", np.nan),
+        "second_look_path_m": look.get("flown_path_m", 0.0),
+        "stretch_band_before_m": look.get("stretch_band_before_m", np.nan),
+        "stretch_band_after_m": look.get("stretch_band_after_m", np.nan),
+    }
+
+
+def stats(rows: list[dict[str, float]]) -> dict[str, tuple[float, float]]:
+    out = {}
+    for key in rows[0]:
+        values = np.asarray([r[key] for r in rows], dtype=float)
+        finite = values[np.isfinite(values)]
+        out[key] = (float(finite.mean()), float(finite.std())) if len(finite) else (np.nan, np.nan)
+    return out
+
+
+@dataclass
+class SceneFlights:
+    """One scene's starts, flown by any method; the first flight of each is kept."""
+
+    base: MissionFile
+    the_field: RadiationField
+    starts: list[tuple[float, float]]
+    boxes: list[tuple[tuple[float, float], tuple[float, float]]]
+    seed: int
+    flight: Flight
+    examples: dict[str, SimulationResult]
+
+    def fly(self, method: str, spacing: float | None = None) -> list[dict[str, float]]:
+        rows = []
+        for i, start in enumerate(self.starts):
+            mission = configure(self.base, method, start, box_m=self.boxes[i], spacing_m=spacing)
+            result = self.flight(mission, self.the_field, self.seed * 100 + i)
+            score_against_truth(result, self.the_field, start)
+            rows.append(row(result, mission.mission.cruise_speed_m_s))
+            if i == 0 and (spacing is None or spacing == LAWNMOWER_SPACING_M):
+                self.examples[method] = result
+        return rows
+
+
+def run(runs: int, seed: int, flight: Flight = fly_offline) -> dict[str, Any]:
+    """Fly everything; return the table (and keep one example flight per scene and method)."""
+    table: dict[str, Any] = {"runs": runs, "seed": seed, "scenes": {}}
+    examples: dict[str, dict[str, SimulationResult]] = {}
+    for k, scene in enumerate(SCENES):
+        base = load_mission(scene.path)
+        the_field = RadiationField.from_config(base.sim.field)
+        starts = random_starts(
+            the_field, runs, np.random.default_rng(seed + k), level_range=scene.level_range
+        )
+        boxes = [survey_box(the_field, s) for s in starts]
+        cells: dict[str, Any] = {}
+        examples[scene.name] = {}
+        flown = SceneFlights(base, the_field, starts, boxes, seed, flight, examples[scene.name])
+        for method in METHODS:
+            if method == "lawnmower":
+                sweep = {sp: stats(flown.fly(method, sp)) for sp in SPACINGS_M}
+                cells[method] = sweep[LAWNMOWER_SPACING_M]
+                cells["lawnmower_sweep"] = {str(sp): c for sp, c in sweep.items()}
+                cells["lawnmower_match"] = match(sweep, cells["contour"])
+            else:
+                cells[method] = stats(flown.fly(method))
+            print(f"{scene.name:10s} {method:13s} done", file=sys.stderr, flush=True)
+        table["scenes"][scene.name] = cells
+    table["_examples"] = examples
+    return table
+
+
+def match(
+    sweep: dict[float, dict[str, tuple[float, float]]], contour: dict[str, tuple[float, float]]
+) -> dict[str, Any]:
+    """The widest line spacing whose mean Hausdorff is at most the contour follower's."""
+    target = contour["hausdorff_m"][0]
+    good = [sp for sp, c in sweep.items() if c["hausdorff_m"][0] <= target]
+    if not good:
+        best = min(sweep, key=lambda sp: np.nan_to_num(sweep[sp]["hausdorff_m"][0], nan=np.inf))
+        return {
+            "spacing_m": None,
+            "best_spacing_m": best,
+            "best_hausdorff_m": sweep[best]["hausdorff_m"][0],
+            "path_m": sweep[best]["path_length_m"][0],
+            "path_over_contour": sweep[best]["path_length_m"][0] / contour["path_length_m"][0],
+        }
+    spacing = max(good)
+    path = sweep[spacing]["path_length_m"][0]
+    return {
+        "spacing_m": spacing,
+        "hausdorff_m": sweep[spacing]["hausdorff_m"][0],
+        "path_m": path,
+        "path_over_contour": path / contour["path_length_m"][0],
+    }
+
+
+LABELS = {
+    "contour": "Contour (ours)",
+    "adaptive": "Adaptive",
+    "deterministic": "Deterministic",
+    "adaptive_ekf": "Adaptive+EKF",
+    "lawnmower": f"Lawnmower {LAWNMOWER_SPACING_M:g} m",
+}
+
+
+def render(table: dict[str, Any]) -> str:
+    head = (
+        "| scene | method | Hausdorff (m) | mean dist. (m) | path / perimeter | samples "
+        "| flight (s) | flight / (perimeter / cruise) | closed |"
+    )
+    lines = [head, "|" + "---|" * 9]
+    for scene, cells in table["scenes"].items():
+        for method in METHODS:
+            c = cells[method]
+            h, hs = c["hausdorff_m"]
+            lines.append(
+                f"| {scene} | {LABELS[method]} | {h:.3f} +/- {hs:.3f} "
+                f"| {c['mean_distance_m'][0]:.3f} | {c['perimeter_ratio'][0]:.2f} "
+                f"| {c['samples'][0]:.0f} | {c['flight_time_s'][0]:.1f} "
+                f"| {c['time_ratio'][0]:.2f} | {c['closed'][0]:.0%} |"
+            )
+    return "\n".join(lines)
+
+
+def render_contour(table: dict[str, Any]) -> str:
+    head = (
+        "| scene | Hausdorff, first pass (m) | Hausdorff, with second look (m) "
+        "| second-look path (m) | stretch band before -> after (m) | band half-width (m) "
+        "| truth inside band |"
+    )
+    lines = [head, "|" + "---|" * 7]
+    for scene, cells in table["scenes"].items():
+        c = cells["contour"]
+        lines.append(
+            f"| {scene} | {c['hausdorff_first_pass_m'][0]:.3f} | {c['hausdorff_m'][0]:.3f} "
+            f"| {c['second_look_path_m'][0]:.2f} | {c['stretch_band_before_m'][0]:.3f} -> "
+            f"{c['stretch_band_after_m'][0]:.3f} | {c['band_half_width_mean_m'][0]:.3f} "
+            f"| {c['band_coverage'][0]:.0%} |"
+        )
+    return "\n".join(lines)
+
+
+def render_lawnmower(table: dict[str, Any]) -> str:
+    head = "| scene | contour Hausdorff (m) | contour path (m) | " + " | ".join(
+        f"mower {sp:g} m: H (m) / path (m)" for sp in SPACINGS_M
+    )
+    head += " | spacing that matches | its path / contour path |"
+    lines = [head, "|" + "---|" * (5 + len(SPACINGS_M))]
+    for scene, cells in table["scenes"].items():
+        c = cells["contour"]
+        sweep = cells["lawnmower_sweep"]
+        parts = [
+            f"{sweep[str(sp)]['hausdorff_m'][0]:.3f} / {sweep[str(sp)]['path_length_m'][0]:.0f}"
+            for sp in SPACINGS_M
+        ]
+        mt = cells["lawnmower_match"]
+        if mt["spacing_m"] is None:
+            verdict = f"none (best {mt['best_hausdorff_m']:.3f} m at {mt['best_spacing_m']:g} m)"
+        else:
+            verdict = f"{mt['spacing_m']:g} m"
+        lines.append(
+            f"| {scene} | {c['hausdorff_m'][0]:.3f} | {c['path_length_m'][0]:.1f} | "
+            + " | ".join(parts)
+            + f" | {verdict} | {mt['path_over_contour']:.1f}x |"
+        )
+    return "\n".join(lines)
+
+
+def figure(examples: dict[str, dict[str, SimulationResult]], png: Path) -> None:
+    """One contour flight per scene: truth, path, estimate and band."""
+    fig, axes = plt.subplots(3, 3, figsize=(13, 13), dpi=90)
+    for ax, (scene, runs) in zip(axes.ravel(), examples.items(), strict=False):
+        r = runs["contour"]
+        if r.truth_m is not None:
+            ax.plot(*r.truth_m.T, color="#1f4e9c", lw=2, label="ground truth")
+        path = np.array([(x, y) for x, y, _ in r.path])
+        ax.plot(*path.T, color="#c44", lw=0.6, alpha=0.7, label="flown (readings)")
+        if r.outer_m is not None and r.inner_m is not None:
+            ax.fill(*r.outer_m.T, color="#1a9c3a", alpha=0.15, lw=0)
+            ax.fill(*r.inner_m.T, color="white", alpha=1.0, lw=0)
+            ax.plot(*r.outer_m.T, color="#1a9c3a", lw=0.6, ls=":")
+            ax.plot(*r.inner_m.T, color="#1a9c3a", lw=0.6, ls=":", label="band")
+        if r.estimate_m is not None:
+            ax.plot(*r.estimate_m.T, color="#1a9c3a", lw=1.6, label="estimate")
+        h = r.metrics.get("hausdorff_m", np.nan)
+        ax.set_title(f"{scene}: Hausdorff {h:.3f} m", fontsize=9)
+        ax.set_aspect("equal")
+        ax.grid(True, lw=0.3)
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(png)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=10, help="random starts per scene")
+    parser.add_argument("--seed", type=int, default=2017, help="seed of the starts")
+    parser.add_argument("--json", type=Path, help="write the numbers here")
+    parser.add_argument("--no-figures", action="store_true", help="skip docs/results/")
+    args = parser.parse_args(argv)
+    table = run(args.runs, args.seed)
+    examples = table.pop("_examples")
+    text = (
+        "## Every method\n\n"
+        + render(table)
+        + "\n\n## The contour follower: second look and band\n\n"
+        + render_contour(table)
+        + "\n\n## The lawnmower's line spacing against the contour follower\n\n"
+        + render_lawnmower(table)
+    )
+    print(text)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(table, indent=2) + "\n")
+    if not args.no_figures:
+        RESULTS.mkdir(parents=True, exist_ok=True)
+        (RESULTS / "compare.md").write_text(
+            "# Every method on every scene\n\n"
+            f"`python benchmarks/compare.py --runs {args.runs}` (starts seeded with "
+            f"{args.seed}), offline: the paper's trackers point to point, the contour "
+            "follower and the lawnmower as a point mass at the sensor rate (5 Hz, "
+            "jittered, 2 % of readings dropped). Mean +/- std over "
+            f'{args.runs} random starts; see docs/algorithm.md, "Beyond the paper".\n'
+            "Figure: `compare_scenes.png`.\n\n" + text + "\n"
+        )
+        figure(examples, RESULTS / "compare_scenes.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
