@@ -38,7 +38,9 @@ from companion.config import MissionFile
 from companion.errors import CommandError, FailsafeTriggered, IsolineError, StateTimeout
 from companion.evaluation import path_length_m
 from companion.mavlink.autopilot import Autopilot
+from companion.mavlink.command import Commander
 from companion.mavlink.connection import MavLink
+from companion.mavlink.discovery import discover_autopilot
 from companion.mavlink.setpoint import global_position_target, local_position_target
 from companion.mavlink.vehicle import Vehicle
 from companion.mission.frame import MissionFrame
@@ -56,6 +58,10 @@ logger = logging.getLogger(__name__)
 FloatArray = NDArray[np.float64]
 
 _ARM_ATTEMPTS = 4
+# Sends of one command before it counts as lost (1 s apart): on a link that
+# loses 20 % each way a command and its ack get through 64 % of the time, so
+# 3 sends fail 5 % of the time and 8 fail 0.03 %.
+_COMMAND_ATTEMPTS = 8
 _TAKEOFF_ATTEMPTS = 3
 _RETRY_WAIT_S = 2.0
 _POLL_S = 0.05  # how often waits look at the state [s, mission clock]
@@ -65,6 +71,7 @@ _PRIME_S = 1.5  # PX4: setpoints streamed this long before OFFBOARD is asked for
 # than the default tolerance, so the vehicle "arrived" at once and dwelt
 # while still closing in, measuring ~5 cm short of every target.
 _SETTLE_SPEED_M_S = 0.05  # [m/s, horizontal]
+_LINK_ALIVE_S = 1.0  # the autopilot heard this recently: the link is up [s]
 _CONNECT_TIMEOUT_S = 30.0
 _PREFLIGHT_TIMEOUT_S = 180.0
 _PROGRESS_EVERY_S = 2.0
@@ -174,9 +181,11 @@ class MissionRunner:
         estimate: BoundaryEstimate | None = None
         self.record.write("mission", self.clock.now(), mission=self.mission.model_dump(mode="json"))
         try:
-            vehicle = await Vehicle.connect(self.link, timeout_s=_CONNECT_TIMEOUT_S)
+            found = await discover_autopilot(self.link, timeout_s=_CONNECT_TIMEOUT_S)
         except IsolineError as exc:
             return self._finish(FailsafeTriggered("connect", str(exc), returns=False), None)
+        commander = Commander(self.link, max_attempts=_COMMAND_ATTEMPTS)
+        vehicle = Vehicle(self.link, found, commander=commander)
         async with vehicle, asyncio.TaskGroup() as tasks:
             self.vehicle = vehicle
             self.intake = ReadingIntake(self.mission.sensor, autopilot_system_id=vehicle.target[0])
@@ -288,7 +297,7 @@ class MissionRunner:
     async def _take_control(self) -> None:
         """Hold here with our setpoints and make our mode the vehicle's."""
         v = self._vehicle
-        self.setpoint_m = self._position_m()
+        self._set_target(self._position_m())  # fenced like any target
         if self._px4:
             self.priming = True  # PX4 refuses OFFBOARD without a setpoint stream
             await self.clock.sleep(_PRIME_S)
@@ -306,12 +315,12 @@ class MissionRunner:
         while True:
             s = self._vehicle.state
             if self._px4 and s.global_position is not None:
-                self.setpoint_m = self._position_m()  # a live hold point to hand over to
+                self._set_target(self._position_m())  # a live hold point to hand over to
             if s.armed and s.in_air and s.mode == self._control_mode:
                 break
             await self.clock.sleep(_POLL_S)
         self.priming = False
-        self.setpoint_m = self._position_m()
+        self._set_target(self._position_m())
         self._event("pilot handed over")
 
     async def _go_to(self, xy_m: tuple[float, float], what: str) -> None:
@@ -505,11 +514,17 @@ class MissionRunner:
                     "pilot_takeover", f"mode changed to {s.mode}", returns=False
                 )
             await self._wait_for_handback()
-        # the link: no heartbeat for link_timeout_s
-        if s.last_heartbeat_t is not None and now - s.last_heartbeat_t > f.link_timeout_s:
+        # the link: nothing heard from the autopilot for link_timeout_s
+        heard_t = self._last_heard_t()
+        if heard_t is not None and now - heard_t > f.link_timeout_s:
             await self._ride_out_link_loss()
-        # the sensor: silent for sensor_timeout_s
-        if self._last_reading_t is not None and now - self._last_reading_t > f.sensor_timeout_s:
+        # the sensor: silent for sensor_timeout_s while the autopilot is heard (its
+        # readings come over the same link: a quiet link is the link failsafe's)
+        if (
+            self._last_reading_t is not None
+            and now - self._last_reading_t > f.sensor_timeout_s
+            and self._link_alive()
+        ):
             await self._hold_for_sensor()
         # budget and battery trigger the return
         if self._flight_start_t is not None and now - self._flight_start_t > self.m.time_budget_s:
@@ -535,16 +550,24 @@ class MissionRunner:
         self._event("link lost: stopped streaming, keeping the data, waiting")
         lost_at = self.clock.now()
         while True:
-            s = self._vehicle.state
-            if s.last_heartbeat_t is not None and self.clock.now() - s.last_heartbeat_t < 1.5:
+            heard_t = self._last_heard_t()
+            if heard_t is not None and heard_t > lost_at:
                 break
             if self.clock.now() - lost_at > f.link_wait_s:
                 raise FailsafeTriggered(
-                    "link_lost", f"no heartbeat for {f.link_wait_s:g} s", returns=False
+                    "link_lost", f"nothing heard for {f.link_wait_s:g} s", returns=False
                 )
             await self.clock.sleep(_POLL_S)
-        self._event(f"link back after {self.clock.now() - lost_at:.1f} s")
-        await self.clock.sleep(0.5)  # let the state catch up
+        back_at = self.clock.now()
+        self._event(f"link back after {back_at - lost_at:.1f} s")
+        # judge the mode by a heartbeat sent after the outage, not the one before it
+        # (PX4 may have left OFFBOARD meanwhile: its heartbeat saying so is not here yet)
+        while (self._vehicle.state.last_heartbeat_t or -math.inf) < back_at:
+            if self.clock.now() - back_at > f.link_timeout_s:
+                raise FailsafeTriggered(
+                    "link_lost", "telemetry is back but no heartbeat", returns=False
+                )
+            await self.clock.sleep(_POLL_S)
         mode = self._vehicle.state.mode
         if mode != self._control_mode:
             raise FailsafeTriggered(
@@ -560,6 +583,10 @@ class MissionRunner:
         self._event("sensor silent: holding position")
         silent_at = self.clock.now()
         while self.readings.empty():
+            heard_t = self._last_heard_t()
+            if heard_t is not None and self.clock.now() - heard_t > f.link_timeout_s:
+                await self._ride_out_link_loss()  # raises unless the vehicle is still ours
+                silent_at = self.clock.now()
             if self.clock.now() - silent_at > f.sensor_hold_s:
                 raise FailsafeTriggered(
                     "sensor_silent",
@@ -570,6 +597,26 @@ class MissionRunner:
         self._event("sensor back: resuming")
         if target is not None:
             self._set_target(target)
+
+    def _link_alive(self) -> bool:
+        heard_t = self._last_heard_t()
+        return heard_t is not None and self.clock.now() - heard_t < _LINK_ALIVE_S
+
+    def _last_heard_t(self) -> float | None:
+        """When anything last came from the autopilot [s, clock].
+
+        The heartbeat alone is 1 Hz: on a lossy radio three in a row go
+        missing often enough to call the link lost when it is not (and on PX4
+        the pause in the stream that follows then ends OFFBOARD). Telemetry at
+        5-10 Hz says the link is alive as well.
+        """
+        system_id, component_id = self._vehicle.target
+        times = [self._vehicle.state.last_heartbeat_t]
+        for kind in ("GLOBAL_POSITION_INT", "ATTITUDE"):
+            latest = self.link.latest(kind, system_id=system_id, component_id=component_id)
+            times.append(None if latest is None else latest[1])
+        known = [t for t in times if t is not None]
+        return max(known) if known else None
 
     # -- background tasks ------------------------------------------------------------
 

@@ -31,7 +31,7 @@ from companion.mavlink.transport import memory_pair
 from companion.mission.record import FlightRecord
 from companion.mission.runner import MissionOutcome, MissionRunner
 from fakeautopilot.config import load_sim_mission
-from fakeautopilot.modes import Flavour
+from fakeautopilot.modes import Flavour, FlightMode, decode_custom_mode, encode_custom_mode
 from fakeautopilot.server import FakeAutopilot
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
@@ -193,6 +193,36 @@ async def fly_in_memory(
     return Flight(mission, mission_path, outcome, fake, wire, record_path, clock.now(), lines)
 
 
+class Pilot:
+    """A ground station on its own link (255/190): the pilot's hand on the fake vehicle."""
+
+    def __init__(self, fake: FakeAutopilot) -> None:
+        self.fake = fake
+        self.link = fake.attach(lambda data: None, name="pilot")
+        self.mav = mavlink.MAVLink(None, 255, 190)
+        self.sent: list[tuple[float, str]] = []
+
+    def command(self, command: int, *params: float) -> None:
+        p = [*params, *([0.0] * (7 - len(params)))]
+        msg = mavlink.MAVLink_command_long_message(1, 1, command, 0, *p)
+        self.fake.receive(self.link, msg.pack(self.mav))
+        self.sent.append((self.fake.clock.t, str(command)))
+
+    def set_mode(self, mode: FlightMode) -> None:
+        custom = encode_custom_mode(self.fake.flavour, mode)
+        if self.fake.flavour is Flavour.PX4:
+            main, sub = (custom >> 16) & 0xFF, (custom >> 24) & 0xFF
+            self.command(mavlink.MAV_CMD_DO_SET_MODE, 1, main, sub)
+        else:
+            self.command(mavlink.MAV_CMD_DO_SET_MODE, 1, custom)
+
+
+def heartbeat_modes(flight: Flight) -> list[tuple[float, FlightMode | None]]:
+    """The autopilot's mode in each heartbeat the companion was sent, with its time [s]."""
+    flavour = flight.fake.flavour
+    return [(t, decode_custom_mode(flavour, m.custom_mode)) for t, m in flight.wire.down_heartbeats]
+
+
 def setpoints_m(flight: Flight) -> list[tuple[float, float, float]]:
     """Every SET_POSITION_TARGET_GLOBAL_INT on the wire as (t [s], x [m], y [m]), mission frame."""
     from companion.mission.frame import MissionFrame
@@ -222,3 +252,45 @@ def offline_hausdorff_m(mission: MissionFile) -> float:
     from companion.simulation import simulate
 
     return float(simulate(mission).metrics["hausdorff_m"])
+
+
+# Missions about a failsafe fly lower, skip the search for O_ref (given: where
+# flights of paper scene 2 find it) and a coarser loop with shorter dwells:
+# the subject is the failsafe, not the accuracy. The loop then runs from about
+# t = 15 s to t = 115 s of sim time.
+FAST: dict[str, Any] = {
+    "mission": {
+        "altitude_m": 2.0,
+        "reference_point_m": [2.2, 2.0],
+        "tracker": {"max_arc_step_m": 0.5, "delta_theta_max_rad": 0.5},
+        "sample_dwell_s": 0.2,
+    }
+}
+
+
+def faults(**kinds: Any) -> dict[str, Any]:
+    """Mission overrides for ``sim.faults`` (seeded)."""
+    return {"sim": {"faults": {"seed": 3, **kinds}}}
+
+
+def assert_done(flight: Flight) -> None:
+    """The mission completed: loop closed, landed, disarmed, exit code 0."""
+    from companion.flight import outcome_exit_code
+    from companion.mission.phases import MissionPhase
+
+    outcome = flight.outcome
+    assert outcome.phase is MissionPhase.DONE, (outcome.failsafe, outcome.events)
+    assert outcome_exit_code(outcome) == 0
+    assert outcome.status is not None and outcome.status.state.value == "closed"
+    assert not flight.fake.vehicle.armed
+
+
+def assert_aborted(flight: Flight, kind: str) -> None:
+    """The mission ended by the failsafe ``kind``, exit code 3."""
+    from companion.flight import outcome_exit_code
+    from companion.mission.phases import MissionPhase
+
+    outcome = flight.outcome
+    assert outcome.phase is MissionPhase.ABORTED, outcome.events
+    assert outcome.failsafe is not None and outcome.failsafe.kind == kind, outcome.failsafe
+    assert outcome_exit_code(outcome) == 3

@@ -1,0 +1,213 @@
+"""Each failsafe, driven by the fake autopilot's fault injection, in memory on the fake clock.
+
+The paper scene 2 mission is flown with one fault each (faults at t = 80 s
+and later: the middle of the loop, see ``harness.FAST``).
+Assertions are on the outcome, the flight record and what crossed the wire.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import pytest
+from harness import (
+    FAST,
+    Flight,
+    assert_aborted,
+    assert_done,
+    faults,
+    fly_in_memory,
+    heartbeat_modes,
+    merge,
+    setpoints_m,
+    write_mission,
+)
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from companion.mission.phases import MissionPhase
+from companion.mission.runner import write_flight_outputs
+from fakeautopilot.modes import Flavour, FlightMode
+
+DEG_E7_M = 0.012  # a degE7 on the wire, in metres (latitude)
+CONTROL = {Flavour.PX4: FlightMode.OFFBOARD, Flavour.ARDUPILOT: FlightMode.GUIDED}
+
+
+async def fly(tmp_path: Path, flavour: Flavour, overrides: dict[str, Any], **kwargs: Any) -> Flight:
+    return await fly_in_memory(write_mission(tmp_path, overrides), flavour, out=tmp_path, **kwargs)
+
+
+@pytest.mark.parametrize("flavour", list(Flavour))
+async def test_pilot_takeover_mid_loop_stops_every_setpoint_and_command(
+    tmp_path: Path, flavour: Flavour
+) -> None:
+    takeover = faults(pilot_takeovers=[{"at_s": 80, "mode": "position"}])
+    flight = await fly(tmp_path, flavour, merge(FAST, takeover), watch_downlink=True)
+    assert_aborted(flight, "pilot_takeover")
+    assert flight.summary["setpoints_after_takeover"] == 0
+    # on the wire: the first heartbeat the companion got that shows the pilot's mode ...
+    seen = next(
+        t for t, mode in heartbeat_modes(flight) if t >= 80 and mode is not CONTROL[flavour]
+    )
+    assert seen < 81.5
+    # ... and nothing that commands the vehicle after it: no setpoint, no command
+    after = [(t, m.get_type()) for t, m in flight.wire.up if t > seen]
+    assert not [x for x in after if x[1].startswith("SET_POSITION_TARGET")]
+    assert not [x for x in after if x[1] in ("COMMAND_LONG", "COMMAND_INT", "SET_MODE")]
+    assert flight.fake.vehicle.mode is FlightMode.POSITION  # still the pilot's
+    assert flight.outcome.estimate is None or len(flight.outcome.path) > 0
+
+
+@pytest.mark.parametrize("flavour", list(Flavour))
+async def test_battery_low_returns_and_ends_aborted_with_the_outputs(
+    tmp_path: Path, flavour: Flavour
+) -> None:
+    flight = await fly(
+        tmp_path,
+        flavour,
+        merge(FAST, faults(battery_drops=[{"at_s": 90, "remaining_fraction": 0.2}])),
+    )
+    assert_aborted(flight, "battery_reserve")
+    rtl = flight.wire.commands(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+    assert rtl and 90 < rtl[0][0] < 93
+    assert not flight.fake.vehicle.armed
+    assert math.dist(flight.fake.vehicle.mission_xy_m(), (0.0, 0.0)) < 0.5  # home
+    summary, written = write_flight_outputs(tmp_path / "out", flight.mission, flight.outcome)
+    assert summary["outcome"] == "aborted" and summary["samples"] > 20
+    assert {p.name for p in written} >= {"path_local.csv", "summary.json"}
+    ends = [line for line in flight.record_path.read_text().splitlines() if '"end"' in line]
+    assert len(ends) == 1 and "battery_reserve" in ends[0]
+
+
+async def test_a_denied_arm_is_retried_and_the_mission_flies(tmp_path: Path) -> None:
+    denial = [{"command": "COMPONENT_ARM_DISARM", "count": 1, "result": "TEMPORARILY_REJECTED"}]
+    flight = await fly(tmp_path, Flavour.PX4, merge(FAST, faults(deny_commands=denial)))
+    assert_done(flight)
+    arms = [
+        m for _, m in flight.wire.commands(mavlink.MAV_CMD_COMPONENT_ARM_DISARM) if m.param1 == 1
+    ]
+    assert len(arms) == 2
+    assert any("arm attempt 1 refused" in e for e in flight.outcome.events)
+
+
+async def test_link_blackout_stops_streaming_and_recovers(tmp_path: Path) -> None:
+    """ArduPilot holds its last guided target through a blackout; the mission resumes."""
+    flight = await fly(
+        tmp_path,
+        Flavour.ARDUPILOT,
+        merge(FAST, faults(link={"blackouts": [{"start_s": 80, "duration_s": 6}]})),
+    )
+    assert_done(flight)
+    events = flight.outcome.events
+    assert any(e.startswith("link lost") for e in events)
+    assert any(e.startswith("link back") for e in events)
+    timeout = flight.mission.mission.failsafes.link_timeout_s
+    quiet = [t for t, _ in flight.wire.setpoints() if 80 + timeout + 0.2 < t < 86]
+    assert quiet == []  # stopped streaming while no heartbeat came
+    assert [t for t, _ in flight.wire.setpoints() if t > 86.5]  # and resumed
+
+
+async def test_link_blackout_longer_than_px4s_offboard_loss_ends_the_mission(
+    tmp_path: Path,
+) -> None:
+    """PX4 leaves OFFBOARD when the stream stops; once the link is back the companion sees it."""
+    flight = await fly(
+        tmp_path,
+        Flavour.PX4,
+        merge(FAST, faults(link={"blackouts": [{"start_s": 80, "duration_s": 6}]})),
+    )
+    assert_aborted(flight, "link_lost")
+    assert "left OFFBOARD" in str(flight.outcome.failsafe)
+    assert [t for t, _ in flight.wire.setpoints() if t > 84] == []  # never fights the failsafe
+    assert len(flight.outcome.path) > 20  # every reading kept
+
+
+async def test_a_short_sensor_dropout_holds_then_resumes(tmp_path: Path) -> None:
+    flight = await fly(
+        tmp_path,
+        Flavour.PX4,
+        merge(FAST, faults(sensor={"dropouts": [{"start_s": 80, "duration_s": 6}]})),
+    )
+    assert_done(flight)
+    events = flight.outcome.events
+    assert any(e.startswith("sensor silent") for e in events)
+    assert any(e.startswith("sensor back") for e in events)
+    held = [(x, y) for t, x, y in setpoints_m(flight) if 83.5 < t < 86]
+    assert held and max(math.dist(held[0], p) for p in held) < 1e-6  # holding one point
+
+
+async def test_a_long_sensor_dropout_aborts_and_returns(tmp_path: Path) -> None:
+    flight = await fly(
+        tmp_path,
+        Flavour.ARDUPILOT,
+        merge(FAST, faults(sensor={"dropouts": [{"start_s": 80, "duration_s": 60}]})),
+    )
+    assert_aborted(flight, "sensor_silent")
+    f = flight.mission.mission.failsafes
+    rtl = flight.wire.commands(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+    assert rtl and rtl[0][0] == pytest.approx(80 + f.sensor_timeout_s + f.sensor_hold_s, abs=1.0)
+    assert not flight.fake.vehicle.armed
+
+
+async def test_garbage_readings_are_rejected_and_counted_and_the_mission_completes(
+    tmp_path: Path,
+) -> None:
+    flight = await fly(
+        tmp_path,
+        Flavour.PX4,
+        {
+            **FAST,
+            "sensor": {"valid_range": [0.0, 5000.0]},  # a spike is 50x the reading + 50
+            **faults(sensor={"garbage_probability": 0.1}),
+        },
+    )
+    assert_done(flight)
+    rejected = flight.summary["readings_rejected"]
+    assert rejected["nan"] > 10 and rejected["negative"] > 10 and rejected["out_of_range"] > 10
+    garbage = flight.fake.fault_counts["sensor_garbage"]
+    assert (
+        0.9 * garbage
+        <= rejected["nan"] + rejected["negative"] + rejected["out_of_range"]
+        <= garbage
+    )
+    assert all(0 <= v < 5000 for _, _, v in flight.outcome.path)
+
+
+async def test_no_target_is_ever_sent_outside_a_polygon_fence(tmp_path: Path) -> None:
+    top_y_m = 3.0  # the boundary reaches y = 3.29 m: the fence cuts its top off
+    fence = {"kind": "polygon", "vertices_m": [[-5, -5], [6, -5], [6, top_y_m], [-5, top_y_m]]}
+    flight = await fly(tmp_path, Flavour.PX4, merge(FAST, {"mission": {"geofence": fence}}))
+    assert flight.outcome.phase is MissionPhase.DONE, flight.outcome.events
+    assert flight.summary["geofence_clamps"] > 5
+    points = setpoints_m(flight)
+    assert len(points) > 500
+    assert max(y for _, _, y in points) <= top_y_m + DEG_E7_M
+    assert max(y for _, _, y in points) > top_y_m - 0.2  # it did fly along the fence
+    assert any("geofence" in e for e in flight.outcome.events)
+
+
+async def test_no_target_is_ever_sent_outside_a_circle_fence_not_even_a_hold(
+    tmp_path: Path,
+) -> None:
+    """Home lies outside this fence: the hold point after take-off must be fenced too."""
+    center, radius = (1.45, 2.0), 2.3  # holds the whole boundary, not home (2.47 m away)
+    fence = {"kind": "circle", "center_m": list(center), "radius_m": radius}
+    flight = await fly(tmp_path, Flavour.PX4, merge(FAST, {"mission": {"geofence": fence}}))
+    assert flight.outcome.phase is MissionPhase.DONE, flight.outcome.events
+    points = setpoints_m(flight)
+    assert len(points) > 500
+    worst = max(math.dist((x, y), center) for _, x, y in points)
+    assert worst <= radius + DEG_E7_M
+
+
+@pytest.mark.parametrize("flavour", list(Flavour))
+async def test_twenty_percent_packet_loss_both_ways_still_completes(
+    tmp_path: Path, flavour: Flavour
+) -> None:
+    loss = {"loss_up_probability": 0.2, "loss_down_probability": 0.2}
+    flight = await fly(tmp_path, flavour, merge(FAST, faults(link=loss)))
+    assert_done(flight)
+    assert flight.fake.fault_counts["loss_up"] > 100 and flight.fake.fault_counts["loss_down"] > 100
+    # three heartbeats in a row go missing now and then: that is not a lost link
+    assert not [e for e in flight.outcome.events if e.startswith("link lost")]

@@ -1,0 +1,107 @@
+"""The pilot's side of the mission: a manual take-off handed over, and a takeover handed back.
+
+The pilot is a ground station on its own link of the fake (``harness.Pilot``),
+sending the commands a pilot's transmitter or QGroundControl would.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from harness import (
+    FAST,
+    Pilot,
+    assert_done,
+    faults,
+    fly_in_memory,
+    heartbeat_modes,
+    merge,
+    write_mission,
+)
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from companion.mission.phases import MissionPhase
+from fakeautopilot.modes import Flavour, FlightMode
+from fakeautopilot.server import FakeAutopilot
+
+
+class ManualTakeoff:
+    """PX4: arm, take off to the mission height, hover in Hold, then switch to OFFBOARD."""
+
+    def __init__(self, altitude_m: float, origin_alt_m: float) -> None:
+        self.altitude_m = altitude_m
+        self.origin_alt_m = origin_alt_m
+        self.pilot: Pilot | None = None
+        self.next_try_t = 6.0  # the estimator warms up first
+        self.up_t: float | None = None
+        self.offboard_asks = 0
+        self.handed_over = False
+
+    def __call__(self, fake: FakeAutopilot, t: float) -> None:
+        if self.pilot is None:
+            self.pilot = Pilot(fake)
+        if fake.vehicle.mode is FlightMode.OFFBOARD:
+            self.handed_over = True
+        if t < self.next_try_t or self.handed_over:
+            return  # after the hand-over, hands off
+        self.next_try_t = t + 1.0
+        status = fake.vehicle.status(t)
+        height_m = -status.position_ned_m[2]
+        if not fake.vehicle.armed:
+            self.pilot.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        elif height_m < 0.1 and status.flight_mode is not FlightMode.TAKEOFF:
+            nan = math.nan
+            alt = self.origin_alt_m + self.altitude_m
+            self.pilot.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, nan, nan, nan, alt)
+        elif height_m > 0.95 * self.altitude_m and status.flight_mode is FlightMode.HOLD:
+            if self.up_t is None:
+                self.up_t = t
+            elif t - self.up_t >= 3.0:  # hover a while, then hand over
+                self.pilot.set_mode(FlightMode.OFFBOARD)
+                self.offboard_asks += 1
+
+
+async def test_manual_takeoff_is_handed_over_by_a_mode_switch(tmp_path: Path) -> None:
+    path = write_mission(tmp_path, merge(FAST, {"mission": {"takeoff": "manual"}}))
+    pilot = ManualTakeoff(altitude_m=2.0, origin_alt_m=0.0)
+    flight = await fly_in_memory(path, Flavour.PX4, out=tmp_path, during=pilot, watch_downlink=True)
+    assert_done(flight)
+    assert pilot.up_t is not None and pilot.offboard_asks == 1  # accepted at the first ask
+    # the companion never armed nor took off itself ...
+    assert not flight.wire.commands(mavlink.MAV_CMD_COMPONENT_ARM_DISARM)
+    assert not flight.wire.commands(mavlink.MAV_CMD_NAV_TAKEOFF)
+    assert not flight.wire.commands(mavlink.MAV_CMD_DO_SET_MODE)
+    # ... but streamed a hold setpoint before the switch, so PX4 accepted OFFBOARD
+    offboard_t = next(t for t, m in heartbeat_modes(flight) if m is FlightMode.OFFBOARD)
+    primed = [t for t, _ in flight.wire.setpoints() if t < offboard_t]
+    assert primed and offboard_t - primed[0] > 1.0
+    assert any("pilot handed over" in e for e in flight.outcome.events)
+
+
+async def test_a_takeover_handed_back_resumes_when_the_mission_allows(tmp_path: Path) -> None:
+    overrides = merge(FAST, {"mission": {"failsafes": {"resume_after_takeover": True}}})
+    overrides = merge(overrides, faults(pilot_takeovers=[{"at_s": 60, "mode": "position"}]))
+    pilot: list[Pilot] = []
+
+    def hand_back(fake: FakeAutopilot, t: float) -> None:
+        if not pilot:
+            pilot.append(Pilot(fake))
+        if 70 <= t < 70.05:
+            pilot[0].set_mode(FlightMode.GUIDED)
+
+    path = write_mission(tmp_path, overrides)
+    flight = await fly_in_memory(
+        path, Flavour.ARDUPILOT, out=tmp_path, during=hand_back, watch_downlink=True
+    )
+    assert_done(flight)
+    modes = heartbeat_modes(flight)
+    taken = next(t for t, m in modes if t >= 60 and m is FlightMode.POSITION)
+    back = next(t for t, m in modes if t >= 70 and m is FlightMode.GUIDED)
+    assert [t for t, _ in flight.wire.setpoints() if taken < t < back] == []
+    assert [t for t, _ in flight.wire.setpoints() if t > back]
+    assert flight.summary["setpoints_after_takeover"] == 0
+    events = flight.outcome.events
+    assert any(e.startswith("pilot took over") for e in events)
+    assert any(e.startswith("pilot handed back") for e in events)
+    assert flight.outcome.phase is MissionPhase.DONE
