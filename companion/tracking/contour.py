@@ -63,7 +63,7 @@ from companion.evaluation import path_length_m
 from companion.tracking.base import BoundaryEstimate
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 
-__all__ = ["BandedFit", "ContourTracker", "fit_local_plane", "fit_with_band"]
+__all__ = ["BandedFit", "ContourTracker", "LogFieldModel", "fit_local_plane", "fit_with_band"]
 
 FloatArray = NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
@@ -249,6 +249,10 @@ class LogFieldModel:
     mu, var     posterior mean (+ trend) and variance at x       ``predict``
     ==========  ===============================================  ==========
 
+    The variance adds the trend's own, ``a(x)^T Cov(trend) a(x)``: fitted to
+    readings on a thin ribbon, the trend's offset and curvature trade off, and
+    that moves a whole stretch of the level set at once.
+
     A single Gaussian's ``ln z`` is exactly quadratic, so the trend carries most
     of the field and the process only the mixture's departures from it.
     """
@@ -262,10 +266,12 @@ class LogFieldModel:
         self.length_m = length_m
         design = self._design(xy_m)
         w = 1.0 / self.noise_var
-        self.trend = np.linalg.lstsq(design * np.sqrt(w)[:, None], self.u * np.sqrt(w), rcond=None)[
-            0
-        ]
+        weighted = design * np.sqrt(w)[:, None]
+        self.trend = np.linalg.lstsq(weighted, self.u * np.sqrt(w), rcond=None)[0]
         residual = self.u - design @ self.trend
+        # Cov(trend) = (A^T W A)^-1 chi^2, chi^2 the weighted residual per degree of freedom
+        chi2 = float(np.sum(w * residual**2)) / max(len(self.u) - design.shape[1], 1)
+        self.trend_cov = np.linalg.pinv(weighted.T @ weighted) * chi2
         self.signal_var = max(float(np.var(residual)) - float(np.mean(self.noise_var)), 1e-4)
         gram = self._kernel(xy_m, xy_m) + np.diag(self.noise_var)
         self._chol = np.linalg.cholesky(gram)
@@ -289,7 +295,9 @@ class LogFieldModel:
         diff = self.xy[None, :, :] - q_m[:, None, :]  # d k / d q = k (x_i - q) / l^2
         gp_grad = np.einsum("mn,mnj,n->mj", k, diff, self._alpha) / self.length_m**2
         v = np.linalg.solve(self._chol, k.T)
-        var = np.maximum(self.signal_var - np.sum(v * v, axis=0), 1e-12)
+        design = self._design(q_m)
+        trend_var = np.einsum("ij,jk,ik->i", design, self.trend_cov, design)
+        var = np.maximum(self.signal_var - np.sum(v * v, axis=0), 1e-12) + trend_var
         return mean, trend_grad + gp_grad, var
 
     def level_points(

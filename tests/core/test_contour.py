@@ -1,0 +1,185 @@
+"""The contour follower, flown offline: it keeps to the boundary, closes, and its band holds."""
+
+import math
+
+import numpy as np
+import pytest
+
+from companion.config import ContourConfig, MissionFile, load_mission
+from companion.evaluation import hausdorff_m, resample_polyline
+from companion.simulation import band_coverage, simulate
+from companion.tracking import ContourTracker, Measurement, TrackerState
+from companion.tracking.contour import LogFieldModel, fit_local_plane
+from fakeautopilot.field import RadiationField
+
+CENTRE = np.array([1.0, -1.0])
+SIGMA_M = 1.5
+RADIUS_M = 2.0
+
+
+class CircularField:
+    """z = 1000 exp(-r^2 / 2 s^2) around (1, -1), read with relative Gaussian noise."""
+
+    def __init__(self, noise_fraction=0.0):
+        self.noise_fraction = noise_fraction
+
+    def expected(self, xy):
+        r2 = float(np.sum((np.asarray(xy) - CENTRE) ** 2))
+        return 1000.0 * math.exp(-r2 / (2 * SIGMA_M**2))
+
+    def reading(self, xy, rng):
+        noise = rng.normal(0.0, self.noise_fraction) if self.noise_fraction else 0.0
+        return self.expected(xy) * (1.0 + noise)
+
+
+def radius_at(beta):
+    """The true boundary's radius [m] at threshold ``beta`` (beta = z(x0) is a noisy reading)."""
+    return math.sqrt(-2 * SIGMA_M**2 * math.log(beta / 1000.0))
+
+
+def circle(radius_m, n=800):
+    t = np.linspace(0, 2 * np.pi, n)
+    return np.c_[CENTRE[0] + radius_m * np.cos(t), CENTRE[1] + radius_m * np.sin(t)]
+
+
+def mission(**contour):
+    return MissionFile.model_validate(
+        {
+            "mission": {
+                "start_m": [CENTRE[0] + RADIUS_M, CENTRE[1]],
+                "tracker": {"method": "contour", "contour": contour},
+            }
+        }
+    )
+
+
+def test_the_contour_follower_is_the_default_and_a_continuous_tracker():
+    assert MissionFile.model_validate({"mission": {"start_m": [0, 0]}}).mission.tracker.method == (
+        "contour"
+    )
+    tracker = ContourTracker(ContourConfig(), start_m=(3.0, -1.0))
+    assert tracker.mode == "continuous"
+    first = tracker.start()
+    assert first.target.xy_m == (3.0, -1.0) and first.target.measure is False
+
+
+def test_loop_closure_fires_after_one_lap_and_recovers_the_circle():
+    result = simulate(mission(), field_model=CircularField(0.03), rng=np.random.default_rng(3))
+    assert result.status.state is TrackerState.CLOSED
+    assert result.status.swept_fraction == 1.0
+    perimeter = 2 * math.pi * RADIUS_M
+    # one lap, a probe and a short second look: not two laps
+    assert perimeter < result.path_length_m < 1.6 * perimeter
+    assert hausdorff_m(result.estimate_m, circle(radius_at(result.beta))) < 0.05
+    assert result.extra["second_look"]["flown_path_m"] > 0.5
+
+
+@pytest.mark.parametrize("seed", [5, 8])
+def test_the_band_contains_the_truth_on_a_noisy_circle(seed):
+    result = simulate(mission(), field_model=CircularField(0.07), rng=np.random.default_rng(seed))
+    assert result.inner_m is not None and result.outer_m is not None
+    truth = circle(radius_at(result.beta))
+    assert band_coverage(truth, result.inner_m, result.outer_m) >= 0.9
+    # and it is a band, not the whole plane: under 0.2 m wide on average
+    width = np.hypot(*(result.outer_m - result.inner_m).T)
+    assert 0.0 < float(np.mean(width)) < 0.2
+
+
+def test_the_follower_keeps_to_the_boundary_round_a_notch_no_interior_point_sees_whole():
+    notch = load_mission("missions/scene-notch.yaml")
+    the_field = RadiationField.from_config(notch.sim.field)
+    result = simulate(notch, field_model=the_field, rng=np.random.default_rng(1))
+    assert result.status.state is TrackerState.CLOSED
+    truth = resample_polyline(result.truth_m, 0.02)
+    path = np.array([(x, y) for x, y, _ in result.path])
+    # never lost: every reading within 0.7 m of the true boundary ...
+    gaps = np.min(np.hypot(*(path[:, None, :] - truth[None, :, :]).transpose(2, 0, 1)), axis=1)
+    assert gaps.max() < 0.7
+    # ... and the inner arc of the horseshoe (the notch's far wall) was flown along
+    inner = truth[np.hypot(*truth.T) < 1.3]
+    assert len(inner) > 50
+    near = np.min(np.hypot(*(inner[:, None, :] - path[None, :, :]).transpose(2, 0, 1)), axis=1)
+    assert np.mean(near < 0.4) > 0.9
+    # a cut across the opening would miss the inner arc by over a metre
+    assert result.metrics["hausdorff_m"] < 1.0
+
+
+def test_a_given_threshold_is_found_along_the_gradient():
+    m = MissionFile.model_validate(
+        {
+            "mission": {
+                "start_m": [CENTRE[0] + 3.2, CENTRE[1]],  # outside the region
+                "threshold": CircularField().expected(CENTRE + np.array([RADIUS_M, 0.0])),
+                "tracker": {"method": "contour"},
+            }
+        }
+    )
+    result = simulate(m, field_model=CircularField(), rng=np.random.default_rng(2))
+    assert result.status.state is TrackerState.CLOSED
+    assert hausdorff_m(result.estimate_m, circle(RADIUS_M)) < 0.08
+
+
+def test_nothing_above_the_threshold_ends_with_no_region():
+    flat = type("Flat", (), {"reading": lambda self, xy, rng: 10.0})()
+    m = MissionFile.model_validate(
+        {"mission": {"start_m": [0, 0], "threshold": 50.0, "tracker": {"method": "contour"}}}
+    )
+    result = simulate(m, field_model=flat, score=False)
+    assert result.status.state is TrackerState.NO_REGION
+    assert result.estimate_m is None
+
+
+def test_a_follower_that_cannot_close_ends_on_its_budget():
+    result = simulate(mission(max_path_m=5.0), field_model=CircularField(), score=False)
+    assert result.status.state is TrackerState.BUDGET_EXHAUSTED
+    assert "no loop closure" in result.status.message
+    assert result.estimate_m is None
+    assert 5.0 < result.path_length_m < 6.5
+
+
+def test_readings_arrive_at_the_sensor_rate_from_a_vehicle_within_its_limits():
+    m = mission()
+    result = simulate(m, field_model=CircularField(), rng=np.random.default_rng(0))
+    t = np.array([p[0] for p in result.delta_theta])
+    assert np.median(np.diff(t)) == pytest.approx(1.0 / m.sensor.rate_hz, rel=0.15)
+    xy = np.array([(x, y) for x, y, _ in result.path])
+    speeds = np.hypot(*np.diff(xy, axis=0).T) / np.diff(t)
+    assert speeds.max() <= m.mission.cruise_speed_m_s * 1.01
+
+
+def test_the_tracker_is_driven_directly_and_never_asks_for_a_stop():
+    field = CircularField()
+    tracker = ContourTracker(ContourConfig(), start_m=(3.0, -1.0))
+    status = tracker.start()
+    position = np.array([3.0, -1.0])
+    for k in range(2000):  # a vehicle that flies 0.2 m per reading straight at the target
+        step = np.asarray(status.target.xy_m) - position
+        position = position + step * min(1.0, 0.2 / max(float(np.hypot(*step)), 1e-9))
+        status = tracker.step(Measurement(0.2 * k, tuple(position), field.expected(position)))
+        if status.target is None:
+            break
+        assert status.target.measure is False
+    assert status.state is TrackerState.CLOSED
+
+
+def test_the_local_plane_keeps_the_unseen_gradient_from_its_prior():
+    # readings along x only: the y component is unobservable and stays at the prior
+    d = np.c_[np.linspace(-0.5, 0.5, 6), np.zeros(6)]
+    a, g = fit_local_plane(d, 1.0 + 2.0 * d[:, 0], np.ones(6), np.array([0.0, 3.0]), 0.01)
+    assert a == pytest.approx(1.0)
+    assert g[0] == pytest.approx(2.0, rel=0.05)
+    assert g[1] == pytest.approx(3.0)
+
+
+def test_the_log_field_model_places_seeds_on_a_gaussian_level_set():
+    rng = np.random.default_rng(0)
+    angle = np.linspace(0, 2 * np.pi, 80)
+    radius = 2.0 + 0.2 * np.sin(5 * angle)  # a weaving path about the r = 2 circle
+    xy = CENTRE + np.c_[radius * np.cos(angle), radius * np.sin(angle)]
+    z = np.array([CircularField().expected(p) for p in xy]) * (1 + rng.normal(0, 0.02, 80))
+    model = LogFieldModel(xy, z, length_m=0.5)
+    level = math.log(CircularField().expected(CENTRE + np.array([RADIUS_M, 0.0])))
+    points, std, kept = model.level_points(xy, level, max_shift_m=0.6)
+    assert len(kept) > 70
+    assert np.abs(np.hypot(*(points - CENTRE).T) - RADIUS_M).max() < 0.05
+    assert np.all(std > 0)

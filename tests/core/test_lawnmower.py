@@ -1,0 +1,59 @@
+"""The survey baseline: boustrophedon lines, then the level set of the interpolated readings."""
+
+import math
+
+import numpy as np
+
+from companion.config import LawnmowerConfig, MissionFile
+from companion.evaluation import hausdorff_m
+from companion.simulation import simulate
+from companion.tracking import TrackerState
+from companion.tracking.lawnmower import contour_from_readings, survey_waypoints
+
+CENTRE = np.array([1.0, -1.0])
+
+
+class CircularField:
+    def expected(self, xy):
+        r2 = float(np.sum((np.asarray(xy) - CENTRE) ** 2))
+        return 1000.0 * math.exp(-r2 / (2 * 1.5**2))
+
+    def reading(self, xy, rng):
+        return self.expected(xy)
+
+
+def test_lines_alternate_and_start_at_the_corner_nearest_the_start():
+    cfg = LawnmowerConfig(box_m=((0.0, 0.0), (3.0, 1.0)), line_spacing_m=0.5)
+    points = survey_waypoints(cfg, start_m=(3.2, 1.1))
+    assert points[0] == (3.0, 1.0)
+    assert [p[1] for p in points] == [1.0, 1.0, 0.5, 0.5, 0.0, 0.0]
+    assert [p[0] for p in points[:4]] == [3.0, 0.0, 0.0, 3.0]
+
+
+def test_the_survey_recovers_a_circle_of_an_analytic_field():
+    beta = CircularField().expected(CENTRE + np.array([2.0, 0.0]))
+    m = MissionFile.model_validate(
+        {
+            "mission": {
+                "start_m": [-1.8, -3.8],
+                "threshold": beta,
+                "tracker": {
+                    "method": "lawnmower",
+                    "lawnmower": {"box_m": [[-1.8, -3.8], [3.8, 1.8]], "line_spacing_m": 0.4},
+                },
+            }
+        }
+    )
+    result = simulate(m, field_model=CircularField(), rng=np.random.default_rng(0))
+    assert result.status.state is TrackerState.CLOSED
+    t = np.linspace(0, 2 * np.pi, 400)
+    truth = CENTRE + 2.0 * np.c_[np.cos(t), np.sin(t)]
+    assert hausdorff_m(result.estimate_m, truth) < 0.08
+    # the whole box was flown: 15 lines of 5.6 m
+    assert result.path_length_m > 15 * 5.6
+
+
+def test_no_closed_ring_in_the_box_gives_no_estimate():
+    xy = np.stack(np.meshgrid(np.linspace(0, 1, 11), np.linspace(0, 1, 11)), -1).reshape(-1, 2)
+    z = 10.0 * xy[:, 0]  # a ramp: its level set crosses the box, never closes
+    assert contour_from_readings(xy, z, 5.0, ((0.0, 0.0), (1.0, 1.0))) is None
