@@ -36,6 +36,11 @@ __all__ = ["check", "demo", "fly", "read_truth", "replay"]
 
 FloatArray = NDArray[np.float64]
 
+# Step mode: a multicopter's position loop needs about this long to come to
+# rest at a target (the runner measures only once it has) [s]; measured on the
+# fake autopilot, whose position gain is PX4's and ArduPilot's order (1.5 /s).
+_SETTLE_ALLOWANCE_S = 1.0
+
 
 def read_truth(path: Path) -> FloatArray:
     """A truth polyline CSV (``x_east_m,y_north_m``, as ``fakeautopilot truth`` writes)."""
@@ -236,8 +241,15 @@ def _loop_estimate(mission: MissionFile) -> tuple[float, float] | None:
     perimeter = path_length_m(truth)
     loop_s = 1.3 * perimeter / m.cruise_speed_m_s
     if make_tracker(mission).mode == "step":
-        samples = perimeter / min(m.tracker.max_arc_step_m, 0.3)
-        loop_s += samples * m.sample_dwell_s
+        # every target costs its leg, coming to rest there and the dwell: count
+        # them by flying the mission offline (the legs are short: settling rules)
+        from companion.simulation import simulate
+
+        flown = simulate(mission, score=False)
+        legs = [(x, y) for x, y, _ in flown.path]
+        loop_s = path_length_m(legs) / m.cruise_speed_m_s + len(legs) * (
+            _SETTLE_ALLOWANCE_S + m.sample_dwell_s
+        )
     return perimeter, loop_s
 
 

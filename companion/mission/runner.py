@@ -35,7 +35,13 @@ from numpy.typing import NDArray
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.config import MissionFile
-from companion.errors import CommandError, FailsafeTriggered, IsolineError, StateTimeout
+from companion.errors import (
+    CommandDenied,
+    CommandError,
+    FailsafeTriggered,
+    IsolineError,
+    StateTimeout,
+)
 from companion.evaluation import path_length_m
 from companion.mavlink.autopilot import Autopilot
 from companion.mavlink.command import Commander
@@ -66,11 +72,13 @@ _TAKEOFF_ATTEMPTS = 3
 _RETRY_WAIT_S = 2.0
 _POLL_S = 0.05  # how often waits look at the state [s, mission clock]
 _PRIME_S = 1.5  # PX4: setpoints streamed this long before OFFBOARD is asked for
+_OFFBOARD_ATTEMPTS = 3
 # Settled = within the mission's settle tolerance *and* at rest. Within the
 # tolerance alone is not enough: the paper's arc step (0.1 m) is no longer
 # than the default tolerance, so the vehicle "arrived" at once and dwelt
 # while still closing in, measuring ~5 cm short of every target.
 _SETTLE_SPEED_M_S = 0.05  # [m/s, horizontal]
+_SETTLE_AFTER_MS = 300  # settled is judged on samples this long after the target [ms, autopilot]
 _LINK_ALIVE_S = 1.0  # the autopilot heard this recently: the link is up [s]
 _CONNECT_TIMEOUT_S = 30.0
 _PREFLIGHT_TIMEOUT_S = 180.0
@@ -300,8 +308,18 @@ class MissionRunner:
         self._set_target(self._position_m())  # fenced like any target
         if self._px4:
             self.priming = True  # PX4 refuses OFFBOARD without a setpoint stream
-            await self.clock.sleep(_PRIME_S)
-            await v.set_mode("OFFBOARD")
+            for attempt in range(1, _OFFBOARD_ATTEMPTS + 1):
+                await self.clock.sleep(_PRIME_S)
+                try:
+                    await v.set_mode("OFFBOARD")
+                    break
+                except CommandDenied as exc:
+                    # TEMPORARILY_REJECTED: PX4 saw a gap in the stream; stream on, ask again
+                    if exc.result != mavlink.MAV_RESULT_TEMPORARILY_REJECTED:
+                        raise
+                    self._event(f"OFFBOARD attempt {attempt} refused: {exc}")
+                    if attempt == _OFFBOARD_ATTEMPTS:
+                        raise
             self.priming = False
         elif v.state.mode != "GUIDED":
             await v.set_mode("GUIDED")
@@ -327,8 +345,14 @@ class MissionRunner:
         """Fly to ``xy_m`` and settle there: within the tolerance and at rest."""
         self._set_target(xy_m)
         distance = math.dist(self._position_m(), xy_m)
+        # judge only samples taken after the vehicle had the target: before it
+        # moves, a vehicle at rest one short step away looks settled already
+        sent_ms = self._vehicle.state.time_boot_ms or 0
 
         def settled(s: Any) -> bool:
+            p = s.global_position
+            if p is None or p.time_boot_ms < sent_ms + _SETTLE_AFTER_MS:
+                return False
             near = math.dist(self._position_m(), self.setpoint_m or xy_m)
             v = s.velocity
             speed = math.inf if v is None else math.hypot(v.north_m_s, v.east_m_s)

@@ -113,11 +113,12 @@ async def fly_in_memory(
     flavour: Flavour | str = Flavour.PX4,
     *,
     out: Path,
-    step_s: float = 0.02,
+    step_s: float = 0.05,
     max_sim_s: float = 1500.0,
     watch_downlink: bool = False,
     during: Callable[[FakeAutopilot, float], None] | None = None,
     settle_rounds: int = 8,
+    tick_s: float = 0.05,
 ) -> Flight:
     """Fly ``mission_path`` against the fake autopilot in memory; see the module docstring.
 
@@ -130,7 +131,7 @@ async def fly_in_memory(
     out
         Where ``flight.jsonl`` goes.
     step_s
-        Sim time per step of the driver [s] (the fake ticks every 20 ms inside it).
+        Sim time per step of the driver [s].
     max_sim_s
         The test fails if the mission is not over by this sim time.
     watch_downlink
@@ -140,12 +141,17 @@ async def fly_in_memory(
         on the vehicle, e.g. a pilot's stick).
     settle_rounds
         Event-loop rounds the fake clock lets run after each wake-up.
+    tick_s
+        The fake autopilot's tick [s] (its default is 20 ms; 50 ms still serves every
+        stream of a ground-station link, at a third less CPU).
     """
     mission = load_mission(mission_path)
     sim_mission = load_sim_mission(mission_path)
     clock = FakeClock(settle_rounds=settle_rounds)
     companion_end, vehicle_end = memory_pair("companion", "vehicle")
-    fake = FakeAutopilot(sim_mission, flavour=Flavour(flavour), listen=[], ticking=False)
+    fake = FakeAutopilot(
+        sim_mission, flavour=Flavour(flavour), listen=[], ticking=False, tick_s=tick_s
+    )
     wire = Wire()
     lines: list[str] = []
     out.mkdir(parents=True, exist_ok=True)

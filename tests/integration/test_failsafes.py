@@ -48,7 +48,7 @@ async def test_pilot_takeover_mid_loop_stops_every_setpoint_and_command(
     assert flight.summary["setpoints_after_takeover"] == 0
     # on the wire: the first heartbeat the companion got that shows the pilot's mode ...
     seen = next(
-        t for t, mode in heartbeat_modes(flight) if t >= 80 and mode is not CONTROL[flavour]
+        t for t, mode in heartbeat_modes(flight) if t > 79.5 and mode is not CONTROL[flavour]
     )
     assert seen < 81.5
     # ... and nothing that commands the vehicle after it: no setpoint, no command

@@ -87,8 +87,8 @@ async def test_a_takeover_handed_back_resumes_when_the_mission_allows(tmp_path: 
     def hand_back(fake: FakeAutopilot, t: float) -> None:
         if not pilot:
             pilot.append(Pilot(fake))
-        if 70 <= t < 70.05:
-            pilot[0].set_mode(FlightMode.GUIDED)
+        if t >= 70 and not pilot[0].sent:
+            pilot[0].set_mode(FlightMode.GUIDED)  # once
 
     path = write_mission(tmp_path, overrides)
     flight = await fly_in_memory(
@@ -96,8 +96,8 @@ async def test_a_takeover_handed_back_resumes_when_the_mission_allows(tmp_path: 
     )
     assert_done(flight)
     modes = heartbeat_modes(flight)
-    taken = next(t for t, m in modes if t >= 60 and m is FlightMode.POSITION)
-    back = next(t for t, m in modes if t >= 70 and m is FlightMode.GUIDED)
+    taken = next(t for t, m in modes if t > 59.5 and m is FlightMode.POSITION)
+    back = next(t for t, m in modes if t > 69.5 and m is FlightMode.GUIDED)
     assert [t for t, _ in flight.wire.setpoints() if taken < t < back] == []
     assert [t for t, _ in flight.wire.setpoints() if t > back]
     assert flight.summary["setpoints_after_takeover"] == 0

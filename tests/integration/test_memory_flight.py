@@ -10,6 +10,7 @@ import asyncio
 import csv
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -110,3 +111,17 @@ def test_outputs_and_replay_reproduce_the_estimate(flight: Flight, tmp_path: Pat
     np.testing.assert_allclose(ring, flight.outcome.estimate.ring_m, atol=1e-6)  # CSV digits
     flown = (tmp_path / "flight" / "boundary_local.csv").read_text()
     assert (out / "boundary_local.csv").read_text() == flown
+
+
+def test_check_prints_the_resolved_mission_and_a_fair_flight_time(
+    flight: Flight, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["check", str(flight.mission_path)]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("# resolved mission (every default filled in)")
+    assert "settle_tolerance_m: 0.1" in text and "method: adaptive_ekf" in text  # defaults
+    assert "geofence: none" in text
+    found = re.search(r"estimated flight: (\d+) s, fits in", text)
+    assert found is not None
+    estimated_s = float(found.group(1))
+    assert 0.8 < estimated_s / flight.outcome.flight_time_s < 1.25

@@ -1,0 +1,50 @@
+"""``companion`` exit codes: 2 for a bad mission file or argument, 3 after a failsafe.
+
+(0, a completed mission, is ``test_udp.py``'s PX4 demo.)
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from harness import faults, merge, write_mission
+
+from companion.cli import main
+
+
+@pytest.mark.parametrize("command", ["check", "fly", "demo"])
+def test_a_bad_mission_file_exits_2_and_names_the_field(
+    command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write_mission(tmp_path, {"mission": {"tracker": {"kp": 1.0}}})
+    argv = {
+        "check": ["check", str(path)],
+        "fly": ["fly", str(path), "--connect", "udpin:127.0.0.1:0", "--out", str(tmp_path)],
+        "demo": ["demo", str(path), "--out", str(tmp_path)],
+    }[command]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "mission.tracker.kp" in err and str(path) in err
+    assert not (tmp_path / "flight.jsonl").exists()  # nothing flew
+
+
+def test_a_bad_speedup_exits_2(tmp_path: Path) -> None:
+    path = write_mission(tmp_path)
+    assert main(["demo", str(path), "--out", str(tmp_path), "--speedup", "0"]) == 2
+
+
+def test_a_failsafe_exits_3_and_the_outputs_are_still_written(tmp_path: Path) -> None:
+    """The pilot takes over 10 s into the loop of a demo flight (PX4, over UDP)."""
+    takeover = faults(pilot_takeovers=[{"at_s": 35, "mode": "position"}])
+    path = write_mission(tmp_path, merge({"mission": {"altitude_m": 2.0}}, takeover))
+    out = tmp_path / "out"
+    assert main(["demo", str(path), "--out", str(out), "--speedup", "20"]) == 3
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "aborted"
+    assert summary["failsafe"].startswith("pilot_takeover")
+    assert summary["setpoints_after_takeover"] == 0
+    assert summary["samples"] > 5 and (out / "path_local.csv").exists()
+    records = [json.loads(line) for line in (out / "flight.jsonl").read_text().splitlines()]
+    assert sum(r["kind"] == "measurement" for r in records) == summary["samples"]

@@ -1,0 +1,75 @@
+"""Whole flights over real UDP on loopback (127.0.0.1), PX4 and ArduPilot, scored.
+
+Each flies paper scene 2 with the paper's adaptive EKF tracker from take-off
+to landing, and its boundary must be no worse than 1.2x the offline
+simulation's (``companion simulate``: same scene, method and seed), both
+scored the same way: Hausdorff distance to the true level set at the
+flight's own beta through the start.
+
+PX4 goes through ``companion demo`` (the fake autopilot as a child process);
+ArduPilot runs the fake in this process, on the same event loop.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+from harness import flight_hausdorff_m, offline_hausdorff_m, write_mission
+
+from companion.cli import main
+from companion.config import load_mission
+from companion.mavlink.clock import ScaledClock
+from companion.mavlink.connection import MavLink
+from companion.mission.phases import MissionPhase
+from companion.mission.record import FlightRecord
+from companion.mission.runner import MissionRunner
+from fakeautopilot.config import load_sim_mission
+from fakeautopilot.modes import Flavour
+from fakeautopilot.server import FakeAutopilot
+
+# Low, one reading per dwell: shorter in sim time, the same for the offline
+# simulation (which reads once per target at any dwell).
+UDP_MISSION: dict[str, Any] = {"mission": {"altitude_m": 2.0, "sample_dwell_s": 0.2}}
+WORSE_AT_MOST = 1.2
+
+
+def test_px4_over_udp_via_companion_demo(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write_mission(tmp_path, UDP_MISSION)
+    out = tmp_path / "out"
+    argv = ["demo", str(path), "--out", str(out), "--flavour", "px4", "--speedup", "25"]
+    assert main(argv) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "done" and summary["status"] == "closed"
+    offline = offline_hausdorff_m(load_mission(path))
+    assert summary["hausdorff_m"] <= WORSE_AT_MOST * offline, (summary["hausdorff_m"], offline)
+    assert summary["messages_ignored"]["echo"] > 0  # PX4 re-emitted the sensor; not used
+    assert "Hausdorff" in capsys.readouterr().out
+    assert (out / "flight.jsonl").stat().st_size > 0
+
+
+async def test_ardupilot_over_udp_in_process(tmp_path: Path) -> None:
+    path = write_mission(tmp_path, UDP_MISSION)
+    mission = load_mission(path)
+    speedup = 20.0
+    fake = FakeAutopilot(
+        load_sim_mission(path),
+        flavour=Flavour.ARDUPILOT,
+        listen=["udpin:127.0.0.1:0"],
+        speedup=speedup,
+    )
+    async with fake:
+        _, port = fake.address("udpin:127.0.0.1:0")
+        url = f"udpout:127.0.0.1:{port}"
+        async with MavLink.from_url(url, clock=ScaledClock(speedup)) as link:
+            with FlightRecord(tmp_path / "flight.jsonl") as record:
+                outcome = await MissionRunner(mission, link, record, say=lambda line: None).run()
+    assert outcome.phase is MissionPhase.DONE, outcome.events
+    assert outcome.status is not None and outcome.status.state.value == "closed"
+    assert fake.handler_errors == 0 and not fake.vehicle.armed
+    flown, offline = flight_hausdorff_m(mission, outcome), offline_hausdorff_m(mission)
+    assert flown <= WORSE_AT_MOST * offline, (flown, offline)
