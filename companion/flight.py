@@ -15,6 +15,7 @@ import math
 import socket
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -40,6 +41,7 @@ FloatArray = NDArray[np.float64]
 # rest at a target (the runner measures only once it has) [s]; measured on the
 # fake autopilot, whose position gain is PX4's and ArduPilot's order (1.5 /s).
 _SETTLE_ALLOWANCE_S = 1.0
+_CHILD_START_TIMEOUT_S = 60.0  # the fake autopilot's start-up [s, wall]
 
 
 def read_truth(path: Path) -> FloatArray:
@@ -107,6 +109,7 @@ def fake_autopilot(
     with log.open("wb") as fh:
         child = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT)
         try:
+            _wait_until_serving(child, log)
             yield child
         finally:
             child.terminate()
@@ -115,6 +118,24 @@ def fake_autopilot(
             except subprocess.TimeoutExpired:
                 child.kill()
                 child.wait()
+
+
+def _wait_until_serving(
+    child: subprocess.Popen[bytes], log: Path, timeout_s: float = _CHILD_START_TIMEOUT_S
+) -> None:
+    """Block until the child says it serves (its log line), in wall time.
+
+    The flight's own connect timeout runs on the sim clock: at ``--speedup
+    25`` its 30 s are 1.2 s of wall time, less than a loaded machine needs to
+    start a Python process.
+    """
+    deadline = time.monotonic() + timeout_s
+    while b"serving on" not in log.read_bytes():
+        if child.poll() is not None:
+            raise RuntimeError(f"fakeautopilot exited with {child.returncode}; see {log}")
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"fakeautopilot did not start within {timeout_s:g} s; see {log}")
+        time.sleep(0.05)
 
 
 def demo(

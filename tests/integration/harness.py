@@ -93,6 +93,7 @@ class Flight:
     record_path: Path
     sim_t: float
     lines: list[str]
+    codec_stats: Any = None  # the companion's CodecStats
 
     @property
     def summary(self) -> dict[str, Any]:
@@ -119,6 +120,7 @@ async def fly_in_memory(
     during: Callable[[FakeAutopilot, float], None] | None = None,
     settle_rounds: int = 8,
     tick_s: float = 0.05,
+    mangle: Callable[[bytes], list[bytes]] | None = None,
 ) -> Flight:
     """Fly ``mission_path`` against the fake autopilot in memory; see the module docstring.
 
@@ -141,6 +143,9 @@ async def fly_in_memory(
         on the vehicle, e.g. a pilot's stick).
     settle_rounds
         Event-loop rounds the fake clock lets run after each wake-up.
+    mangle
+        What the radio does to the autopilot's bytes on their way to the
+        companion: the chunks to deliver instead (split, garbage added).
     tick_s
         The fake autopilot's tick [s] (its default is 20 ms; 50 ms still serves every
         stream of a ground-station link, at a third less CPU).
@@ -165,7 +170,8 @@ async def fly_in_memory(
                 wire.down_counts[(msg.get_type(), msg.get_srcComponent())] += 1
                 if msg.get_type() == "HEARTBEAT" and msg.get_srcComponent() == 1:
                     wire.down_heartbeats.append((clock.now(), msg))
-        vehicle_end.send(data)
+        for chunk in [data] if mangle is None else mangle(data):
+            vehicle_end.send(chunk)
 
     async with fake:
         link = fake.attach(to_companion, name="memory")
@@ -196,7 +202,10 @@ async def fly_in_memory(
                         await clock.advance(step_s)
                     pumping.cancel()
                 outcome = flying.result()
-    return Flight(mission, mission_path, outcome, fake, wire, record_path, clock.now(), lines)
+    stats = mav.codec.stats
+    return Flight(
+        mission, mission_path, outcome, fake, wire, record_path, clock.now(), lines, stats
+    )
 
 
 class Pilot:

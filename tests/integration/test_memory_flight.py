@@ -10,12 +10,13 @@ import asyncio
 import csv
 import json
 import math
+import random
 import re
 from pathlib import Path
 
 import numpy as np
 import pytest
-from harness import Flight, fly_in_memory, write_mission
+from harness import FAST, Flight, assert_done, fly_in_memory, write_mission
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.cli import main
@@ -125,3 +126,27 @@ def test_check_prints_the_resolved_mission_and_a_fair_flight_time(
     assert found is not None
     estimated_s = float(found.group(1))
     assert 0.8 < estimated_s / flight.outcome.flight_time_s < 1.25
+
+
+async def test_a_whole_flight_through_a_radio_that_splits_frames_and_adds_noise(
+    tmp_path: Path,
+) -> None:
+    """The codec fed badly end to end: every autopilot frame arrives in pieces of 1 to 9
+    bytes with random bytes in between, and the mission still flies as it does whole."""
+    rng = random.Random(11)
+
+    def radio(frame: bytes) -> list[bytes]:
+        noisy = bytes(rng.randrange(256) for _ in range(rng.randrange(4))) + frame
+        pieces, i = [], 0
+        while i < len(noisy):
+            n = rng.randrange(1, 10)
+            pieces.append(noisy[i : i + n])
+            i += n
+        return pieces
+
+    path = write_mission(tmp_path, FAST)
+    flight = await fly_in_memory(path, Flavour.ARDUPILOT, out=tmp_path, mangle=radio)
+    assert_done(flight)
+    assert flight.summary["readings_accepted"] > 400
+    stats = flight.codec_stats
+    assert stats.skipped_bytes > 10_000 and stats.messages > 5_000 and stats.bad_frames > 0

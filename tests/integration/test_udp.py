@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from harness import flight_hausdorff_m, offline_hausdorff_m, write_mission
+from harness import flight_hausdorff_m, merge, offline_hausdorff_m, write_mission
 
 from companion.cli import main
 from companion.config import load_mission
@@ -39,7 +39,11 @@ WORSE_AT_MOST = 1.2
 def test_px4_over_udp_via_companion_demo(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    path = write_mission(tmp_path, UDP_MISSION)
+    # At 25x PX4's 1 s offboard-loss timeout is 40 ms of wall time, which a
+    # loaded machine can stall the companion for; 5 s (200 ms) keeps the test
+    # about the flight. test_failsafes covers the 1 s rule on the fake clock.
+    slack = {"sim": {"vehicle": {"offboard_loss_timeout_s": 5.0}}}
+    path = write_mission(tmp_path, merge(UDP_MISSION, slack))
     out = tmp_path / "out"
     argv = ["demo", str(path), "--out", str(out), "--flavour", "px4", "--speedup", "25"]
     assert main(argv) == 0
