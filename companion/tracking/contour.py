@@ -72,7 +72,7 @@ MIN_GRADIENT_PER_M = 0.2  # abs(grad ln z) is floored at this in d = (u - ln bet
 PROBE_LEAD_RAD = 2.0  # the probe target leads the vehicle round the circle by this angle
 PROBE_SPREAD_M = 0.06  # the probe ends once the readings spread this far in both directions
 SEED_SPACING_M = 0.05  # the level set is sought from a seed this often along the path
-REPARAMETRISATIONS = 2  # times each point's parameter moves to its nearest place on the fit
+REPARAMETRISATIONS = 5  # times each point's parameter moves to its nearest place on the fit
 ANCHOR_READINGS = 4  # the closure anchors begin this many readings into the loop ...
 ANCHORS = 10  # ... and are this many consecutive readings
 TRAVEL_READINGS = 3  # the direction of travel is taken over this many readings
