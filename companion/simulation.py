@@ -16,7 +16,8 @@ No MAVLink, no clock: the same seed gives the same flight. This is what
 ``companion simulate`` runs.
 
 This module and the CLI are the only places in ``companion`` that import the
-simulator's field (``fakeautopilot.field``): a real flight never does.
+simulator (its field, ``fakeautopilot.field``, and here its point-mass
+dynamics, ``fakeautopilot.dynamics``): a real flight never does.
 """
 
 from __future__ import annotations
