@@ -7,6 +7,7 @@ Assertions are on the outcome, the flight record and what crossed the wire.
 
 from __future__ import annotations
 
+import asyncio
 import math
 from pathlib import Path
 from typing import Any
@@ -80,34 +81,6 @@ async def test_battery_low_returns_and_ends_aborted_with_the_outputs(
     assert len(ends) == 1 and "battery_reserve" in ends[0]
 
 
-async def test_a_denied_arm_is_retried_and_the_mission_flies(tmp_path: Path) -> None:
-    denial = [{"command": "COMPONENT_ARM_DISARM", "count": 1, "result": "TEMPORARILY_REJECTED"}]
-    flight = await fly(tmp_path, Flavour.PX4, merge(FAST, faults(deny_commands=denial)))
-    assert_done(flight)
-    arms = [
-        m for _, m in flight.wire.commands(mavlink.MAV_CMD_COMPONENT_ARM_DISARM) if m.param1 == 1
-    ]
-    assert len(arms) == 2
-    assert any("arm attempt 1 refused" in e for e in flight.outcome.events)
-
-
-async def test_link_blackout_stops_streaming_and_recovers(tmp_path: Path) -> None:
-    """ArduPilot holds its last guided target through a blackout; the mission resumes."""
-    flight = await fly(
-        tmp_path,
-        Flavour.ARDUPILOT,
-        merge(FAST, faults(link={"blackouts": [{"start_s": 80, "duration_s": 6}]})),
-    )
-    assert_done(flight)
-    events = flight.outcome.events
-    assert any(e.startswith("link lost") for e in events)
-    assert any(e.startswith("link back") for e in events)
-    timeout = flight.mission.mission.failsafes.link_timeout_s
-    quiet = [t for t, _ in flight.wire.setpoints() if 80 + timeout + 0.2 < t < 86]
-    assert quiet == []  # stopped streaming while no heartbeat came
-    assert [t for t, _ in flight.wire.setpoints() if t > 86.5]  # and resumed
-
-
 async def test_link_blackout_longer_than_px4s_offboard_loss_ends_the_mission(
     tmp_path: Path,
 ) -> None:
@@ -123,20 +96,6 @@ async def test_link_blackout_longer_than_px4s_offboard_loss_ends_the_mission(
     assert len(flight.outcome.path) > 20  # every reading kept
 
 
-async def test_a_short_sensor_dropout_holds_then_resumes(tmp_path: Path) -> None:
-    flight = await fly(
-        tmp_path,
-        Flavour.PX4,
-        merge(FAST, faults(sensor={"dropouts": [{"start_s": 80, "duration_s": 6}]})),
-    )
-    assert_done(flight)
-    events = flight.outcome.events
-    assert any(e.startswith("sensor silent") for e in events)
-    assert any(e.startswith("sensor back") for e in events)
-    held = [(x, y) for t, x, y in setpoints_m(flight) if 83.5 < t < 86]
-    assert held and max(math.dist(held[0], p) for p in held) < 1e-6  # holding one point
-
-
 async def test_a_long_sensor_dropout_aborts_and_returns(tmp_path: Path) -> None:
     flight = await fly(
         tmp_path,
@@ -148,30 +107,6 @@ async def test_a_long_sensor_dropout_aborts_and_returns(tmp_path: Path) -> None:
     rtl = flight.wire.commands(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
     assert rtl and rtl[0][0] == pytest.approx(80 + f.sensor_timeout_s + f.sensor_hold_s, abs=1.0)
     assert not flight.fake.vehicle.armed
-
-
-async def test_garbage_readings_are_rejected_and_counted_and_the_mission_completes(
-    tmp_path: Path,
-) -> None:
-    flight = await fly(
-        tmp_path,
-        Flavour.PX4,
-        {
-            **FAST,
-            "sensor": {"valid_range": [0.0, 5000.0]},  # a spike is 50x the reading + 50
-            **faults(sensor={"garbage_probability": 0.1}),
-        },
-    )
-    assert_done(flight)
-    rejected = flight.summary["readings_rejected"]
-    assert rejected["nan"] > 10 and rejected["negative"] > 10 and rejected["out_of_range"] > 10
-    garbage = flight.fake.fault_counts["sensor_garbage"]
-    assert (
-        0.9 * garbage
-        <= rejected["nan"] + rejected["negative"] + rejected["out_of_range"]
-        <= garbage
-    )
-    assert all(0 <= v < 5000 for _, _, v in flight.outcome.path)
 
 
 async def test_no_target_is_ever_sent_outside_a_polygon_fence(tmp_path: Path) -> None:
@@ -201,12 +136,94 @@ async def test_no_target_is_ever_sent_outside_a_circle_fence_not_even_a_hold(
     assert worst <= radius + DEG_E7_M
 
 
-@pytest.mark.parametrize("flavour", list(Flavour))
-async def test_twenty_percent_packet_loss_both_ways_still_completes(
-    tmp_path: Path, flavour: Flavour
+# -- faults a mission rides out: two flights, several independent faults each --
+
+
+@pytest.fixture(scope="module")
+def px4_rides_out(tmp_path_factory: pytest.TempPathFactory) -> Flight:
+    """PX4: the first arm denied, 10 % garbage readings, the sensor silent at 80-86 s."""
+    directory = tmp_path_factory.mktemp("px4_rides_out")
+    denial = [{"command": "COMPONENT_ARM_DISARM", "count": 1, "result": "TEMPORARILY_REJECTED"}]
+    sensor = {"garbage_probability": 0.1, "dropouts": [{"start_s": 80, "duration_s": 6}]}
+    overrides = merge(FAST, faults(deny_commands=denial, sensor=sensor))
+    overrides["sensor"] = {"valid_range": [0.0, 5000.0]}  # a spike is 50x the reading + 50
+    path = write_mission(directory, overrides)
+    return asyncio.run(fly_in_memory(path, Flavour.PX4, out=directory))
+
+
+@pytest.fixture(scope="module")
+def ardupilot_rides_out(tmp_path_factory: pytest.TempPathFactory) -> Flight:
+    """ArduPilot: 20 % of packets lost each way, and a 6 s blackout at 80 s."""
+    directory = tmp_path_factory.mktemp("ardupilot_rides_out")
+    link = {
+        "loss_up_probability": 0.2,
+        "loss_down_probability": 0.2,
+        "blackouts": [{"start_s": 80, "duration_s": 6}],
+    }
+    path = write_mission(directory, merge(FAST, faults(link=link)))
+    return asyncio.run(fly_in_memory(path, Flavour.ARDUPILOT, out=directory))
+
+
+def test_a_denied_arm_is_retried_and_the_mission_flies(px4_rides_out: Flight) -> None:
+    flight = px4_rides_out
+    assert_done(flight)
+    arm = mavlink.MAV_CMD_COMPONENT_ARM_DISARM
+    arms = [m for _, m in flight.wire.commands(arm) if m.param1 == 1]
+    assert len(arms) == 2
+    assert any("arm attempt 1 refused" in e for e in flight.outcome.events)
+
+
+def test_garbage_readings_are_rejected_and_counted_and_the_mission_completes(
+    px4_rides_out: Flight,
+) -> None:
+    flight = px4_rides_out
+    assert_done(flight)
+    rejected = flight.summary["readings_rejected"]
+    kinds = ("nan", "negative", "out_of_range")
+    assert all(rejected[kind] > 10 for kind in kinds), rejected
+    garbage = flight.fake.fault_counts["sensor_garbage"]
+    assert 0.9 * garbage <= sum(rejected[kind] for kind in kinds) <= garbage
+    assert all(0 <= v < 5000 for _, _, v in flight.outcome.path)
+
+
+def test_a_short_sensor_dropout_holds_then_resumes(px4_rides_out: Flight) -> None:
+    flight = px4_rides_out
+    assert_done(flight)
+    events = flight.outcome.events
+    assert any(e.startswith("sensor silent") for e in events)
+    assert any(e.startswith("sensor back") for e in events)
+    held = [(x, y) for t, x, y in setpoints_m(flight) if 83.5 < t < 86]
+    assert held and max(math.dist(held[0], p) for p in held) < 1e-6  # holding one point
+
+
+def test_link_blackout_stops_streaming_and_recovers(ardupilot_rides_out: Flight) -> None:
+    """ArduPilot holds its last guided target through a blackout; the mission resumes."""
+    flight = ardupilot_rides_out
+    assert_done(flight)
+    events = flight.outcome.events
+    lost = [e for e in events if e.startswith("link lost")]
+    assert len(lost) == 1  # the blackout, and only it
+    assert any(e.startswith("link back") for e in events)
+    timeout = flight.mission.mission.failsafes.link_timeout_s
+    quiet = [t for t, _ in flight.wire.setpoints() if 80 + timeout + 0.2 < t < 86]
+    assert quiet == []  # stopped streaming while nothing came
+    assert [t for t, _ in flight.wire.setpoints() if t > 86.5]  # and resumed
+
+
+def test_twenty_percent_packet_loss_both_ways_still_completes_on_ardupilot(
+    ardupilot_rides_out: Flight,
+) -> None:
+    flight = ardupilot_rides_out
+    assert_done(flight)
+    counts = flight.fake.fault_counts
+    assert counts["loss_up"] > 100 and counts["loss_down"] > 100
+
+
+async def test_twenty_percent_packet_loss_both_ways_still_completes_on_px4(
+    tmp_path: Path,
 ) -> None:
     loss = {"loss_up_probability": 0.2, "loss_down_probability": 0.2}
-    flight = await fly(tmp_path, flavour, merge(FAST, faults(link=loss)))
+    flight = await fly(tmp_path, Flavour.PX4, merge(FAST, faults(link=loss)))
     assert_done(flight)
     assert flight.fake.fault_counts["loss_up"] > 100 and flight.fake.fault_counts["loss_down"] > 100
     # three heartbeats in a row go missing now and then: that is not a lost link
