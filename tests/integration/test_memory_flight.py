@@ -92,8 +92,10 @@ def test_every_reading_fed_is_placed_where_the_vehicle_was(flight: Flight) -> No
             assert target is not None
             errors.append(math.dist(target, r["xy_m"]))
     assert len(errors) == flight.summary["samples"]
-    assert max(errors) <= flight.mission.mission.settle_tolerance_m
-    assert float(np.median(errors)) < 0.02
+    # settled at rest, judged on positions after the target was set: well inside
+    # the 0.1 m tolerance (measuring on arrival gave p90 7 cm)
+    assert max(errors) <= 0.5 * flight.mission.mission.settle_tolerance_m
+    assert float(np.percentile(errors, 90)) < 0.03
 
 
 def test_outputs_and_replay_reproduce_the_estimate(flight: Flight, tmp_path: Path) -> None:
