@@ -228,3 +228,14 @@ async def test_twenty_percent_packet_loss_both_ways_still_completes_on_px4(
     assert flight.fake.fault_counts["loss_up"] > 100 and flight.fake.fault_counts["loss_down"] > 100
     # three heartbeats in a row go missing now and then: that is not a lost link
     assert not [e for e in flight.outcome.events if e.startswith("link lost")]
+
+
+async def test_the_time_budget_ends_tracking_estimates_and_returns(tmp_path: Path) -> None:
+    flight = await fly(tmp_path, Flavour.PX4, merge(FAST, {"mission": {"time_budget_s": 50.0}}))
+    assert_aborted(flight, "time_budget")
+    assert flight.outcome.failsafe is not None and flight.outcome.failsafe.returns
+    rtl = flight.wire.commands(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+    transit = next(t for t, _ in flight.wire.setpoints())  # the budget runs from the transit
+    assert rtl and transit + 50.0 < rtl[0][0] < transit + 50.0 + 3.0
+    assert not flight.fake.vehicle.armed
+    assert len(flight.outcome.path) > 10  # what was measured is kept
