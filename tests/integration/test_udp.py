@@ -31,21 +31,28 @@ from fakeautopilot.modes import Flavour
 from fakeautopilot.server import FakeAutopilot
 
 # Low, one reading per dwell: shorter in sim time, the same for the offline
-# simulation (which reads once per target at any dwell).
-UDP_MISSION: dict[str, Any] = {"mission": {"altitude_m": 2.0, "sample_dwell_s": 0.2}}
+# simulation (which reads once per target at any dwell). At 20x the failsafes'
+# 3 s are 150 ms of wall time, which a loaded machine stalls a process for:
+# these flights are about the boundary (the failsafes are test_failsafes', on
+# the fake clock), so their timeouts get room.
+UDP_MISSION: dict[str, Any] = {
+    "mission": {
+        "altitude_m": 2.0,
+        "sample_dwell_s": 0.2,
+        "failsafes": {"link_timeout_s": 10.0, "sensor_timeout_s": 10.0},
+    }
+}
 WORSE_AT_MOST = 1.2
 
 
 def test_px4_over_udp_via_companion_demo(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    # At 25x PX4's 1 s offboard-loss timeout is 40 ms of wall time, which a
-    # loaded machine can stall the companion for; 5 s (200 ms) keeps the test
-    # about the flight. test_failsafes covers the 1 s rule on the fake clock.
+    # Likewise PX4's 1 s offboard-loss timeout (50 ms of wall time at 20x).
     slack = {"sim": {"vehicle": {"offboard_loss_timeout_s": 5.0}}}
     path = write_mission(tmp_path, merge(UDP_MISSION, slack))
     out = tmp_path / "out"
-    argv = ["demo", str(path), "--out", str(out), "--flavour", "px4", "--speedup", "25"]
+    argv = ["demo", str(path), "--out", str(out), "--flavour", "px4", "--speedup", "20"]
     assert main(argv) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["outcome"] == "done" and summary["status"] == "closed"
