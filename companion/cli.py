@@ -169,6 +169,12 @@ def _simulate(args: argparse.Namespace) -> int:
         field_grid=field.grid(),
         reference_m=result.reference_m,
         start_m=m.start_m,
+        band_m=None
+        if result.inner_m is None or result.outer_m is None
+        else (
+            result.inner_m,
+            result.outer_m,
+        ),
         title=f"{args.mission.name}: {m.tracker.method} + {m.estimator.method} fit",
     )
     status = result.status

@@ -21,6 +21,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pymap3d
+from matplotlib.patches import PathPatch
+from matplotlib.path import Path as MplPath
 from numpy.typing import NDArray
 
 from fakeautopilot.config import Origin
@@ -47,20 +49,28 @@ def _write_csv(path: Path, header: Sequence[str], rows: Any) -> None:
             writer.writerow([f"{v:.6f}" if isinstance(v, float) else v for v in row])
 
 
-def _geojson(ring_lonlat: FloatArray, properties: dict[str, Any]) -> dict[str, Any]:
+def _feature(ring_lonlat: FloatArray, properties: dict[str, Any]) -> dict[str, Any]:
     return {
-        "type": "FeatureCollection",
-        "features": [
-            {
-                "type": "Feature",
-                "properties": properties,
-                "geometry": {
-                    "type": "Polygon",
-                    "coordinates": [[[round(lon, 9), round(lat, 9)] for lon, lat in ring_lonlat]],
-                },
-            }
-        ],
+        "type": "Feature",
+        "properties": properties,
+        "geometry": {
+            "type": "Polygon",
+            "coordinates": [[[round(lon, 9), round(lat, 9)] for lon, lat in ring_lonlat]],
+        },
     }
+
+
+def _geojson(
+    ring_lonlat: FloatArray,
+    properties: dict[str, Any],
+    band_lonlat: tuple[FloatArray, FloatArray] | None,
+) -> dict[str, Any]:
+    features = [_feature(ring_lonlat, {"role": "estimate", **properties})]
+    if band_lonlat is not None:
+        inner, outer = band_lonlat
+        features.append(_feature(inner, {"role": "band_inner"}))
+        features.append(_feature(outer, {"role": "band_outer"}))
+    return {"type": "FeatureCollection", "features": features}
 
 
 def _kml(ring_lonlat: FloatArray, name: str) -> str:
@@ -88,9 +98,16 @@ def write_outputs(
     field_grid: tuple[FloatArray, FloatArray, FloatArray] | None = None,
     reference_m: tuple[float, float] | None = None,
     start_m: tuple[float, float] | None = None,
+    band_m: tuple[FloatArray, FloatArray] | None = None,
     title: str = "Isoline mission",
 ) -> list[Path]:
-    """Write every output file into ``out_dir``; return the paths written."""
+    """Write every output file into ``out_dir``; return the paths written.
+
+    ``band_m`` is the estimate's uncertainty band as (inner, outer) rings,
+    where the estimator gives one: written to ``boundary_band_local.csv``,
+    as two more GeoJSON features (``role`` band_inner / band_outer), and
+    drawn in ``mission.png``.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
@@ -103,8 +120,21 @@ def write_outputs(
         written.append(p)
         ring = local_to_wgs84(estimate_m, origin)
         props = {k: v for k, v in summary.items() if isinstance(v, str | int | float | None)}
+        band_lonlat = None
+        if band_m is not None:
+            inner, outer = band_m
+            band_lonlat = (local_to_wgs84(inner, origin), local_to_wgs84(outer, origin))
+            p = out / "boundary_band_local.csv"
+            _write_csv(
+                p,
+                ["ring", "x_east_m", "y_north_m"],
+                [("inner", float(x), float(y)) for x, y in inner]
+                + [("outer", float(x), float(y)) for x, y in outer],
+            )
+            written.append(p)
         p = out / "boundary.geojson"
-        p.write_text(json.dumps(_geojson(ring, props), indent=1) + "\n", encoding="utf-8")
+        geo = _geojson(ring, props, band_lonlat)
+        p.write_text(json.dumps(geo, indent=1) + "\n", encoding="utf-8")
         written.append(p)
         p = out / "boundary.kml"
         p.write_text(_kml(ring, title), encoding="utf-8")
@@ -121,6 +151,7 @@ def write_outputs(
         field_grid=field_grid,
         reference_m=reference_m,
         start_m=start_m,
+        band_m=band_m,
         title=title,
         summary=summary,
     )
@@ -139,6 +170,7 @@ def plot_mission(
     start_m: tuple[float, float] | None,
     title: str,
     summary: dict[str, Any],
+    band_m: tuple[FloatArray, FloatArray] | None = None,
 ) -> None:
     """The field's contours, the truth, the visited points by reading, the estimate."""
     fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=110)
@@ -155,6 +187,17 @@ def plot_mission(
             pts[:, 0], pts[:, 1], c=[v for _, _, v in path], s=10, cmap="inferno", zorder=3
         )
         fig.colorbar(sc, ax=ax, shrink=0.8, label="reading [counts]")
+    if band_m is not None:
+        inner, outer = band_m
+        # one patch with a hole: the outer ring, then the inner one reversed
+        vertices = np.vstack([outer, inner[::-1]])
+        codes = np.full(len(vertices), MplPath.LINETO)
+        codes[0] = codes[len(outer)] = MplPath.MOVETO
+        band = PathPatch(MplPath(vertices, codes), color="#1a9c3a", alpha=0.2, lw=0)
+        band.set_label("2-sigma band")
+        ax.add_patch(band)
+        ax.plot(outer[:, 0], outer[:, 1], color="#1a9c3a", lw=0.6, ls="--")
+        ax.plot(inner[:, 0], inner[:, 1], color="#1a9c3a", lw=0.6, ls="--")
     if estimate_m is not None:
         ax.plot(estimate_m[:, 0], estimate_m[:, 1], color="#1a9c3a", lw=2.0, label="estimate")
     if reference_m is not None:
