@@ -28,7 +28,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -62,6 +62,7 @@ __all__ = ["MissionOutcome", "MissionRunner", "write_flight_outputs"]
 logger = logging.getLogger(__name__)
 
 FloatArray = NDArray[np.float64]
+T = TypeVar("T")
 
 _ARM_ATTEMPTS = 4
 # Sends of one command before it counts as lost (1 s apart): on a link that
@@ -139,6 +140,11 @@ class MissionRunner:
         Where progress lines go (default: ``print``).
     progress_every_s
         Mission-clock seconds between progress lines.
+    offload_compute
+        Run the tracker's steps and the estimate in a worker thread, so a
+        slow fit never stalls the setpoint stream or the heartbeat (PX4 leaves
+        OFFBOARD after ``COM_OF_LOSS_T`` without setpoints). Tests on a fake
+        clock turn it off to stay deterministic.
     """
 
     def __init__(
@@ -149,6 +155,7 @@ class MissionRunner:
         *,
         say: Callable[[str], None] = print,
         progress_every_s: float = _PROGRESS_EVERY_S,
+        offload_compute: bool = True,
     ) -> None:
         self.mission = mission
         self.m = mission.mission
@@ -157,6 +164,7 @@ class MissionRunner:
         self.record = record
         self.say = say
         self.progress_every_s = progress_every_s
+        self.offload_compute = offload_compute
         self.frame = MissionFrame(mission.origin)
         self.fence = None if self.m.geofence is None else Geofence.from_config(self.m.geofence)
         self.phases = PhaseMachine()
@@ -172,7 +180,6 @@ class MissionRunner:
         self.setpoint_m: tuple[float, float] | None = None  # None: stream nothing
         self.priming = False  # PX4: stream before OFFBOARD is ours
         self.setpoints_sent = 0
-        self.setpoints_after_takeover = 0
         self.latencies_s: list[float] = []  # reading arrival -> next setpoint [s, clock]
         self._fed_arrival_t: float | None = None
         self._target_changed = asyncio.Event()
@@ -208,13 +215,13 @@ class MissionRunner:
             except FailsafeTriggered as exc:
                 failsafe = exc
                 await self._fail_safe(exc)
-                estimate = self._estimate()
+                estimate = await self._estimate()
             except (CommandError, StateTimeout) as exc:
                 failsafe = FailsafeTriggered(
                     self.phases.phase.value, str(exc), returns=self._airborne
                 )
                 await self._fail_safe(failsafe)
-                estimate = self._estimate()
+                estimate = await self._estimate()
             finally:
                 self.setpoint_m = None
                 for task in helpers:
@@ -370,7 +377,7 @@ class MissionRunner:
         while status.target is not None:
             await self._go_to(status.target.xy_m, "the next target")
             m = await self._dwell()
-            status = self._feed(m)
+            status = await self._feed(m)
 
     async def _dwell(self) -> Measurement:
         self._drain_readings()
@@ -393,14 +400,20 @@ class MissionRunner:
             self._set_target(status.target.xy_m)
             reading = await self._next_reading()
             m = Measurement(reading.time_boot_ms / 1000.0, reading.xy_m, reading.value)
-            status = self._feed(m)
+            status = await self._feed(m)
 
-    def _feed(self, m: Measurement) -> TrackerStatus:
+    async def _feed(self, m: Measurement) -> TrackerStatus:
         self.record.measurement(m)
         self.path.append((m.xy_m[0], m.xy_m[1], m.value))
-        status = self.tracker.step(m)
+        status = await self._compute(self.tracker.step, m)
         self._note_status(status)
         return status
+
+    async def _compute(self, function: Callable[[Any], T], argument: Any) -> T:
+        """``function(argument)``, in a worker thread when ``offload_compute``."""
+        if self.offload_compute:
+            return await asyncio.to_thread(function, argument)
+        return function(argument)
 
     def _note_status(self, status: TrackerStatus) -> None:
         previous = self.status
@@ -408,21 +421,23 @@ class MissionRunner:
         self.record.status(self.clock.now(), status)
         if status.state is TrackerState.TRACKING and self.phases.phase is MissionPhase.ACQUIRE:
             self._phase(MissionPhase.TRACK)
-            self._event(f"beta {status.beta:g}, O_ref {status.reference_m}")
+            ref = status.reference_m
+            where = "" if ref is None else f", O_ref ({ref[0]:.2f}, {ref[1]:.2f}) m"
+            self._event(f"threshold beta = {status.beta:g} counts{where}: tracking")
         if status.state.terminal and (previous is None or not previous.state.terminal):
             self._event(f"tracker {status.state.value} {status.message}".strip())
 
     async def _estimate_and_return(self) -> BoundaryEstimate | None:
         self._phase(MissionPhase.ESTIMATE)
-        estimate = self._estimate()
+        estimate = await self._estimate()
         self._phase(MissionPhase.RETURN)
         await self._return()
         self._phase(MissionPhase.DONE)
         return estimate
 
-    def _estimate(self) -> BoundaryEstimate | None:
+    async def _estimate(self) -> BoundaryEstimate | None:
         try:
-            return self.tracker.estimate(self.m.estimator)
+            return await self._compute(self.tracker.estimate, self.m.estimator)
         except ValueError as exc:
             self._event(f"no estimate: {exc}")
             return None
@@ -486,7 +501,11 @@ class MissionRunner:
             "messages_ignored": {} if intake is None else dict(intake.ignored),
             "geofence_clamps": self.fence_clamps,
             "setpoints_sent": self.setpoints_sent,
-            "setpoints_after_takeover": self.setpoints_after_takeover,
+            "second_look": {
+                k: v
+                for k, v in getattr(self.tracker, "second_look", {}).items()
+                if k != "stretch_m"
+            },
             "reading_to_setpoint_median_s": (
                 float(np.median(self.latencies_s)) if self.latencies_s else None
             ),
@@ -676,6 +695,8 @@ class MissionRunner:
     async def _stream(self) -> None:
         """Setpoints at the mission's rate, only while we hold the vehicle."""
         period = 1.0 / self.m.setpoint_rate_hz
+        carrot: tuple[float, float] | None = None
+        last_t = self.clock.now()
         while True:
             # at the stream's rate, and at once when a new target is set
             with contextlib.suppress(TimeoutError):
@@ -687,11 +708,22 @@ class MissionRunner:
                 xy = self.frame.to_local(s.global_position.lat_deg, s.global_position.lon_deg)
                 if not self.track or math.dist(xy, self.track[-1]) > 0.02:
                     self.track.append(xy)
-            if self.setpoint_m is None:
-                continue
-            if not self.priming and s.mode != self._control_mode:
-                continue  # the pilot (or the autopilot) has it: send nothing
-            self._send_setpoint(self.setpoint_m)
+            now, dt = self.clock.now(), self.clock.now() - last_t
+            last_t = now
+            if self.setpoint_m is None or (not self.priming and s.mode != self._control_mode):
+                carrot = None
+                continue  # nothing to hold, or the pilot (or the autopilot) has it: send nothing
+            goal = self.setpoint_m
+            if self._speed_limited:
+                # A continuous tracker's target sits ahead of the vehicle; an
+                # autopilot flies to a position target at its own top speed.
+                # The carrot walks to the target at cruise speed instead.
+                carrot = carrot or self._position_m()
+                carrot = _toward(carrot, goal, self.m.cruise_speed_m_s * dt)
+                goal = carrot
+            else:
+                carrot = None
+            self._send_setpoint(goal)
 
     def _send_setpoint(self, xy_m: tuple[float, float]) -> None:
         v = self._vehicle
@@ -712,8 +744,6 @@ class MissionRunner:
                 target=v.target,
                 time_boot_ms=self.link.time_boot_ms,
             )
-        if self._took_over_t is not None and self._vehicle.state.mode != self._control_mode:
-            self.setpoints_after_takeover += 1
         self.link.send(msg)
         self.setpoints_sent += 1
         if self._fed_arrival_t is not None:
@@ -749,6 +779,13 @@ class MissionRunner:
     def _vehicle(self) -> Vehicle:
         assert self.vehicle is not None
         return self.vehicle
+
+    @property
+    def _speed_limited(self) -> bool:
+        return self.tracker.mode == "continuous" and self.phases.phase in (
+            MissionPhase.ACQUIRE,
+            MissionPhase.TRACK,
+        )
 
     @property
     def _px4(self) -> bool:
@@ -808,6 +845,15 @@ class MissionRunner:
             )
 
 
+def _toward(a: tuple[float, float], b: tuple[float, float], step_m: float) -> tuple[float, float]:
+    """The point ``step_m`` from ``a`` towards ``b``, or ``b`` if it is closer."""
+    d = math.dist(a, b)
+    if d <= step_m:
+        return b
+    f = step_m / d
+    return (a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]))
+
+
 def write_flight_outputs(
     out_dir: Path,
     mission: MissionFile,
@@ -824,7 +870,13 @@ def write_flight_outputs(
     summary = outcome.summary()
     summary["method"] = mission.mission.tracker.method
     summary["estimator"] = mission.mission.estimator.method
-    ring = None if outcome.estimate is None else outcome.estimate.ring_m
+    est = outcome.estimate
+    ring = None if est is None else est.ring_m
+    band = None
+    if est is not None and est.inner_m is not None and est.outer_m is not None:
+        band = (est.inner_m, est.outer_m)
+        half_width = np.hypot(*(est.outer_m - est.inner_m).T) / 2.0
+        summary["band_half_width_mean_m"] = float(half_width.mean())
     if truth_m is not None:
         perimeter = path_length_m(truth_m)
         summary["true_perimeter_m"] = perimeter
@@ -842,6 +894,7 @@ def write_flight_outputs(
         field_grid=field_grid,
         reference_m=outcome.reference_m,
         start_m=mission.mission.start_m,
+        band_m=band,
         title=title,
     )
     return summary, written

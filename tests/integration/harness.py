@@ -185,7 +185,9 @@ async def fly_in_memory(
 
         async with MavLink(companion_end, clock=clock) as mav:
             with FlightRecord(record_path) as record:
-                runner = MissionRunner(mission, mav, record, say=lines.append)
+                runner = MissionRunner(
+                    mission, mav, record, say=lines.append, offload_compute=False
+                )
                 async with asyncio.TaskGroup() as tasks:
                     pumping = tasks.create_task(pump())
                     flying = tasks.create_task(runner.run())

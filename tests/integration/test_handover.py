@@ -100,7 +100,6 @@ async def test_a_takeover_handed_back_resumes_when_the_mission_allows(tmp_path: 
     back = next(t for t, m in modes if t > 69.5 and m is FlightMode.GUIDED)
     assert [t for t, _ in flight.wire.setpoints() if taken < t < back] == []
     assert [t for t, _ in flight.wire.setpoints() if t > back]
-    assert flight.summary["setpoints_after_takeover"] == 0
     events = flight.outcome.events
     assert any(e.startswith("pilot took over") for e in events)
     assert any(e.startswith("pilot handed back") for e in events)
