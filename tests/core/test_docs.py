@@ -29,3 +29,13 @@ def test_the_field_keys_are_in_the_reference():
 
     missing = [p for p in key_paths(FieldConfig, "sim.field.") if f"`{p}`" not in text]
     assert not missing, f"docs/missions.md lacks {missing}"
+
+
+def test_the_simulator_keys_are_in_the_reference():
+    from fakeautopilot.faults import FaultsConfig
+    from fakeautopilot.vehicle_config import VehicleConfig
+
+    text = Path("docs/missions.md").read_text()
+    paths = [*key_paths(VehicleConfig, "sim.vehicle."), *key_paths(FaultsConfig, "sim.faults.")]
+    missing = [p for p in paths if f"`{p}`" not in text]
+    assert not missing, f"docs/missions.md lacks {missing}"
