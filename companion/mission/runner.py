@@ -531,12 +531,11 @@ class MissionRunner:
         """The next accepted reading; the sensor failsafe guards the wait."""
         while True:
             await self._guard()
-            try:
-                arrival_t, reading = self.readings.get_nowait()
-                self._fed_arrival_t = arrival_t
-                return reading
-            except asyncio.QueueEmpty:
-                await self.clock.sleep(_POLL_S)
+            with contextlib.suppress(TimeoutError):
+                async with self.clock.timeout(_POLL_S):  # wake on arrival, guard meanwhile
+                    arrival_t, reading = await self.readings.get()
+                    self._fed_arrival_t = arrival_t
+                    return reading
 
     def _drain_readings(self) -> None:
         while not self.readings.empty():
