@@ -666,14 +666,19 @@ class MissionRunner:
         intake = self.intake
         assert intake is not None
         pending: list[tuple[float, RawReading]] = []  # (arrival [s], reading)
-        with self.link.subscribe("NAMED_VALUE_FLOAT", maxlen=1024) as sub:
+        # Positions wake this task too: a reading is placed as soon as the
+        # position sample that covers its time has arrived.
+        with self.link.subscribe("NAMED_VALUE_FLOAT", "GLOBAL_POSITION_INT", maxlen=1024) as sub:
             while True:
                 with contextlib.suppress(TimeoutError):
                     async with self.clock.timeout(_POLL_S):
                         msg = await sub.get()
-                        raw = intake.accept(msg, msg.get_srcSystem(), msg.get_srcComponent())
-                        if raw is not None:
-                            pending.append((self.clock.now(), raw))
+                        if msg.get_type() == "GLOBAL_POSITION_INT":
+                            await asyncio.sleep(0)  # the vehicle's state task applies it first
+                        else:
+                            raw = intake.accept(msg, msg.get_srcSystem(), msg.get_srcComponent())
+                            if raw is not None:
+                                pending.append((self.clock.now(), raw))
                 # place what the position history now covers, in time order
                 latest = self._vehicle.state.global_position
                 latest_ms = None if latest is None else latest.time_boot_ms
