@@ -180,8 +180,16 @@ def test_garbage_readings_are_rejected_and_counted_and_the_mission_completes(
     rejected = flight.summary["readings_rejected"]
     kinds = ("nan", "negative", "out_of_range")
     assert all(rejected[kind] > 10 for kind in kinds), rejected
-    garbage = flight.fake.fault_counts["sensor_garbage"]
-    assert 0.9 * garbage <= sum(rejected[kind] for kind in kinds) <= garbage
+    # A spike that lands inside valid_range looks like a real reading: only the
+    # garbage the range can tell (NaN, negative, spikes above it) must be rejected.
+    high = 5000.0
+    rejectable = 0
+    for record in flight.fake.fault_log:
+        if record.kind == "sensor_garbage":
+            kind, change = record.detail.split(": ")
+            value = float(change.split(" -> ")[1])
+            rejectable += kind != "spike" or value > high
+    assert 0.9 * rejectable <= sum(rejected[kind] for kind in kinds) <= rejectable
     assert all(0 <= v < 5000 for _, _, v in flight.outcome.path)
 
 
@@ -191,7 +199,8 @@ def test_a_short_sensor_dropout_holds_then_resumes(px4_rides_out: Flight) -> Non
     events = flight.outcome.events
     assert any(e.startswith("sensor silent") for e in events)
     assert any(e.startswith("sensor back") for e in events)
-    held = [(x, y) for t, x, y in setpoints_m(flight) if 83.5 < t < 86]
+    # silent from 80 to 86 s; a reading right at 86 s may move the target at once
+    held = [(x, y) for t, x, y in setpoints_m(flight) if 83.5 < t < 85.9]
     assert held and max(math.dist(held[0], p) for p in held) < 1e-6  # holding one point
 
 
