@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import asyncio
-import shutil
 import sys
 from pathlib import Path
 
-import pytest
 from fakekit import MavClient, fly_with_pymavlink, free_port, sim_mission
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -18,9 +16,7 @@ SPEEDUP = 4.0
 MAVPROXY = Path(sys.executable).parent / "mavproxy.py"
 
 
-@pytest.mark.skipif(
-    not MAVPROXY.exists() and shutil.which("mavproxy.py") is None, reason="MAVProxy not installed"
-)
+# MAVProxy is a dev dependency (pyproject.toml): missing, this test fails rather than skips.
 async def test_mavproxy_routes_a_pymavlink_flight(client: MavClient) -> None:
     master, out = free_port(), free_port()
     await client.udp("127.0.0.1", out, listen=True)
