@@ -1,0 +1,33 @@
+"""``setpoint_frame: local``: the same mission flown with SET_POSITION_TARGET_LOCAL_NED."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+from pathlib import Path
+
+import pytest
+from harness import FAST, assert_done, fly_in_memory, merge, write_mission
+
+from companion.mavlink.setpoint import POSITION_ONLY_TYPE_MASK
+from fakeautopilot.modes import Flavour
+
+
+@pytest.mark.parametrize("flavour", list(Flavour))
+def test_a_local_ned_mission_flies_and_sends_only_local_setpoints(
+    tmp_path: Path, flavour: Flavour
+) -> None:
+    overrides = merge(
+        FAST, {"mission": {"setpoint_frame": "local", "tracker": {"method": "contour"}}}
+    )
+    path = write_mission(tmp_path, overrides)
+    flight = asyncio.run(fly_in_memory(path, flavour, out=tmp_path))
+    assert_done(flight)
+    setpoints = [m for _, m in flight.wire.setpoints()]
+    assert setpoints
+    assert {m.get_type() for m in setpoints} == {"SET_POSITION_TARGET_LOCAL_NED"}
+    assert {m.coordinate_frame for m in setpoints} == {1}  # MAV_FRAME_LOCAL_NED
+    assert {m.type_mask for m in setpoints} == {POSITION_ONLY_TYPE_MASK}
+    altitude = flight.mission.mission.altitude_m
+    assert all(math.isclose(m.z, -altitude, abs_tol=1e-6) for m in setpoints)
+    assert flight.outcome.estimate is not None  # it flew the loop from these setpoints
