@@ -1,0 +1,121 @@
+"""The contour follower flown through MAVLink against the fake autopilot, every scene.
+
+    python benchmarks/contour_mavlink.py --runs 10 [--flavour px4] [--speedup 20] [--json FILE]
+
+The same scenes and random starts as ``benchmarks/compare.py`` (seeded the
+same way), but each start is a whole mission: the fake autopilot serves UDP
+on loopback in this process, the mission runner takes off, transits, tracks,
+estimates and lands. Prints, per scene, the Hausdorff distance (mean +/- std),
+path length over the true perimeter (tracking only: from the start x0 to the
+loop's end), whole-flight time, and how many flights ended with a boundary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from compare import SCENES, configure  # the sibling script: same scenes, same starts
+
+from companion.config import MissionFile, load_mission
+from companion.evaluation import hausdorff_m, path_length_m
+from companion.mavlink.clock import ScaledClock
+from companion.mavlink.connection import MavLink
+from companion.mission.record import FlightRecord
+from companion.mission.runner import MissionOutcome, MissionRunner
+from companion.simulation import random_starts
+from fakeautopilot.config import load_sim_mission
+from fakeautopilot.field import RadiationField
+from fakeautopilot.modes import Flavour
+from fakeautopilot.server import FakeAutopilot
+
+
+async def fly(mission: MissionFile, flavour: Flavour, speedup: float, tmp: Path) -> MissionOutcome:
+    path = tmp / "mission.yaml"
+    path.write_text(yaml.safe_dump(mission.model_dump(mode="json")))
+    url = "udpin:127.0.0.1:0"
+    async with FakeAutopilot(
+        load_sim_mission(path), flavour=flavour, listen=[url], speedup=speedup
+    ) as fake:
+        _, port = fake.address(url)
+        async with MavLink.from_url(f"udpout:127.0.0.1:{port}", clock=ScaledClock(speedup)) as link:
+            with FlightRecord(tmp / "flight.jsonl") as record:
+                return await MissionRunner(mission, link, record, say=lambda line: None).run()
+
+
+def score(outcome: MissionOutcome, the_field: RadiationField, start: tuple[float, float]):
+    if outcome.estimate is None or outcome.beta is None:
+        return None
+    truth = the_field.truth_boundary(outcome.beta, near_m=start)
+    tracked = [(x, y) for x, y, _ in outcome.path]
+    return {
+        "hausdorff_m": hausdorff_m(outcome.estimate.ring_m, truth),
+        "path_ratio": path_length_m(tracked) / path_length_m(truth),
+        "flight_time_s": outcome.flight_time_s,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=10)
+    parser.add_argument("--seed", type=int, default=2017, help="as benchmarks/compare.py")
+    parser.add_argument("--flavour", choices=("px4", "ardupilot"), default="px4")
+    parser.add_argument("--speedup", type=float, default=20.0)
+    parser.add_argument("--json", type=Path)
+    args = parser.parse_args(argv)
+    table: dict[str, Any] = {}
+    print("| scene | Hausdorff (m) | tracked path / perimeter | flight (s) | closed |")
+    print("|---|---|---|---|---|")
+    for k, scene in enumerate(SCENES):
+        base = load_mission(scene.path)
+        base = base.model_copy(
+            update={"mission": base.mission.model_copy(update={"altitude_m": 2.0})}
+        )
+        the_field = RadiationField.from_config(base.sim.field)
+        starts = random_starts(
+            the_field,
+            args.runs,
+            np.random.default_rng(args.seed + k),
+            level_range=scene.level_range,
+        )
+        rows = []
+        for start in starts:
+            mission = configure(base, "contour", start)
+            with tempfile.TemporaryDirectory() as tmp:
+                outcome = asyncio.run(fly(mission, Flavour(args.flavour), args.speedup, Path(tmp)))
+            rows.append(score(outcome, the_field, start))
+        done = [r for r in rows if r is not None]
+        cell = (
+            {
+                key: (float(np.mean([r[key] for r in done])), float(np.std([r[key] for r in done])))
+                for key in ("hausdorff_m", "path_ratio", "flight_time_s")
+            }
+            if done
+            else {}
+        )
+        cell["closed"] = len(done) / len(rows)
+        table[scene.name] = cell
+        if done:
+            h, hs = cell["hausdorff_m"]
+            print(
+                f"| {scene.name} | {h:.3f} +/- {hs:.3f} | {cell['path_ratio'][0]:.2f} "
+                f"| {cell['flight_time_s'][0]:.0f} | {100 * cell['closed']:.0f} % |",
+                flush=True,
+            )
+        else:
+            print(f"| {scene.name} | - | - | - | 0 % |", flush=True)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(table, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
