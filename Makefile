@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/companion demo missions/demo.yaml --out out/demo --speedup 10
+	$(BIN)/companion demo missions/demo.yaml --out out/demo --speedup 5
 
 lint: $(STAMP)
 	$(BIN)/ruff check companion fakeautopilot tests benchmarks
