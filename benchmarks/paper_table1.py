@@ -156,10 +156,12 @@ def figure3(examples: dict[int, dict[str, SimulationResult]]) -> None:
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), dpi=110)
     for ax, (scene, runs) in zip(axes, examples.items(), strict=True):
         for method in METHODS:
-            series = np.array(runs[method].delta_theta)
-            ax.plot(series[:, 0], series[:, 1], label=LABELS[method], lw=1.2)
+            # The first sample is the start's reading, taken before the O_ref
+            # search; the loop's own clock starts at the second.
+            series = np.array(runs[method].delta_theta)[1:]
+            ax.plot(series[:, 0] - series[0, 0], series[:, 1], label=LABELS[method], lw=1.2)
         ax.set_title(f"scene {scene}: angle increment")
-        ax.set_xlabel("time [s]")
+        ax.set_xlabel("time since tracking began [s]")
         ax.set_ylabel("delta theta [rad]")
         ax.grid(True, lw=0.3)
     axes[0].legend(fontsize=8)
