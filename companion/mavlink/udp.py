@@ -56,6 +56,25 @@ class _UdpTransport:
     def _received(self, data: bytes, addr: Any) -> None:
         self._inbox.put(data)
 
+    async def _open(self, **endpoint: Any) -> None:
+        """Create the datagram endpoint (``local_addr=`` or ``remote_addr=``)."""
+        loop = asyncio.get_running_loop()
+        try:
+            transport, _ = await loop.create_datagram_endpoint(
+                lambda: _DatagramProtocol(self), **endpoint
+            )
+        except OSError as exc:
+            raise LinkLost(f"{self.description}: {exc}") from exc
+        self._transport = transport
+
+    @property
+    def local_address(self) -> tuple[str, int]:
+        """Our bound ``(host, port)``: where answers arrive (``udpin`` port 0 picks one)."""
+        if self._transport is None:
+            raise LinkClosed(f"{self.description}: not open")
+        host, port = self._transport.get_extra_info("sockname")[:2]
+        return str(host), int(port)
+
     async def recv(self) -> bytes:
         """Wait for the next datagram."""
         return await self._inbox.get()
@@ -102,22 +121,7 @@ class UdpInTransport(_UdpTransport):
 
     async def open(self) -> None:
         """Bind the socket."""
-        loop = asyncio.get_running_loop()
-        try:
-            transport, _ = await loop.create_datagram_endpoint(
-                lambda: _DatagramProtocol(self), local_addr=(self.host, self.port)
-            )
-        except OSError as exc:
-            raise LinkLost(f"{self.description}: {exc}") from exc
-        self._transport = transport
-
-    @property
-    def local_address(self) -> tuple[str, int]:
-        """The bound ``(host, port)``."""
-        if self._transport is None:
-            raise LinkClosed(f"{self.description}: not open")
-        host, port = self._transport.get_extra_info("sockname")[:2]
-        return str(host), int(port)
+        await self._open(local_addr=(self.host, self.port))
 
     def _received(self, data: bytes, addr: Any) -> None:
         if addr != self.peer:
@@ -154,22 +158,7 @@ class UdpOutTransport(_UdpTransport):
 
     async def open(self) -> None:
         """Create the socket connected to the destination."""
-        loop = asyncio.get_running_loop()
-        try:
-            transport, _ = await loop.create_datagram_endpoint(
-                lambda: _DatagramProtocol(self), remote_addr=(self.host, self.port)
-            )
-        except OSError as exc:
-            raise LinkLost(f"{self.description}: {exc}") from exc
-        self._transport = transport
-
-    @property
-    def local_address(self) -> tuple[str, int]:
-        """Our ``(host, port)``, where answers arrive."""
-        if self._transport is None:
-            raise LinkClosed(f"{self.description}: not open")
-        host, port = self._transport.get_extra_info("sockname")[:2]
-        return str(host), int(port)
+        await self._open(remote_addr=(self.host, self.port))
 
     def send(self, data: bytes) -> None:
         """Send to the destination."""
