@@ -183,7 +183,6 @@ class MissionRunner:
         self.latencies_s: list[float] = []  # reading arrival -> next setpoint [s, clock]
         self._fed_arrival_t: float | None = None
         self._target_changed = asyncio.Event()
-        self._took_over_t: float | None = None
         self._flight_start_t: float | None = None
         self._last_reading_t: float | None = None
         self._control_mode = ""
@@ -549,7 +548,6 @@ class MissionRunner:
         # the pilot took the vehicle: never fight them
         if s.mode != self._control_mode and not self.priming and self.setpoint_m is not None:
             self.setpoint_m = None
-            self._took_over_t = now
             self._event(f"pilot took over (mode {s.mode}): stopped commanding")
             if not f.resume_after_takeover:
                 raise FailsafeTriggered(
