@@ -5,6 +5,7 @@ The state is position and velocity in the local NED frame (north, east, down
 position or a velocity target; the controller is the usual cascade:
 
     v_des = dir(e) * min(v_max, sqrt(2 a_max |e|), k_p |e|)    # e = p_target - p
+    v_des = clip(v_ff + k_p e, v_max)                          # ... with a feed-forward v_ff
     a     = clip(k_v (v_des - v), a_max)
     v    += a dt,  p += v dt                                   # semi-implicit Euler
 
@@ -80,12 +81,19 @@ class Kinematics:
 
 @dataclass(frozen=True)
 class PositionCommand:
-    """Fly to and hold ``position_ned_m``, turning to ``yaw_rad``; optional speed caps [m/s]."""
+    """Fly to and hold ``position_ned_m``, turning to ``yaw_rad``; optional speed caps [m/s].
+
+    With ``velocity_ff_ned_m_s`` (a SET_POSITION_TARGET with both position and
+    velocity, as PX4 and ArduPilot read it) the position is a point on a
+    trajectory moving at that velocity: the controller adds the velocity to
+    its correction ``k_p e`` instead of stopping at the point.
+    """
 
     position_ned_m: Vec3
     yaw_rad: float | None = None
     speed_limit_m_s: float | None = None
     descent_speed_m_s: float | None = None
+    velocity_ff_ned_m_s: Vec3 | None = None
 
 
 @dataclass(frozen=True)
@@ -125,6 +133,12 @@ def _desired_velocity(state: Kinematics, command: Command, limits: MotionLimits)
     v_h_max = limits.speed_horizontal_m_s
     if command.speed_limit_m_s is not None:
         v_h_max = min(v_h_max, command.speed_limit_m_s)
+    if command.velocity_ff_ned_m_s is not None:
+        fn, fe, fd = command.velocity_ff_ned_m_s
+        k = POSITION_GAIN_1_S
+        vn, ve = _clip_norm2(fn + k * en, fe + k * ee, v_h_max)
+        vd = min(max(fd + k * ed, -limits.speed_up_m_s), limits.speed_down_m_s)
+        return (vn, ve, vd)
     d_h = math.hypot(en, ee)
     if d_h > 1e-9:
         speed = _approach_speed(d_h, v_h_max, limits.accel_horizontal_m_s2)

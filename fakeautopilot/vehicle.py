@@ -1158,7 +1158,9 @@ def _mask_command(
 ) -> Command:
     yaw_rad = None if type_mask & _IGNORE_YAW else yaw
     if type_mask & _IGNORE_POSITION == 0:
-        return PositionCommand(position, yaw_rad)
+        # position and velocity both given: the velocity is the trajectory's feed-forward
+        feed_forward = velocity if type_mask & _IGNORE_VELOCITY == 0 else None
+        return PositionCommand(position, yaw_rad, velocity_ff_ned_m_s=feed_forward)
     if type_mask & _IGNORE_POSITION == _IGNORE_POSITION and type_mask & _IGNORE_VELOCITY == 0:
         return VelocityCommand(velocity, yaw_rad)
     return None  # partial masks and acceleration-only targets are not flown

@@ -140,10 +140,13 @@ def position_target_local(
     down: float,
     frame: int = mavlink.MAV_FRAME_LOCAL_NED,
     yaw: float = 0.0,
+    velocity: tuple[float, float, float] | None = None,
 ) -> mavlink.MAVLink_set_position_target_local_ned_message:
-    mask = 0b0000_1101_1111_1000  # position + yaw, as MAVSDK's set_position_ned
+    """Position + yaw (MAVSDK's set_position_ned); with ``velocity``, set_position_velocity_ned."""
+    mask = 0b0000_1101_1111_1000 if velocity is None else 0b0000_1101_1100_0000
+    vn, ve, vd = velocity or (0.0, 0.0, 0.0)
     return mavlink.MAVLink_set_position_target_local_ned_message(
-        0, 1, 1, frame, mask, north, east, down, 0, 0, 0, 0, 0, 0, yaw, 0
+        0, 1, 1, frame, mask, north, east, down, vn, ve, vd, 0, 0, 0, yaw, 0
     )
 
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from fakeautopilot.dynamics import (
     Kinematics,
     MotionLimits,
@@ -80,3 +82,22 @@ def test_substeps_match_small_steps() -> None:
     coarse = advance(Kinematics.at_rest((0.0, 0.0, 0.0)), command, LIMITS, 1.0, 0.02)
     fine = _fly(command, 1.0, Kinematics.at_rest((0.0, 0.0, 0.0)))[-1]
     assert math.dist(coarse.position_ned_m, fine.position_ned_m) < 1e-9
+
+
+def test_a_position_with_velocity_feed_forward_is_flown_through_not_stopped_at() -> None:
+    # a point moving east at 1 m/s, re-sent as it moves (as a companion streams it)
+    state = Kinematics.at_rest((0.0, 0.0, -2.0))
+    dt = 0.02
+    for k in range(250):
+        t = k * dt
+        command = PositionCommand((0.0, 1.0 * t, -2.0), velocity_ff_ned_m_s=(0.0, 1.0, 0.0))
+        state = step(state, command, LIMITS, dt)
+    # 5 s on, the vehicle moves with the point at its speed, close behind it
+    assert state.velocity_ned_m_s[1] == pytest.approx(1.0, abs=0.02)
+    assert 5.0 - state.position_ned_m[1] < 0.05
+
+
+def test_feed_forward_is_capped_at_the_speed_limit() -> None:
+    command = PositionCommand((0.0, 0.0, -2.0), velocity_ff_ned_m_s=(0.0, 5.0, 0.0))
+    trace = _fly(command, 2.0)
+    assert max(math.hypot(*s.velocity_ned_m_s[:2]) for s in trace) <= 1.5 + 1e-9

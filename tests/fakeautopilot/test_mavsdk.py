@@ -17,7 +17,7 @@ from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
 from mavsdk.asyncio.plugins.offboard import OffboardAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
-from mavsdk.plugins.offboard import PositionNedYaw
+from mavsdk.plugins.offboard import PositionNedYaw, VelocityNedYaw
 from mavsdk.plugins.telemetry import LandedState
 
 from fakeautopilot.modes import Flavour, FlightMode
@@ -86,6 +86,17 @@ async def _fly(fake, flavour, telemetry, action, offboard, direct) -> None:
             if distance < 0.5:
                 break
     assert distance < 0.5
+
+    # position with a velocity feed-forward (set_position_velocity_ned): the vehicle
+    # flies the sum k_p e + v_ff, so with the point held it settles v_ff / k_p past it
+    await offboard.set_position_velocity_ned(
+        PositionNedYaw(*TARGET, 0.0), VelocityNedYaw(0.0, 0.3, 0.0, 0.0)
+    )
+    async with asyncio.timeout(20):
+        async for pv in telemetry.subscribe_position_velocity_ned():
+            if pv.position.east_m > TARGET[1] + 0.15:
+                break
+    assert abs(pv.position.north_m - TARGET[0]) < 0.3
 
     async with asyncio.timeout(10):
         async for message in direct.subscribe_message("NAMED_VALUE_FLOAT"):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 
+import pytest
 from fakekit import Gcs, flying, make_vehicle, position_target_local, wire
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -82,12 +83,26 @@ def test_offboard_is_rejected_until_setpoints_have_streamed_for_a_second() -> No
     assert math.dist((n, e, d), (1.0, 2.0, -2.5)) < 0.05
 
 
-def test_setpoint_loss_beyond_com_of_loss_t_holds_then_lands() -> None:
+def _in_offboard(setpoint: mavlink.MAVLink_message, seconds: float) -> Gcs:
+    """A flying PX4 switched to OFFBOARD on ``setpoint``, then streamed it for ``seconds``."""
     gcs = flying(PX4)
-    setpoint = position_target_local(1.0, 0.0, -2.5)
     gcs.run_streaming(1.2, setpoint)
     assert gcs.set_mode_px4(OFFBOARD_MAIN) == ACCEPTED
-    gcs.run_streaming(3.0, setpoint)
+    gcs.run_streaming(seconds, setpoint)
+    return gcs
+
+
+def test_a_position_and_velocity_setpoint_flies_through_the_point() -> None:
+    gcs = _in_offboard(position_target_local(0.0, 0.0, -2.5), 2.0)
+    # one fixed point with an eastward feed-forward: PX4 adds it to its correction,
+    # so the vehicle settles where the two balance, k_p e = v_ff, past the point
+    gcs.run_streaming(4.0, position_target_local(0.0, 0.0, -2.5, velocity=(0.0, 0.3, 0.0)))
+    north, east, _ = gcs.vehicle.kinematics.position_ned_m
+    assert east == pytest.approx(0.3 / 1.5, abs=0.02) and abs(north) < 0.02
+
+
+def test_setpoint_loss_beyond_com_of_loss_t_holds_then_lands() -> None:
+    gcs = _in_offboard(position_target_local(1.0, 0.0, -2.5), 3.0)
     gcs.run(0.9)  # a gap shorter than COM_OF_LOSS_T (1 s) is tolerated
     assert gcs.vehicle.mode is FlightMode.OFFBOARD
     gcs.run(0.3)
