@@ -7,7 +7,10 @@ same way), but each start is a whole mission: the fake autopilot serves UDP
 on loopback in this process, the mission runner takes off, transits, tracks,
 estimates and lands. Prints, per scene, the Hausdorff distance (mean +/- std),
 path length over the true perimeter (tracking only: from the start x0 to the
-loop's end), whole-flight time, and how many flights ended with a boundary.
+loop's end), the tracking time over perimeter / cruise speed (from the
+``acquire`` phase to ``estimate``, from the flight record), the rest of the
+flight (take-off, transit, estimate, return, landing), and how many flights
+ended with a boundary.
 """
 
 from __future__ import annotations
@@ -50,14 +53,34 @@ async def fly(mission: MissionFile, flavour: Flavour, speedup: float, tmp: Path)
                 return await MissionRunner(mission, link, record, say=lambda line: None).run()
 
 
-def score(outcome: MissionOutcome, the_field: RadiationField, start: tuple[float, float]):
+def phase_times(record: Path) -> dict[str, float]:
+    """When each phase began [s, the companion's clock], from the flight record."""
+    out = {}
+    for line in record.read_text().splitlines():
+        entry = json.loads(line)
+        if entry["kind"] == "phase":
+            out.setdefault(entry["phase"], entry["t"])
+    return out
+
+
+def score(
+    outcome: MissionOutcome,
+    the_field: RadiationField,
+    start: tuple[float, float],
+    phases: dict[str, float],
+    cruise_m_s: float,
+) -> dict[str, float] | None:
     if outcome.estimate is None or outcome.beta is None:
         return None
     truth = the_field.truth_boundary(outcome.beta, near_m=start)
     tracked = [(x, y) for x, y, _ in outcome.path]
+    perimeter = path_length_m(truth)
+    tracking_s = phases["estimate"] - phases["acquire"]
     return {
         "hausdorff_m": hausdorff_m(outcome.estimate.ring_m, truth),
-        "path_ratio": path_length_m(tracked) / path_length_m(truth),
+        "path_ratio": path_length_m(tracked) / perimeter,
+        "tracking_time_ratio": tracking_s / (perimeter / cruise_m_s),
+        "other_time_s": outcome.flight_time_s - tracking_s,
         "flight_time_s": outcome.flight_time_s,
     }
 
@@ -71,8 +94,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
     table: dict[str, Any] = {}
-    print("| scene | Hausdorff (m) | tracked path / perimeter | flight (s) | closed |")
-    print("|---|---|---|---|---|")
+    print(
+        "| scene | Hausdorff (m) | tracked path / perimeter | tracking time / (perimeter / "
+        "cruise) | take-off, transit, return, landing (s) | flight (s) | closed |"
+    )
+    print("|---|---|---|---|---|---|---|")
     for k, scene in enumerate(SCENES):
         base = load_mission(scene.path)
         base = base.model_copy(
@@ -90,12 +116,20 @@ def main(argv: list[str] | None = None) -> int:
             mission = configure(base, "contour", start)
             with tempfile.TemporaryDirectory() as tmp:
                 outcome = asyncio.run(fly(mission, Flavour(args.flavour), args.speedup, Path(tmp)))
-            rows.append(score(outcome, the_field, start))
+                phases = phase_times(Path(tmp) / "flight.jsonl")
+            cruise = mission.mission.cruise_speed_m_s
+            rows.append(score(outcome, the_field, start, phases, cruise))
         done = [r for r in rows if r is not None]
         cell = (
             {
                 key: (float(np.mean([r[key] for r in done])), float(np.std([r[key] for r in done])))
-                for key in ("hausdorff_m", "path_ratio", "flight_time_s")
+                for key in (
+                    "hausdorff_m",
+                    "path_ratio",
+                    "tracking_time_ratio",
+                    "other_time_s",
+                    "flight_time_s",
+                )
             }
             if done
             else {}
@@ -106,11 +140,12 @@ def main(argv: list[str] | None = None) -> int:
             h, hs = cell["hausdorff_m"]
             print(
                 f"| {scene.name} | {h:.3f} +/- {hs:.3f} | {cell['path_ratio'][0]:.2f} "
+                f"| {cell['tracking_time_ratio'][0]:.2f} | {cell['other_time_s'][0]:.0f} "
                 f"| {cell['flight_time_s'][0]:.0f} | {100 * cell['closed']:.0f} % |",
                 flush=True,
             )
         else:
-            print(f"| {scene.name} | - | - | - | 0 % |", flush=True)
+            print(f"| {scene.name} | - | - | - | - | - | 0 % |", flush=True)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(table, indent=2) + "\n")
