@@ -422,7 +422,8 @@ class MissionRunner:
             self._phase(MissionPhase.TRACK)
             ref = status.reference_m
             where = "" if ref is None else f", O_ref ({ref[0]:.2f}, {ref[1]:.2f}) m"
-            self._event(f"threshold beta = {status.beta:g} counts{where}: tracking")
+            beta = "from the first reading" if status.beta is None else f"{status.beta:g} counts"
+            self._event(f"threshold beta = {beta}{where}: tracking")
         if status.state.terminal and (previous is None or not previous.state.terminal):
             self._event(f"tracker {status.state.value} {status.message}".strip())
 
