@@ -8,7 +8,8 @@ on loopback in this process, the mission runner takes off, transits, tracks,
 estimates and lands. Prints, per scene, the Hausdorff distance (mean +/- std),
 path length over the true perimeter (tracking only: from the start x0 to the
 loop's end), the tracking time over perimeter / cruise speed (from the
-``acquire`` phase to ``estimate``, from the flight record), the rest of the
+``acquire`` phase to ``estimate``, from the flight record, with the tracker's
+compute counted at 1x: at 20x a 1 s computation stalls the flight for 20 s), the rest of the
 flight (take-off, transit, estimate, return, landing), and how many flights
 ended with a boundary.
 """
@@ -69,18 +70,23 @@ def score(
     start: tuple[float, float],
     phases: dict[str, float],
     cruise_m_s: float,
+    speedup: float,
 ) -> dict[str, float] | None:
     if outcome.estimate is None or outcome.beta is None:
         return None
     truth = the_field.truth_boundary(outcome.beta, near_m=start)
     tracked = [(x, y) for x, y, _ in outcome.path]
     perimeter = path_length_m(truth)
-    tracking_s = phases["estimate"] - phases["acquire"]
+    # the tracker's compute stalls the flight k times longer at speed-up k than it
+    # would in real time: count it at 1x
+    stall_s = outcome.counters.get("step_compute_s", 0.0) * (1.0 - 1.0 / speedup)
+    flown_s = phases["estimate"] - phases["acquire"]
+    tracking_s = flown_s - stall_s
     return {
         "hausdorff_m": hausdorff_m(outcome.estimate.ring_m, truth),
         "path_ratio": path_length_m(tracked) / perimeter,
         "tracking_time_ratio": tracking_s / (perimeter / cruise_m_s),
-        "other_time_s": outcome.flight_time_s - tracking_s,
+        "other_time_s": outcome.flight_time_s - flown_s,
         "flight_time_s": outcome.flight_time_s,
     }
 
@@ -118,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
                 outcome = asyncio.run(fly(mission, Flavour(args.flavour), args.speedup, Path(tmp)))
                 phases = phase_times(Path(tmp) / "flight.jsonl")
             cruise = mission.mission.cruise_speed_m_s
-            rows.append(score(outcome, the_field, start, phases, cruise))
+            rows.append(score(outcome, the_field, start, phases, cruise, args.speedup))
         done = [r for r in rows if r is not None]
         cell = (
             {

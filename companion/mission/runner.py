@@ -181,6 +181,8 @@ class MissionRunner:
         self.priming = False  # PX4: stream before OFFBOARD is ours
         self.setpoints_sent = 0
         self.latencies_s: list[float] = []  # reading arrival -> next setpoint [s, clock]
+        self.compute_s = 0.0  # the tracker's and estimator's compute, on the clock [s]
+        self.step_compute_s = 0.0  # ... of which the tracker's steps, while tracking
         self._fed_arrival_t: float | None = None
         self._target_changed = asyncio.Event()
         self._flight_start_t: float | None = None
@@ -404,15 +406,25 @@ class MissionRunner:
     async def _feed(self, m: Measurement) -> TrackerStatus:
         self.record.measurement(m)
         self.path.append((m.xy_m[0], m.xy_m[1], m.value))
+        before = self.compute_s
         status = await self._compute(self.tracker.step, m)
+        self.step_compute_s += self.compute_s - before
         self._note_status(status)
         return status
 
     async def _compute(self, function: Callable[[Any], T], argument: Any) -> T:
-        """``function(argument)``, in a worker thread when ``offload_compute``."""
-        if self.offload_compute:
-            return await asyncio.to_thread(function, argument)
-        return function(argument)
+        """``function(argument)``, in a worker thread when ``offload_compute``.
+
+        The time it takes, on the mission's clock, adds to ``compute_s``: at a
+        sim speed-up k it is k times the wall time, which a benchmark may take out.
+        """
+        started = self.clock.now()
+        try:
+            if self.offload_compute:
+                return await asyncio.to_thread(function, argument)
+            return function(argument)
+        finally:
+            self.compute_s += self.clock.now() - started
 
     def _note_status(self, status: TrackerStatus) -> None:
         previous = self.status
@@ -506,6 +518,8 @@ class MissionRunner:
                 for k, v in getattr(self.tracker, "second_look", {}).items()
                 if k != "stretch_m"
             },
+            "compute_s": self.compute_s,
+            "step_compute_s": self.step_compute_s,
             "reading_to_setpoint_median_s": (
                 float(np.median(self.latencies_s)) if self.latencies_s else None
             ),

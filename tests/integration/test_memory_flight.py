@@ -152,3 +152,10 @@ async def test_a_whole_flight_through_a_radio_that_splits_frames_and_adds_noise(
     assert flight.summary["readings_accepted"] > 400
     stats = flight.codec_stats
     assert stats.skipped_bytes > 10_000 and stats.messages > 5_000 and stats.bad_frames > 0
+
+
+def test_the_compute_time_is_counted_apart_from_the_flight(flight: Flight) -> None:
+    # the benchmarks take the tracker's compute out of a sped-up flight's time
+    summary = flight.summary
+    assert 0.0 <= summary["step_compute_s"] <= summary["compute_s"]
+    assert summary["compute_s"] < flight.outcome.flight_time_s
