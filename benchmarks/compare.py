@@ -6,14 +6,19 @@ lawnmower, a sweep of line spacings finds the widest that matches the contour
 follower's mean Hausdorff distance on each scene, and the path that costs.
 
     python benchmarks/compare.py --runs 10 --json out/compare.json
+    python benchmarks/compare.py --mavlink --runs 3 --methods contour,lawnmower --scenes notch
 
 prints the tables, writes the JSON, ``docs/results/compare.md`` and
-``docs/results/compare_scenes.png`` (unless ``--no-figures``).
+``docs/results/compare_scenes.png`` (unless ``--no-figures``; with
+``--mavlink``, ``compare_mavlink.md`` and ``compare_mavlink_scenes.png``).
 
 Flights are offline (:func:`companion.simulation.simulate`: a point mass at the
-sensor rate for continuous trackers). The flight is one function,
-:data:`Flight`; a flight through MAVLink against the fake autopilot can be
-passed to :func:`run` in its place once the mission runner exists.
+sensor rate for continuous trackers), or with ``--mavlink`` whole missions
+through MAVLink against the fake PX4 on loopback (:func:`fly_mavlink`: take-off,
+transit, tracking, estimate, landing, at ``--speedup``), scored on the tracking
+alone: path and time from the ``acquire`` phase to ``estimate``. A MAVLink
+flight takes seconds of wall time where an offline one takes milliseconds:
+``--methods``, ``--scenes`` and ``--spacings`` pick a subset.
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from companion.config import MissionFile, load_mission
+from companion.evaluation import path_length_m
 from companion.simulation import SimulationResult, random_starts, score_against_truth, simulate
 from fakeautopilot.field import RadiationField
 
@@ -71,6 +77,56 @@ Flight = Callable[[MissionFile, RadiationField, int], SimulationResult]
 def fly_offline(mission: MissionFile, the_field: RadiationField, seed: int) -> SimulationResult:
     """The offline flight: :func:`simulate`, unscored."""
     return simulate(mission, field_model=the_field, rng=np.random.default_rng(seed), score=False)
+
+
+def fly_mavlink(
+    mission: MissionFile, the_field: RadiationField, seed: int, *, speedup: float = 20.0
+) -> SimulationResult:
+    """One whole mission through MAVLink against the fake PX4; the tracking part as a result.
+
+    The fake autopilot reads the same field from the mission's ``sim`` section
+    (its noise seeded there, not by ``seed``); the mission flies at 2 m, so the
+    climb and descent are short.
+    """
+    import asyncio
+    import tempfile
+
+    from contour_mavlink import fly, phase_times  # the sibling script
+
+    from companion.mission.phases import MissionPhase
+    from companion.tracking.records import TrackerState, TrackerStatus
+    from fakeautopilot.modes import Flavour
+
+    low = mission.model_copy(
+        update={"mission": mission.mission.model_copy(update={"altitude_m": 2.0})}
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        outcome = asyncio.run(fly(low, Flavour.PX4, speedup, Path(tmp)))
+        phases = phase_times(Path(tmp) / "flight.jsonl")
+    end = phases.get("estimate", phases.get("return", phases.get("acquire", 0.0)))
+    status = outcome.status or TrackerStatus(
+        TrackerState.BUDGET_EXHAUSTED, None, outcome.beta, None, 0.0, 0.0, 0, "no tracking"
+    )
+    estimate = outcome.estimate
+    tracked = [(x, y) for x, y, _ in outcome.path]
+    return SimulationResult(
+        method=mission.mission.tracker.method,
+        estimator=mission.mission.estimator.method,
+        status=status,
+        path=outcome.path,
+        explored_m=np.asarray(tracked, dtype=float).reshape(-1, 2),
+        estimate_m=None
+        if estimate is None or outcome.phase is not MissionPhase.DONE
+        else estimate.ring_m,
+        reference_m=outcome.reference_m,
+        beta=outcome.beta,
+        delta_theta=[],
+        flight_time_s=end - phases.get("acquire", end),
+        flown_length_m=path_length_m(tracked),
+        inner_m=None if estimate is None else estimate.inner_m,
+        outer_m=None if estimate is None else estimate.outer_m,
+        extra={"whole_flight_s": outcome.flight_time_s},
+    )
 
 
 def configure(
@@ -153,16 +209,29 @@ class SceneFlights:
             result = self.flight(mission, self.the_field, self.seed * 100 + i)
             score_against_truth(result, self.the_field, start)
             rows.append(row(result, mission.mission.cruise_speed_m_s))
-            if i == 0 and (spacing is None or spacing == LAWNMOWER_SPACING_M):
+            if i == 0 and method not in self.examples:
                 self.examples[method] = result
         return rows
 
 
-def run(runs: int, seed: int, flight: Flight = fly_offline) -> dict[str, Any]:
-    """Fly everything; return the table (and keep one example flight per scene and method)."""
+def run(
+    runs: int,
+    seed: int,
+    flight: Flight = fly_offline,
+    *,
+    methods: tuple[str, ...] = METHODS,
+    scenes: tuple[str, ...] | None = None,
+    spacings: tuple[float, ...] = SPACINGS_M,
+) -> dict[str, Any]:
+    """Fly everything asked for; return the table (and one example flight per scene and method).
+
+    The lawnmower's match to the contour follower needs both in ``methods``.
+    """
     table: dict[str, Any] = {"runs": runs, "seed": seed, "scenes": {}}
     examples: dict[str, dict[str, SimulationResult]] = {}
     for k, scene in enumerate(SCENES):
+        if scenes is not None and scene.name not in scenes:
+            continue  # k stays the scene's index: the same starts as a full run
         base = load_mission(scene.path)
         the_field = RadiationField.from_config(base.sim.field)
         starts = random_starts(
@@ -172,12 +241,14 @@ def run(runs: int, seed: int, flight: Flight = fly_offline) -> dict[str, Any]:
         cells: dict[str, Any] = {}
         examples[scene.name] = {}
         flown = SceneFlights(base, the_field, starts, boxes, seed, flight, examples[scene.name])
-        for method in METHODS:
+        for method in methods:
             if method == "lawnmower":
-                sweep = {sp: stats(flown.fly(method, sp)) for sp in SPACINGS_M}
-                cells[method] = sweep[LAWNMOWER_SPACING_M]
+                sweep = {sp: stats(flown.fly(method, sp)) for sp in spacings}
+                shown = LAWNMOWER_SPACING_M if LAWNMOWER_SPACING_M in sweep else spacings[0]
+                cells[method] = sweep[shown]
                 cells["lawnmower_sweep"] = {str(sp): c for sp, c in sweep.items()}
-                cells["lawnmower_match"] = match(sweep, cells["contour"])
+                if "contour" in cells:
+                    cells["lawnmower_match"] = match(sweep, cells["contour"])
             else:
                 cells[method] = stats(flown.fly(method))
             print(f"{scene.name:10s} {method:13s} done", file=sys.stderr, flush=True)
@@ -227,7 +298,7 @@ def render(table: dict[str, Any]) -> str:
     )
     lines = [head, "|" + "---|" * 9]
     for scene, cells in table["scenes"].items():
-        for method in METHODS:
+        for method in (m for m in METHODS if m in cells):
             c = cells[method]
             h, hs = c["hausdorff_m"]
             lines.append(
@@ -247,6 +318,8 @@ def render_contour(table: dict[str, Any]) -> str:
     )
     lines = [head, "|" + "---|" * 7]
     for scene, cells in table["scenes"].items():
+        if "contour" not in cells:
+            continue
         c = cells["contour"]
         lines.append(
             f"| {scene} | {c['hausdorff_first_pass_m'][0]:.3f} | {c['hausdorff_m'][0]:.3f} "
@@ -257,18 +330,20 @@ def render_contour(table: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def render_lawnmower(table: dict[str, Any]) -> str:
+def render_lawnmower(table: dict[str, Any], spacings: tuple[float, ...] = SPACINGS_M) -> str:
     head = "| scene | contour Hausdorff (m) | contour path (m) | " + " | ".join(
-        f"mower {sp:g} m: H (m) / path (m)" for sp in SPACINGS_M
+        f"mower {sp:g} m: H (m) / path (m)" for sp in spacings
     )
     head += " | spacing that matches | its path / contour path |"
-    lines = [head, "|" + "---|" * (5 + len(SPACINGS_M))]
+    lines = [head, "|" + "---|" * (5 + len(spacings))]
     for scene, cells in table["scenes"].items():
+        if "lawnmower_match" not in cells:
+            continue
         c = cells["contour"]
         sweep = cells["lawnmower_sweep"]
         parts = [
             f"{sweep[str(sp)]['hausdorff_m'][0]:.3f} / {sweep[str(sp)]['path_length_m'][0]:.0f}"
-            for sp in SPACINGS_M
+            for sp in spacings
         ]
         mt = cells["lawnmower_match"]
         if mt["spacing_m"] is None:
@@ -284,10 +359,13 @@ def render_lawnmower(table: dict[str, Any]) -> str:
 
 
 def figure(examples: dict[str, dict[str, SimulationResult]], png: Path) -> None:
-    """One contour flight per scene: truth, path, estimate and band."""
+    """One flight per scene (the contour follower's, if flown): truth, path, estimate, band."""
     fig, axes = plt.subplots(3, 3, figsize=(13, 13), dpi=90)
+    for ax in axes.ravel()[len(examples) :]:
+        ax.set_axis_off()
     for ax, (scene, runs) in zip(axes.ravel(), examples.items(), strict=False):
-        r = runs["contour"]
+        method = "contour" if "contour" in runs else next(iter(runs))
+        r = runs[method]
         if r.truth_m is not None:
             ax.plot(*r.truth_m.T, color="#1f4e9c", lw=2, label="ground truth")
         path = np.array([(x, y) for x, y, _ in r.path])
@@ -300,7 +378,7 @@ def figure(examples: dict[str, dict[str, SimulationResult]], png: Path) -> None:
         if r.estimate_m is not None:
             ax.plot(*r.estimate_m.T, color="#1a9c3a", lw=1.6, label="estimate")
         h = r.metrics.get("hausdorff_m", np.nan)
-        ax.set_title(f"{scene}: Hausdorff {h:.3f} m", fontsize=9)
+        ax.set_title(f"{scene}, {LABELS[method]}: Hausdorff {h:.3f} m", fontsize=9)
         ax.set_aspect("equal")
         ax.grid(True, lw=0.3)
     axes[0, 0].legend(fontsize=7)
@@ -315,33 +393,61 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=2017, help="seed of the starts")
     parser.add_argument("--json", type=Path, help="write the numbers here")
     parser.add_argument("--no-figures", action="store_true", help="skip docs/results/")
-    args = parser.parse_args(argv)
-    table = run(args.runs, args.seed)
-    examples = table.pop("_examples")
-    text = (
-        "## Every method\n\n"
-        + render(table)
-        + "\n\n## The contour follower: second look and band\n\n"
-        + render_contour(table)
-        + "\n\n## The lawnmower's line spacing against the contour follower\n\n"
-        + render_lawnmower(table)
+    parser.add_argument("--mavlink", action="store_true", help="fly through the fake PX4")
+    parser.add_argument("--speedup", type=float, default=20.0, help="--mavlink: sim speed")
+    parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated")
+    parser.add_argument("--scenes", help="comma-separated scene names (default: all)")
+    parser.add_argument(
+        "--spacings", default=",".join(f"{sp:g}" for sp in SPACINGS_M), help="lawnmower [m]"
     )
+    args = parser.parse_args(argv)
+    methods = tuple(m.strip() for m in args.methods.split(","))
+    unknown = set(methods) - set(METHODS)
+    if unknown:
+        parser.error(f"unknown method(s) {sorted(unknown)}; choose from {', '.join(METHODS)}")
+    scenes = None if args.scenes is None else tuple(n.strip() for n in args.scenes.split(","))
+    spacings = tuple(float(sp) for sp in args.spacings.split(","))
+
+    def through_mavlink(mission: MissionFile, the_field: RadiationField, seed: int):
+        return fly_mavlink(mission, the_field, seed, speedup=args.speedup)
+
+    flight: Flight = through_mavlink if args.mavlink else fly_offline
+    table = run(args.runs, args.seed, flight, methods=methods, scenes=scenes, spacings=spacings)
+    examples = table.pop("_examples")
+    text = "## Every method\n\n" + render(table)
+    if "contour" in methods:
+        text += "\n\n## The contour follower: second look and band\n\n" + render_contour(table)
+    if {"contour", "lawnmower"} <= set(methods):
+        text += (
+            "\n\n## The lawnmower's line spacing against the contour follower\n\n"
+            + render_lawnmower(table, spacings)
+        )
     print(text)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(table, indent=2) + "\n")
     if not args.no_figures:
         RESULTS.mkdir(parents=True, exist_ok=True)
-        (RESULTS / "compare.md").write_text(
-            "# Every method on every scene\n\n"
-            f"`python benchmarks/compare.py --runs {args.runs}` (starts seeded with "
-            f"{args.seed}), offline: the paper's trackers point to point, the contour "
-            "follower and the lawnmower as a point mass at the sensor rate (5 Hz, "
-            "jittered, 2 % of readings dropped). Mean +/- std over "
-            f'{args.runs} random starts; see docs/algorithm.md, "Beyond the paper".\n'
-            "Figure: `compare_scenes.png`.\n\n" + text + "\n"
+        stem = "compare_mavlink" if args.mavlink else "compare"
+        how = (
+            f"through MAVLink: whole missions against the fake PX4 on loopback at "
+            f"{args.speedup:g}x, scored on the tracking alone (path and time from the "
+            "acquire phase to estimate)"
+            if args.mavlink
+            else "offline: the paper's trackers point to point, the contour follower and the "
+            "lawnmower as a point mass at the sensor rate (5 Hz, jittered, 2 % of readings "
+            "dropped)"
         )
-        figure(examples, RESULTS / "compare_scenes.png")
+        command = "python benchmarks/compare.py " + " ".join(
+            argv if argv is not None else sys.argv[1:]
+        )
+        (RESULTS / f"{stem}.md").write_text(
+            "# Every method on every scene\n\n"
+            f"`{command.strip()}` (starts seeded with {args.seed}), {how}. Mean +/- std over "
+            f'{args.runs} random starts; see docs/algorithm.md, "Beyond the paper".\n'
+            f"Figure: `{stem}_scenes.png`.\n\n" + text + "\n"
+        )
+        figure(examples, RESULTS / f"{stem}_scenes.png")
     return 0
 
 
