@@ -16,7 +16,8 @@ Flights are offline (:func:`companion.simulation.simulate`: a point mass at the
 sensor rate for continuous trackers), or with ``--mavlink`` whole missions
 through MAVLink against the fake PX4 on loopback (:func:`fly_mavlink`: take-off,
 transit, tracking, estimate, landing, at ``--speedup``), scored on the tracking
-alone: path and time from the ``acquire`` phase to ``estimate``. A MAVLink
+alone: path and time from the ``acquire`` phase to ``estimate``, the tracker's
+compute counted at 1x. A MAVLink
 flight takes seconds of wall time where an offline one takes milliseconds:
 ``--methods``, ``--scenes`` and ``--spacings`` pick a subset.
 """
@@ -121,7 +122,10 @@ def fly_mavlink(
         reference_m=outcome.reference_m,
         beta=outcome.beta,
         delta_theta=[],
-        flight_time_s=end - phases.get("acquire", end),
+        # the tracker's compute counted at 1x (see benchmarks/contour_mavlink.py)
+        flight_time_s=end
+        - phases.get("acquire", end)
+        - outcome.counters.get("step_compute_s", 0.0) * (1.0 - 1.0 / speedup),
         flown_length_m=path_length_m(tracked),
         inner_m=None if estimate is None else estimate.inner_m,
         outer_m=None if estimate is None else estimate.outer_m,
