@@ -85,6 +85,7 @@ class ContourConfig(Frozen):
     second_look: bool = True  # re-fly the worst stretch when the budget allows
     second_look_max_fraction: NonNegative = 0.15  # of the loop's length: longest second look
     second_look_length_m: Positive = 1.0  # length of the stretch re-flown
+    second_look_min_band_ratio: NonNegative = 1.5  # ... only if its band is this x the median
     max_path_m: Positive = 300.0  # budget: status budget_exhausted past this path ...
     max_time_s: Positive = 900.0  # ... or this time since the first reading
 

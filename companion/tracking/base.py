@@ -84,7 +84,12 @@ def make_tracker(mission: MissionFile) -> Tracker:
     m = mission.mission
     beta = None if m.threshold == "start" else float(m.threshold)
     if m.tracker.method == "contour":
-        return ContourTracker(m.tracker.contour, start_m=m.start_m, beta=beta)
+        # the tracker's own time budget cannot outlast the mission's
+        contour = m.tracker.contour
+        contour = contour.model_copy(
+            update={"max_time_s": min(contour.max_time_s, m.time_budget_s)}
+        )
+        return ContourTracker(contour, start_m=m.start_m, beta=beta, speed_m_s=m.cruise_speed_m_s)
     if m.tracker.method == "lawnmower":
         return LawnmowerTracker(m.tracker.lawnmower, start_m=m.start_m, beta=beta)
     return PolarTracker(

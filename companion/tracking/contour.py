@@ -73,7 +73,7 @@ PROBE_LEAD_RAD = 2.0  # the probe target leads the vehicle round the circle by t
 PROBE_SPREAD_M = 0.06  # the probe ends once the readings spread this far in both directions
 SEED_SPACING_M = 0.05  # the level set is sought from a seed this often along the path
 REPARAMETRISATIONS = 5  # times each point's parameter moves to its nearest place on the fit
-ANCHOR_READINGS = 4  # the closure anchors begin this many readings into the loop ...
+ANCHOR_READINGS = 1  # the closure anchors begin this many readings into the loop ...
 ANCHORS = 10  # ... and are this many consecutive readings
 TRAVEL_READINGS = 3  # the direction of travel is taken over this many readings
 MIN_LOOKAHEAD_FRACTION = 0.35  # the lookahead shrinks to this in a hard turn
@@ -338,13 +338,22 @@ class ContourTracker:
         The start x0 [m].
     beta
         The threshold [counts]; None for beta = z(x0).
+    speed_m_s
+        The speed it is flown at [m/s] (``mission.cruise_speed_m_s``): what a
+        second look would cost in time.
     """
 
     def __init__(
-        self, cfg: ContourConfig, *, start_m: tuple[float, float], beta: float | None = None
+        self,
+        cfg: ContourConfig,
+        *,
+        start_m: tuple[float, float],
+        beta: float | None = None,
+        speed_m_s: float = 1.0,
     ) -> None:
         self.mode: Literal["step", "continuous"] = "continuous"
         self.cfg = cfg
+        self.speed_m_s = speed_m_s
         self.start_m = start_m
         self.beta = beta
         self._beta_from_start = beta is None
@@ -671,14 +680,32 @@ class ContourTracker:
             if mean > best_mean:
                 best, best_mean = offset, mean
         idx = (start + best + np.arange(window)) % samples
-        self._second_look_path_m = (best + window) / samples * length_m
+        planned_m = (best + window) / samples * length_m
         self.second_look.update(
             stretch_s=[float(idx[0] / samples), float((idx[-1] + 1) / samples)],
             stretch_m=banded.ring_m[idx].tolist(),
-            planned_path_m=self._second_look_path_m,
+            planned_path_m=planned_m,
             stretch_band_before_m=best_mean,
             global_worst_band_m=float(half.max()),
         )
+        # worth it only where the band is markedly wider than along the rest of the
+        # loop, and only within the budget
+        median = float(np.median(half))
+        elapsed_s = self.readings[-1].t - self.readings[0].t
+        if best_mean < self.cfg.second_look_min_band_ratio * median:
+            self.second_look["skipped"] = (
+                f"the worst stretch's band ({best_mean:.3f} m) is under "
+                f"{self.cfg.second_look_min_band_ratio:g}x the loop's median ({median:.3f} m)"
+            )
+        elif (
+            self.path_m + planned_m > self.cfg.max_path_m
+            or elapsed_s + planned_m / self.speed_m_s > self.cfg.max_time_s
+        ):
+            self.second_look["skipped"] = "not within the tracker's path and time budget"
+        if "skipped" in self.second_look:
+            self._finish(TrackerState.CLOSED, "")
+            return
+        self._second_look_path_m = planned_m
         self.phase = "second_look"
 
     def _end_second_look(self) -> None:

@@ -64,7 +64,9 @@ def test_the_contour_follower_is_the_default_and_a_continuous_tracker():
 
 
 def test_loop_closure_fires_after_one_lap_and_recovers_the_circle():
-    result = simulate(mission(), field_model=CircularField(0.03), rng=np.random.default_rng(3))
+    # a second look whatever the band (ratio 0), to see it flown and ended too
+    looked = mission(second_look_min_band_ratio=0.0)
+    result = simulate(looked, field_model=CircularField(0.03), rng=np.random.default_rng(3))
     assert result.status.state is TrackerState.CLOSED
     assert result.status.swept_fraction == 1.0
     perimeter = 2 * math.pi * RADIUS_M
@@ -72,6 +74,22 @@ def test_loop_closure_fires_after_one_lap_and_recovers_the_circle():
     assert perimeter < result.path_length_m < 1.6 * perimeter
     assert hausdorff_m(result.estimate_m, circle(radius_at(result.beta))) < 0.05
     assert result.extra["second_look"]["flown_path_m"] > 0.5
+
+
+def test_no_second_look_where_no_stretch_is_worse_than_the_rest():
+    # a circle's band is even all round: the default skips the second look, and says why
+    result = simulate(mission(), field_model=CircularField(0.03), rng=np.random.default_rng(3))
+    look = result.extra["second_look"]
+    assert "median" in look["skipped"] and "flown_path_m" not in look
+    assert result.path_length_m < 1.4 * 2 * math.pi * RADIUS_M
+
+
+def test_no_second_look_beyond_the_budget():
+    # room for the lap (about 13.5 m here) but not for a metre or more of second look
+    tight = mission(second_look_min_band_ratio=0.0, max_path_m=14.5)
+    result = simulate(tight, field_model=CircularField(0.03), rng=np.random.default_rng(3))
+    assert result.status.state is TrackerState.CLOSED
+    assert result.extra["second_look"]["skipped"] == "not within the tracker's path and time budget"
 
 
 @pytest.mark.parametrize("seed", [5, 8])
