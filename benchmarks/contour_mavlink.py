@@ -72,8 +72,8 @@ def score(
     cruise_m_s: float,
     speedup: float,
 ) -> dict[str, float] | None:
-    if outcome.estimate is None or outcome.beta is None:
-        return None
+    if outcome.estimate is None or outcome.beta is None or "estimate" not in phases:
+        return None  # no boundary, or the mission ended before its estimate phase
     truth = the_field.truth_boundary(outcome.beta, near_m=start)
     tracked = [(x, y) for x, y, _ in outcome.path]
     perimeter = path_length_m(truth)
