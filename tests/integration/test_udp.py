@@ -66,7 +66,10 @@ def test_px4_over_udp_via_companion_demo(
 async def test_ardupilot_over_udp_in_process(tmp_path: Path) -> None:
     path = write_mission(tmp_path, UDP_MISSION)
     mission = load_mission(path)
-    speedup = 20.0
+    # 10x, not 20x: fake and companion share this process's event loop, and at
+    # 20x a dwell of 0.2 s is 10 ms of wall time, which scheduling jitter alone
+    # can cost a reading (the flown Hausdorff distance then sat at 1.2x offline)
+    speedup = 10.0
     fake = FakeAutopilot(
         load_sim_mission(path),
         flavour=Flavour.ARDUPILOT,
