@@ -364,7 +364,10 @@ def render_lawnmower(table: dict[str, Any], spacings: tuple[float, ...] = SPACIN
 
 def figure(examples: dict[str, dict[str, SimulationResult]], png: Path) -> None:
     """One flight per scene (the contour follower's, if flown): truth, path, estimate, band."""
-    fig, axes = plt.subplots(3, 3, figsize=(13, 13), dpi=90)
+    cols = min(3, max(1, len(examples)))
+    rows = -(-len(examples) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(13 * cols / 3, 13 * rows / 3), dpi=90)
+    axes = np.atleast_1d(axes).reshape(rows, cols)
     for ax in axes.ravel()[len(examples) :]:
         ax.set_axis_off()
     for ax, (scene, runs) in zip(axes.ravel(), examples.items(), strict=False):
