@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -445,7 +446,7 @@ def main(argv: list[str] | None = None) -> int:
             "lawnmower as a point mass at the sensor rate (5 Hz, jittered, 2 % of readings "
             "dropped)"
         )
-        command = "python benchmarks/compare.py " + " ".join(
+        command = "python benchmarks/compare.py " + shlex.join(
             argv if argv is not None else sys.argv[1:]
         )
         (RESULTS / f"{stem}.md").write_text(
