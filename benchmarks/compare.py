@@ -93,7 +93,7 @@ def fly_mavlink(
     import asyncio
     import tempfile
 
-    from contour_mavlink import fly, phase_times  # the sibling script
+    from contour_mavlink import fly, phase_times, tracking_time_s  # the sibling script
 
     from companion.mission.phases import MissionPhase
     from companion.tracking.records import TrackerState, TrackerStatus
@@ -105,7 +105,6 @@ def fly_mavlink(
     with tempfile.TemporaryDirectory() as tmp:
         outcome = asyncio.run(fly(low, Flavour.PX4, speedup, Path(tmp)))
         phases = phase_times(Path(tmp) / "flight.jsonl")
-    end = phases.get("estimate", phases.get("return", phases.get("acquire", 0.0)))
     status = outcome.status or TrackerStatus(
         TrackerState.BUDGET_EXHAUSTED, None, outcome.beta, None, 0.0, 0.0, 0, "no tracking"
     )
@@ -123,10 +122,7 @@ def fly_mavlink(
         reference_m=outcome.reference_m,
         beta=outcome.beta,
         delta_theta=[],
-        # the tracker's compute counted at 1x (see benchmarks/contour_mavlink.py)
-        flight_time_s=end
-        - phases.get("acquire", end)
-        - outcome.counters.get("step_compute_s", 0.0) * (1.0 - 1.0 / speedup),
+        flight_time_s=tracking_time_s(outcome, phases, speedup),
         flown_length_m=path_length_m(tracked),
         inner_m=None if estimate is None else estimate.inner_m,
         outer_m=None if estimate is None else estimate.outer_m,

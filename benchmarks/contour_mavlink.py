@@ -64,6 +64,17 @@ def phase_times(record: Path) -> dict[str, float]:
     return out
 
 
+def tracking_time_s(outcome: MissionOutcome, phases: dict[str, float], speedup: float) -> float:
+    """Time from the ``acquire`` phase to ``estimate`` (or to the end), as in real time.
+
+    The tracker's compute stalls the flight k times longer at speed-up k than it
+    would at 1x: that excess is taken out.
+    """
+    end = phases.get("estimate", phases.get("return", phases.get("acquire", 0.0)))
+    flown_s = end - phases.get("acquire", end)
+    return flown_s - outcome.counters.get("step_compute_s", 0.0) * (1.0 - 1.0 / speedup)
+
+
 def score(
     outcome: MissionOutcome,
     the_field: RadiationField,
@@ -77,11 +88,8 @@ def score(
     truth = the_field.truth_boundary(outcome.beta, near_m=start)
     tracked = [(x, y) for x, y, _ in outcome.path]
     perimeter = path_length_m(truth)
-    # the tracker's compute stalls the flight k times longer at speed-up k than it
-    # would in real time: count it at 1x
-    stall_s = outcome.counters.get("step_compute_s", 0.0) * (1.0 - 1.0 / speedup)
     flown_s = phases["estimate"] - phases["acquire"]
-    tracking_s = flown_s - stall_s
+    tracking_s = tracking_time_s(outcome, phases, speedup)
     return {
         "hausdorff_m": hausdorff_m(outcome.estimate.ring_m, truth),
         "path_ratio": path_length_m(tracked) / perimeter,
