@@ -65,14 +65,15 @@ def phase_times(record: Path) -> dict[str, float]:
 
 
 def tracking_time_s(outcome: MissionOutcome, phases: dict[str, float], speedup: float) -> float:
-    """Time from the ``acquire`` phase to ``estimate`` (or to the end), as in real time.
+    """Time from the ``acquire`` phase to ``estimate`` (or to the last phase), as in real time.
 
     The tracker's compute stalls the flight k times longer at speed-up k than it
     would at 1x: that excess is taken out.
     """
-    end = phases.get("estimate", phases.get("return", phases.get("acquire", 0.0)))
+    end = phases.get("estimate", max(phases.values(), default=0.0))
     flown_s = end - phases.get("acquire", end)
-    return flown_s - outcome.counters.get("step_compute_s", 0.0) * (1.0 - 1.0 / speedup)
+    stall_s = outcome.counters.get("step_compute_s", 0.0) * (1.0 - 1.0 / speedup)
+    return max(flown_s - stall_s, 0.0)
 
 
 def score(
