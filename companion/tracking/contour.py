@@ -76,7 +76,6 @@ REPARAMETRISATIONS = 5  # times each point's parameter moves to its nearest plac
 ANCHOR_READINGS = 1  # the closure anchors begin this many readings into the loop ...
 ANCHORS = 10  # ... and are this many consecutive readings
 TRAVEL_READINGS = 3  # the direction of travel is taken over this many readings
-MIN_LOOKAHEAD_FRACTION = 0.35  # the lookahead shrinks to this in a hard turn
 CLOSURE_ALIGN_RAD = 1.2  # closing, the heading is within this of the loop's first heading
 
 
@@ -692,8 +691,9 @@ class ContourTracker:
         # loop, and only within the budget
         median = float(np.median(half))
         elapsed_s = self.readings[-1].t - self.readings[0].t
+        skipped = None
         if best_mean < self.cfg.second_look_min_band_ratio * median:
-            self.second_look["skipped"] = (
+            skipped = (
                 f"the worst stretch's band ({best_mean:.3f} m) is under "
                 f"{self.cfg.second_look_min_band_ratio:g}x the loop's median ({median:.3f} m)"
             )
@@ -701,8 +701,9 @@ class ContourTracker:
             self.path_m + planned_m > self.cfg.max_path_m
             or elapsed_s + planned_m / self.speed_m_s > self.cfg.max_time_s
         ):
-            self.second_look["skipped"] = "not within the tracker's path and time budget"
-        if "skipped" in self.second_look:
+            skipped = "not within the tracker's path and time budget"
+        if skipped is not None:
+            self.second_look["skipped"] = skipped
             self._finish(TrackerState.CLOSED, "")
             return
         self._second_look_path_m = planned_m
