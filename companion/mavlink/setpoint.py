@@ -1,8 +1,11 @@
 """Position setpoints: SET_POSITION_TARGET_GLOBAL_INT and SET_POSITION_TARGET_LOCAL_NED.
 
-Position only, with an optional yaw: every velocity, acceleration and yaw
-rate field is marked ignored in ``type_mask`` (POSITION_TARGET_TYPEMASK),
-and yaw too when none is given, so the autopilot keeps its heading. PX4
+Position, with an optional yaw and an optional velocity: every other field
+(acceleration, yaw rate, and velocity when none is given) is marked ignored
+in ``type_mask`` (POSITION_TARGET_TYPEMASK), and yaw too when none is given,
+so the autopilot keeps its heading. A velocity sent with the position is the
+trajectory's feed-forward: both autopilots then fly through the point at that
+velocity rather than stopping at it. PX4
 (OFFBOARD) and ArduPilot (GUIDED) read the same bits the same way, so one
 mask serves both; they differ in what must happen around the setpoints
 (PX4 needs them streamed before and during OFFBOARD), which is the mission
@@ -13,6 +16,7 @@ with yaw?          ignored                                 type_mask
 =================  ======================================  ==========
 no                 vx vy vz ax ay az yaw yaw_rate          3576
 yes                vx vy vz ax ay az yaw_rate              2552
+no, with velocity  ax ay az yaw yaw_rate                   3520
 =================  ======================================  ==========
 
 Examples
@@ -22,6 +26,10 @@ Examples
 (473977420, 85455940, 15.0, 3576, 6)
 >>> local_position_target(10.0, -5.0, -15.0, target=(1, 1), time_boot_ms=0, yaw_rad=0.5).type_mask
 2552
+>>> local_position_target(
+...     10.0, -5.0, -15.0, target=(1, 1), time_boot_ms=0, velocity_ned_m_s=(1.0, 0.0, 0.0)
+... ).type_mask
+3520
 """
 
 from __future__ import annotations
@@ -66,6 +74,20 @@ def _check_finite(**values: float) -> None:
             raise ValueError(f"{name} must be finite, got {value}")
 
 
+def _mask_and_velocity(
+    yaw_rad: float | None, velocity_ned_m_s: tuple[float, float, float] | None
+) -> tuple[int, tuple[float, float, float]]:
+    """The type_mask and the (vx, vy, vz) fields for an optional yaw and velocity."""
+    mask = POSITION_ONLY_TYPE_MASK if yaw_rad is None else POSITION_YAW_TYPE_MASK
+    if yaw_rad is not None:
+        _check_finite(yaw_rad=yaw_rad)
+    if velocity_ned_m_s is None:
+        return mask, (0.0, 0.0, 0.0)
+    vn, ve, vd = velocity_ned_m_s
+    _check_finite(vn=vn, ve=ve, vd=vd)
+    return mask & ~_IGNORE_VELOCITY, (vn, ve, vd)
+
+
 def global_position_target(
     lat_deg: float,
     lon_deg: float,
@@ -74,6 +96,7 @@ def global_position_target(
     target: tuple[int, int],
     time_boot_ms: int,
     yaw_rad: float | None = None,
+    velocity_ned_m_s: tuple[float, float, float] | None = None,
 ) -> Message:
     """SET_POSITION_TARGET_GLOBAL_INT to a point, altitude above home.
 
@@ -89,6 +112,8 @@ def global_position_target(
         Our time since start [ms] (wraps at 2**32).
     yaw_rad
         Heading [rad] from north, clockwise; None keeps the current one.
+    velocity_ned_m_s
+        Feed-forward velocity (north, east, down) [m/s]; None to stop at the point.
 
     Raises
     ------
@@ -98,19 +123,16 @@ def global_position_target(
     _check_finite(lat_deg=lat_deg, lon_deg=lon_deg, relative_alt_m=relative_alt_m)
     if not -90.0 <= lat_deg <= 90.0 or not -180.0 <= lon_deg <= 180.0:
         raise ValueError(f"({lat_deg}, {lon_deg}) is not a latitude/longitude in degrees")
-    if yaw_rad is not None:
-        _check_finite(yaw_rad=yaw_rad)
+    mask, velocity = _mask_and_velocity(yaw_rad, velocity_ned_m_s)
     return mavlink.MAVLink_set_position_target_global_int_message(
         time_boot_ms & 0xFFFFFFFF,
         *target,
         mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-        POSITION_ONLY_TYPE_MASK if yaw_rad is None else POSITION_YAW_TYPE_MASK,
+        mask,
         round(lat_deg * _DEG_E7),
         round(lon_deg * _DEG_E7),
         relative_alt_m,
-        0.0,
-        0.0,
-        0.0,
+        *velocity,
         0.0,
         0.0,
         0.0,
@@ -127,6 +149,7 @@ def local_position_target(
     target: tuple[int, int],
     time_boot_ms: int,
     yaw_rad: float | None = None,
+    velocity_ned_m_s: tuple[float, float, float] | None = None,
 ) -> Message:
     """SET_POSITION_TARGET_LOCAL_NED to a point in the local NED frame (MAV_FRAME_LOCAL_NED).
 
@@ -140,6 +163,8 @@ def local_position_target(
         Our time since start [ms] (wraps at 2**32).
     yaw_rad
         Heading [rad] from north, clockwise; None keeps the current one.
+    velocity_ned_m_s
+        Feed-forward velocity (north, east, down) [m/s]; None to stop at the point.
 
     Raises
     ------
@@ -147,19 +172,16 @@ def local_position_target(
         If a value is not finite.
     """
     _check_finite(north_m=north_m, east_m=east_m, down_m=down_m)
-    if yaw_rad is not None:
-        _check_finite(yaw_rad=yaw_rad)
+    mask, velocity = _mask_and_velocity(yaw_rad, velocity_ned_m_s)
     return mavlink.MAVLink_set_position_target_local_ned_message(
         time_boot_ms & 0xFFFFFFFF,
         *target,
         mavlink.MAV_FRAME_LOCAL_NED,
-        POSITION_ONLY_TYPE_MASK if yaw_rad is None else POSITION_YAW_TYPE_MASK,
+        mask,
         north_m,
         east_m,
         down_m,
-        0.0,
-        0.0,
-        0.0,
+        *velocity,
         0.0,
         0.0,
         0.0,

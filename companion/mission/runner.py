@@ -731,24 +731,36 @@ class MissionRunner:
                 carrot = None
                 continue  # nothing to hold, or the pilot (or the autopilot) has it: send nothing
             goal = self.setpoint_m
+            velocity = None
             if self._speed_limited:
                 # A continuous tracker's target sits ahead of the vehicle; an
                 # autopilot flies to a position target at its own top speed.
-                # The carrot walks to the target at cruise speed instead.
+                # The carrot walks to the target at cruise speed instead, and
+                # its velocity goes with it as the feed-forward, so the vehicle
+                # flies with the carrot rather than v / k_p behind it.
                 carrot = carrot or self._position_m()
-                carrot = _toward(carrot, goal, self.m.cruise_speed_m_s * dt)
-                goal = carrot
+                goal, velocity = _carrot_step(carrot, goal, self.m.cruise_speed_m_s, dt)
+                carrot = goal
             else:
                 carrot = None
-            self._send_setpoint(goal)
+            self._send_setpoint(goal, velocity)
 
-    def _send_setpoint(self, xy_m: tuple[float, float]) -> None:
+    def _send_setpoint(
+        self, xy_m: tuple[float, float], velocity_m_s: tuple[float, float] | None = None
+    ) -> None:
+        """One setpoint at ``xy_m``; with ``velocity_m_s`` (x east, y north) as feed-forward."""
         v = self._vehicle
         alt = self._altitude_m
+        ned = None if velocity_m_s is None else (velocity_m_s[1], velocity_m_s[0], 0.0)
         if self.m.setpoint_frame == "global":
             lat, lon = self.frame.to_global(xy_m)
             msg = global_position_target(
-                lat, lon, alt, target=v.target, time_boot_ms=self.link.time_boot_ms
+                lat,
+                lon,
+                alt,
+                target=v.target,
+                time_boot_ms=self.link.time_boot_ms,
+                velocity_ned_m_s=ned,
             )
         else:
             home = v.state.home
@@ -760,6 +772,7 @@ class MissionRunner:
                 home.down_m - alt,
                 target=v.target,
                 time_boot_ms=self.link.time_boot_ms,
+                velocity_ned_m_s=ned,
             )
         self.link.send(msg)
         self.setpoints_sent += 1
@@ -862,13 +875,24 @@ class MissionRunner:
             )
 
 
-def _toward(a: tuple[float, float], b: tuple[float, float], step_m: float) -> tuple[float, float]:
-    """The point ``step_m`` from ``a`` towards ``b``, or ``b`` if it is closer."""
-    d = math.dist(a, b)
-    if d <= step_m:
-        return b
-    f = step_m / d
-    return (a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]))
+def _carrot_step(
+    carrot: tuple[float, float], goal: tuple[float, float], speed_m_s: float, dt: float
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The carrot ``dt`` later, walking to ``goal`` at ``speed_m_s``, and its velocity.
+
+    The velocity (x east, y north) [m/s] is zero once the carrot is at the goal.
+
+    >>> _carrot_step((0.0, 0.0), (2.0, 0.0), 1.0, 0.5)
+    ((0.5, 0.0), (1.0, 0.0))
+    >>> _carrot_step((0.0, 0.0), (0.2, 0.0), 1.0, 0.5)
+    ((0.2, 0.0), (0.0, 0.0))
+    """
+    d = math.dist(carrot, goal)
+    if d <= speed_m_s * dt or d == 0.0:
+        return goal, (0.0, 0.0)
+    ux, uy = (goal[0] - carrot[0]) / d, (goal[1] - carrot[1]) / d
+    step = speed_m_s * dt
+    return (carrot[0] + step * ux, carrot[1] + step * uy), (speed_m_s * ux, speed_m_s * uy)
 
 
 def write_flight_outputs(

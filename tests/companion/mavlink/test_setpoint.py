@@ -67,6 +67,30 @@ def test_local_target_arrives_as_sent() -> None:
     assert got.type_mask == POSITION_ONLY_TYPE_MASK
 
 
+def test_a_velocity_is_sent_as_the_feed_forward_and_unmasked() -> None:
+    companion, vehicle = Codec(), Codec(1, 1)
+    for msg in (
+        global_position_target(
+            45.0, 7.0, 5.0, target=(1, 1), time_boot_ms=0, velocity_ned_m_s=(0.6, -0.8, 0.0)
+        ),
+        local_position_target(
+            1.0, 2.0, -5.0, target=(1, 1), time_boot_ms=0, velocity_ned_m_s=(0.6, -0.8, 0.0)
+        ),
+    ):
+        [got] = vehicle.receive_data(companion.encode(msg))
+        assert ignored(got.type_mask) == {
+            "AX_IGNORE", "AY_IGNORE", "AZ_IGNORE", "YAW_IGNORE", "YAW_RATE_IGNORE"
+        }  # fmt: skip
+        assert (got.vx, got.vy, got.vz) == pytest.approx((0.6, -0.8, 0.0))
+
+
+def test_a_velocity_that_is_not_finite_is_refused() -> None:
+    with pytest.raises(ValueError, match="ve must be finite"):
+        local_position_target(
+            1.0, 2.0, -5.0, target=(1, 1), time_boot_ms=0, velocity_ned_m_s=(0.0, math.nan, 0.0)
+        )
+
+
 @pytest.mark.parametrize(
     ("lat", "lon", "alt"),
     [(91.0, 0.0, 10.0), (0.0, -181.0, 10.0), (math.nan, 0.0, 10.0), (0.0, 0.0, math.inf)],
