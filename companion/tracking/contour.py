@@ -31,9 +31,9 @@ The start: a small probe circle through x0 gives the first gradient (and, with
 ``threshold: start``, beta = z(x0), as in the paper). With a threshold given,
 the vehicle then climbs or descends the gradient until the reading crosses
 beta. The loop closes when the vehicle is back within ``closure_radius_m`` of
-its first boundary point, travelling the same way as it did there, after
-having been ``closure_away_m`` from it (see :meth:`ContourTracker._check_closure`
-for why the turn of the heading is reported but not relied on). A budget on
+one of the loop's first readings, travelling the same way as it did there,
+after having been ``closure_away_m`` from it (see :meth:`ContourTracker._check_closure`
+for which readings, and why the turn of the heading is reported but not relied on). A budget on
 path and time ends any flight that does not close.
 
 The estimate places every reading on the level set by one Newton step along
@@ -74,7 +74,7 @@ PROBE_SPREAD_M = 0.06  # the probe ends once the readings spread this far in bot
 SEED_SPACING_M = 0.05  # the level set is sought from a seed this often along the path
 REPARAMETRISATIONS = 5  # times each point's parameter moves to its nearest place on the fit
 ANCHOR_READINGS = 1  # the closure anchors begin this many readings into the loop ...
-ANCHORS = 10  # ... and are this many consecutive readings
+ANCHOR_FRACTION = 0.25  # ... and run to this fraction of the loop's path so far
 TRAVEL_READINGS = 3  # the direction of travel is taken over this many readings
 CLOSURE_ALIGN_RAD = 1.2  # closing, the heading is within this of the loop's first heading
 
@@ -379,8 +379,14 @@ class ContourTracker:
         self._closest_m = math.inf
         self._closing_anchor = 0
         self.anchor_index = 0  # the reading the loop closed on (s = 0 of the estimate)
+        # closure: (reading, where, way on) per anchor, and how far the vehicle has
+        # been from each since; per loop reading, the path to it and the way on from it
         self._anchors: list[tuple[int, tuple[float, float], float]] = []
-        self._farthest_m = 0.0
+        self._away: list[float] = []
+        self._loop_along: list[float] = []
+        self._loop_travel: list[float] = []
+        self._next_anchor = 0
+        self._loop_start_path_m = 0.0
         self._second_look_path_m = 0.0
         self._closure_path_m = 0.0
         self._last_turn_rad = 0.0
@@ -584,6 +590,9 @@ class ContourTracker:
     def _begin_loop(self, m: Measurement, gradient: FloatArray) -> None:
         self.phase = "follow"
         self.loop_start = len(self.readings) - 1
+        self._next_anchor = self.loop_start + ANCHOR_READINGS
+        self._loop_start_path_m = self.path_m
+        self._loop_along = [0.0]
         self.first_boundary_m = m.xy_m
         self.heading_rad = math.atan2(-gradient[0], gradient[1])  # the tangent
         self.turn_rad = 0.0
@@ -604,40 +613,58 @@ class ContourTracker:
             self._end_second_look()
 
     def _check_closure(self, m: Measurement) -> None:
-        """Closed: back near the anchor, travelling the same way, past the closest approach.
+        """Closed: back near an anchor, travelling the same way, past the closest approach.
 
         One loop of a simple closed curve turns the tangent by 2 pi, but the path
         is not the curve: a tight turn-about at a concave corner (a small loop in
         the path) adds 2 pi without going round, so the heading's turn cannot be
-        counted on. What tells the return from a mere pass near the anchor is the
+        counted on. What tells the return from a mere pass near an anchor is the
         direction of travel: on the far side of a thin neck, and on a turn-about,
         the vehicle goes the other way. The vehicle must also have been
-        ``closure_away_m`` from the anchor first.
+        ``closure_away_m`` from the anchor since it was there.
+
+        The anchors are the loop's readings in the first ``ANCHOR_FRACTION`` of
+        the path flown so far, each with the way the vehicle went on from it. A
+        vehicle that comes back wide of where the loop began (further than
+        ``closure_radius_m`` from its first readings) still closes on the
+        readings a little further on; and a turn-about, however tight, is always
+        later in the loop than that fraction of it.
         """
-        index = len(self.readings) - 1 - self.loop_start
-        if ANCHOR_READINGS + TRAVEL_READINGS <= index < ANCHOR_READINGS + TRAVEL_READINGS + ANCHORS:
-            # the anchors: where the vehicle was a little after it began, and the way it
-            # went on from each (several, in case it was turning about at one of them)
-            anchor = len(self.readings) - 1 - TRAVEL_READINGS
-            self._anchors.append((anchor, self.readings[anchor].xy_m, self._travel_rad()))
-        if len(self._anchors) < ANCHORS:
+        along_now = self.path_m - self._loop_start_path_m
+        index = len(self.readings) - 1
+        if index - self.loop_start >= ANCHOR_READINGS + TRAVEL_READINGS:
+            # the reading TRAVEL_READINGS back now has the way it went on
+            self._loop_travel.append(self._travel_rad())
+        while self._next_anchor - self.loop_start - ANCHOR_READINGS < len(self._loop_travel):
+            anchor = self._next_anchor
+            if self._loop_along[anchor - self.loop_start] > ANCHOR_FRACTION * along_now:
+                break
+            way = self._loop_travel[anchor - self.loop_start - ANCHOR_READINGS]
+            where = self.readings[anchor].xy_m
+            since = np.array([r.xy_m for r in self.readings[anchor:]]) - where
+            self._anchors.append((anchor, where, way))
+            self._away.append(float(np.max(np.hypot(*since.T))))
+            self._next_anchor += 1
+        self._loop_along.append(along_now)
+        if not self._anchors:
             return
-        here = m.xy_m
+        xy = np.array([a[1] for a in self._anchors])
+        distances = np.hypot(*(xy - np.asarray(m.xy_m)).T)
+        away = np.maximum(np.asarray(self._away), distances)
+        self._away = away.tolist()
+        ways = np.array([a[2] for a in self._anchors])
         travel = self._travel_rad()
-        distances = [math.dist(here, xy) for _, xy, _ in self._anchors]
-        self._farthest_m = max(self._farthest_m, min(distances))
-        near = [
-            (d, i)
-            for d, (i, _, way) in zip(distances, self._anchors, strict=True)
-            if d <= self.cfg.closure_radius_m and abs(_wrap_pi(travel - way)) <= CLOSURE_ALIGN_RAD
-        ]
-        if self._farthest_m < self.cfg.closure_away_m or not near:
+        aligned = np.abs((travel - ways + math.pi) % TWO_PI - math.pi) <= CLOSURE_ALIGN_RAD
+        near = (
+            (distances <= self.cfg.closure_radius_m) & aligned & (away >= self.cfg.closure_away_m)
+        )
+        if not near.any():
             self._closest_m = math.inf
             return
-        distance_m, anchor = min(near)
-        if distance_m < self._closest_m:
-            self._closest_m = distance_m  # still closing in: wait for the closest approach
-            self._closing_anchor = anchor
+        k = int(np.argmin(np.where(near, distances, np.inf)))
+        if distances[k] < self._closest_m:
+            self._closest_m = float(distances[k])  # still closing in: wait for the closest approach
+            self._closing_anchor = self._anchors[k][0]
             return
         self.loop_end = len(self.readings) - 1
         self.anchor_index = self._closing_anchor

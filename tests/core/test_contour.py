@@ -180,6 +180,35 @@ def test_the_tracker_is_driven_directly_and_never_asks_for_a_stop():
     assert status.state is TrackerState.CLOSED
 
 
+def test_the_loop_closes_on_a_vehicle_that_comes_back_wide_of_where_it_began():
+    """The loop's first 2.4 m are flown 0.8 m outside the circle, the rest on it.
+
+    Back round, the vehicle passes 0.8 m from its first readings, beyond
+    ``closure_radius_m``: it must close on the readings a little further on,
+    not circle until its budget.
+    """
+    field = CircularField()
+    tracker = ContourTracker(ContourConfig(), start_m=(CENTRE[0] + RADIUS_M, CENTRE[1]))
+    status = tracker.start()
+    position = np.array(status.target.xy_m)
+    loop_path_m, angle, t = 0.0, 0.0, 0.0
+    while status.target is not None and t < 200.0:
+        if tracker.phase == "probe":  # fly at the probe's targets
+            step = np.asarray(status.target.xy_m) - position
+            position = position + step * min(1.0, 0.2 / max(float(np.hypot(*step)), 1e-9))
+            angle = math.atan2(*(position - CENTRE)[::-1])
+        else:  # then round the circle counter-clockwise, 0.2 m per reading
+            radius = RADIUS_M + (0.8 if loop_path_m < 2.4 else 0.0)
+            angle += 0.2 / radius
+            loop_path_m += 0.2
+            position = CENTRE + radius * np.array([math.cos(angle), math.sin(angle)])
+        t += 0.2
+        status = tracker.step(Measurement(t, tuple(position), field.expected(position)))
+    assert status.state is TrackerState.CLOSED
+    assert tracker.loop_end is not None
+    assert loop_path_m < 2 * math.pi * RADIUS_M + 3.0  # one lap and a little, not two
+
+
 def test_the_local_plane_keeps_the_unseen_gradient_from_its_prior():
     # readings along x only: the y component is unobservable and stays at the prior
     d = np.c_[np.linspace(-0.5, 0.5, 6), np.zeros(6)]
