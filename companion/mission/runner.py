@@ -712,8 +712,6 @@ class MissionRunner:
     async def _stream(self) -> None:
         """Setpoints at the mission's rate, only while we hold the vehicle."""
         period = 1.0 / self.m.setpoint_rate_hz
-        carrot: tuple[float, float] | None = None
-        last_t = self.clock.now()
         while True:
             # at the stream's rate, and at once when a new target is set
             with contextlib.suppress(TimeoutError):
@@ -725,24 +723,19 @@ class MissionRunner:
                 xy = self.frame.to_local(s.global_position.lat_deg, s.global_position.lon_deg)
                 if not self.track or math.dist(xy, self.track[-1]) > 0.02:
                     self.track.append(xy)
-            now, dt = self.clock.now(), self.clock.now() - last_t
-            last_t = now
             if self.setpoint_m is None or (not self.priming and s.mode != self._control_mode):
-                carrot = None
                 continue  # nothing to hold, or the pilot (or the autopilot) has it: send nothing
             goal = self.setpoint_m
             velocity = None
             if self._speed_limited:
-                # A continuous tracker's target sits ahead of the vehicle; an
-                # autopilot flies to a position target at its own top speed.
-                # The carrot walks to the target at cruise speed instead, and
-                # its velocity goes with it as the feed-forward, so the vehicle
-                # flies with the carrot rather than v / k_p behind it.
-                carrot = carrot or self._position_m()
-                goal, velocity = _carrot_step(carrot, goal, self.m.cruise_speed_m_s, dt)
-                carrot = goal
-            else:
-                carrot = None
+                # A continuous tracker's target sits ahead of the vehicle, and an
+                # autopilot flies to a position target at its own top speed. So the
+                # vehicle is sent towards it at cruise speed instead: a point one
+                # stream period ahead of it, with that velocity as the feed-forward
+                # (what the offline simulation flies, and what the tracker expects).
+                goal, velocity = _lead_point(
+                    self._position_m(), goal, self.m.cruise_speed_m_s, period
+                )
             self._send_setpoint(goal, velocity)
 
     def _send_setpoint(
@@ -875,24 +868,25 @@ class MissionRunner:
             )
 
 
-def _carrot_step(
-    carrot: tuple[float, float], goal: tuple[float, float], speed_m_s: float, dt: float
+def _lead_point(
+    here: tuple[float, float], goal: tuple[float, float], speed_m_s: float, lead_s: float
 ) -> tuple[tuple[float, float], tuple[float, float]]:
-    """The carrot ``dt`` later, walking to ``goal`` at ``speed_m_s``, and its velocity.
+    """The point ``lead_s`` ahead of ``here`` towards ``goal`` at ``speed_m_s``, and that velocity.
 
-    The velocity (x east, y north) [m/s] is zero once the carrot is at the goal.
+    Within reach of the goal: the goal itself, at rest. The velocity is
+    (x east, y north) [m/s].
 
-    >>> _carrot_step((0.0, 0.0), (2.0, 0.0), 1.0, 0.5)
-    ((0.5, 0.0), (1.0, 0.0))
-    >>> _carrot_step((0.0, 0.0), (0.2, 0.0), 1.0, 0.5)
-    ((0.2, 0.0), (0.0, 0.0))
+    >>> _lead_point((0.0, 0.0), (2.0, 0.0), 1.0, 0.1)
+    ((0.1, 0.0), (1.0, 0.0))
+    >>> _lead_point((0.0, 0.0), (0.05, 0.0), 1.0, 0.1)
+    ((0.05, 0.0), (0.0, 0.0))
     """
-    d = math.dist(carrot, goal)
-    if d <= speed_m_s * dt or d == 0.0:
+    d = math.dist(here, goal)
+    step = speed_m_s * lead_s
+    if d <= step:
         return goal, (0.0, 0.0)
-    ux, uy = (goal[0] - carrot[0]) / d, (goal[1] - carrot[1]) / d
-    step = speed_m_s * dt
-    return (carrot[0] + step * ux, carrot[1] + step * uy), (speed_m_s * ux, speed_m_s * uy)
+    ux, uy = (goal[0] - here[0]) / d, (goal[1] - here[1]) / d
+    return (here[0] + step * ux, here[1] + step * uy), (speed_m_s * ux, speed_m_s * uy)
 
 
 def write_flight_outputs(
