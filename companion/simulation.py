@@ -129,6 +129,7 @@ def simulate(
     rng: np.random.Generator | None = None,
     score: bool = True,
     timing: SensorTiming | None = None,
+    tracker: Tracker | None = None,
 ) -> SimulationResult:
     """Fly ``mission`` offline and score it against the ground truth.
 
@@ -144,11 +145,14 @@ def simulate(
         Compare with the ground truth when the field is a :class:`RadiationField`.
     timing
         Continuous mode: the sensor's jitter and drops (:class:`SensorTiming`).
+    tracker
+        The tracker to fly, fresh; the mission's (``make_tracker``) if None.
+        Benchmarks pass instrumented ones and read them afterwards.
     """
     m = mission.mission
     the_field: FieldLike = field_model or RadiationField.from_config(mission.sim.field)
     rng = rng or np.random.default_rng(mission.sim.field.seed + 1)
-    tracker = make_tracker(mission)
+    tracker = tracker or make_tracker(mission)
     if tracker.mode == "continuous":
         result = _fly_continuous(mission, tracker, the_field, rng, timing or SensorTiming())
     else:

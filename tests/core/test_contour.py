@@ -209,6 +209,15 @@ def test_the_loop_closes_on_a_vehicle_that_comes_back_wide_of_where_it_began():
     assert loop_path_m < 2 * math.pi * RADIUS_M + 3.0  # one lap and a little, not two
 
 
+def test_simulate_flies_the_tracker_it_is_given():
+    # benchmarks pass an instrumented tracker and read it afterwards
+    m = mission()
+    tracker = ContourTracker(m.mission.tracker.contour, start_m=m.mission.start_m)
+    result = simulate(m, field_model=CircularField(), tracker=tracker, score=False)
+    assert result.status.state is TrackerState.CLOSED
+    assert len(tracker.readings) == len(result.path) and tracker.loop_end is not None
+
+
 def test_the_local_plane_keeps_the_unseen_gradient_from_its_prior():
     # readings along x only: the y component is unobservable and stays at the prior
     d = np.c_[np.linspace(-0.5, 0.5, 6), np.zeros(6)]
