@@ -12,13 +12,16 @@ p               vehicle position at the reading                 ``m.xy_m``
 a, g            fitted value at p, gradient                     ``value``, ``gradient``
 e               (a - beta) / beta, normalised error             ``error``
 d               (a - beta) / abs(g): cross-track distance [m]   ``cross_track_m``
-tau             unit tangent, g turned by -90 deg               ``tangent``
+tau             unit tangent: slope of the q behind p           ``tangent_rad``
 psi             commanded heading [rad]                         ``heading_rad``
 L_c             approach length [m]                             ``approach_length_m``
 omega_max       turn-rate limit [rad/s]                         ``max_turn_rate_rad_s``
 ==============  ==============================================  ==============
 
-Each reading moves the heading towards ``psi_d = angle(tau) - atan(d / L_c)``
+The tangent is not the plane's (its direction across the path is poorly
+known) but the slope of the boundary points ``q`` of the last
+``tangent_window_m`` of path (:meth:`ContourTracker._tangent`). Each reading
+moves the heading towards ``psi_d = angle(tau) - atan(d / L_c)``
 (a vector-field guidance law: along the tangent on the boundary, turning
 outward when inside and inward when outside), by at most ``omega_max dt``, and
 puts the target ``lookahead_m`` ahead of the vehicle along ``psi``. The local
@@ -77,6 +80,8 @@ ANCHOR_READINGS = 1  # the closure anchors begin this many readings into the loo
 ANCHOR_FRACTION = 0.25  # ... and run to this fraction of the loop's path so far
 TRAVEL_READINGS = 3  # the direction of travel is taken over this many readings
 CLOSURE_ALIGN_RAD = 1.2  # closing, the heading is within this of the loop's first heading
+TANGENT_RIDGE = 0.05  # the boundary points' quadratic: ridge on its curvature term [m^2]
+TANGENT_MIN_SPAN = 0.3  # ... fitted once the points span this fraction of the window
 
 
 def _wrap_pi(angle: float) -> float:
@@ -382,6 +387,7 @@ class ContourTracker:
         # closure: (reading, where, way on) per anchor, and how far the vehicle has
         # been from each since; per loop reading, the path to it and the way on from it
         self._anchors: list[tuple[int, tuple[float, float], float]] = []
+        self._boundary_behind: list[tuple[float, FloatArray]] = []  # (path [m], q [m])
         self._away: list[float] = []
         self._loop_along: list[float] = []
         self._loop_travel: list[float] = []
@@ -603,7 +609,7 @@ class ContourTracker:
         assert self.beta is not None
         g_norm = max(float(np.hypot(*gradient)), MIN_GRADIENT_PER_M)
         cross_track_m = (value - math.log(self.beta)) / g_norm  # d > 0: inside the region
-        tangent_rad = math.atan2(-gradient[0], gradient[1])  # g turned by -90 deg
+        tangent_rad = self._tangent(m, cross_track_m, gradient / g_norm)
         # psi_d = angle(tau) - atan(d / L_c): inside, turn outward (right); outside, inward
         self._turn_towards(tangent_rad - math.atan(cross_track_m / self.cfg.approach_length_m), dt)
         self._target = self._ahead(m)
@@ -611,6 +617,35 @@ class ContourTracker:
             self._check_closure(m)
         elif self.path_m - self._closure_path_m >= self._second_look_path_m:
             self._end_second_look()
+
+    def _tangent(self, m: Measurement, cross_track_m: float, unit: FloatArray) -> float:
+        """The boundary's direction at the vehicle [rad], from the boundary points behind it.
+
+        The plane's gradient is poorly known across the path (the readings lie
+        along it), and its direction is what the law turns by. Each reading's
+        boundary point ``q = p - d g / abs(g)`` depends on that direction only
+        through ``d``, which is small. So the tangent is the slope at the newest
+        ``q`` of ``y = a + b x + c x^2`` fitted to the ``q`` of the last
+        ``tangent_window_m`` of path, in the frame of the plane's tangent (a
+        ridge of ``TANGENT_RIDGE`` on ``c``); the plane's own tangent stands in
+        until the points span ``TANGENT_MIN_SPAN`` of the window.
+        """
+        plane_rad = math.atan2(-unit[0], unit[1])  # g turned by -90 deg
+        window_m = self.cfg.tangent_window_m
+        q = np.asarray(m.xy_m) - cross_track_m * unit
+        self._boundary_behind.append((self.path_m, q))
+        if window_m <= 0:
+            return plane_rad
+        recent = [b for s, b in self._boundary_behind[-40:] if self.path_m - s <= window_m]
+        tau = np.array([math.cos(plane_rad), math.sin(plane_rad)])
+        offsets = np.array(recent) - q
+        x, y = offsets @ tau, offsets @ np.array([-tau[1], tau[0]])
+        if len(recent) < 4 or float(np.ptp(x)) < TANGENT_MIN_SPAN * window_m:
+            return plane_rad
+        design = np.c_[np.ones_like(x), x, x * x]
+        normal = design.T @ design + np.diag([1e-9, 1e-9, TANGENT_RIDGE])
+        slope = float(np.linalg.solve(normal, design.T @ y)[1])
+        return plane_rad + math.atan(slope)
 
     def _check_closure(self, m: Measurement) -> None:
         """Closed: back near an anchor, travelling the same way, past the closest approach.

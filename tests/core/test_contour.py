@@ -218,6 +218,22 @@ def test_simulate_flies_the_tracker_it_is_given():
     assert len(tracker.readings) == len(result.path) and tracker.loop_end is not None
 
 
+def test_the_tangent_follows_the_boundary_points_not_the_planes_direction():
+    # points along a boundary at 30 deg, the plane's gradient claiming 0 deg (north)
+    tracker = ContourTracker(ContourConfig(), start_m=(0.0, 0.0))
+    along = math.radians(30.0)
+    north = np.array([0.0, 1.0])  # g: the tangent it implies is east, 0 deg
+    tangents = []
+    for k in range(8):
+        tracker.path_m = 0.2 * k
+        xy = (0.2 * k * math.cos(along), 0.2 * k * math.sin(along))
+        tangents.append(tracker._tangent(Measurement(0.2 * k, xy, 100.0), 0.0, north))
+    assert tangents[0] == pytest.approx(0.0)  # too few points: the plane's
+    assert tangents[-1] == pytest.approx(along, abs=0.02)
+    off = ContourTracker(ContourConfig(tangent_window_m=0.0), start_m=(0.0, 0.0))
+    assert off._tangent(Measurement(0.0, (0.0, 0.0), 100.0), 0.0, north) == 0.0
+
+
 def test_the_local_plane_keeps_the_unseen_gradient_from_its_prior():
     # readings along x only: the y component is unobservable and stays at the prior
     d = np.c_[np.linspace(-0.5, 0.5, 6), np.zeros(6)]
