@@ -2,16 +2,19 @@
 
     python benchmarks/guidance_bound.py --runs 10 [--json FILE]
 
-Every scene of ``benchmarks/compare.py`` (same starts), flown offline three ways:
+Every scene of ``benchmarks/compare.py`` (same starts), flown offline four ways:
 
 - ``estimated``: the follower as it flies, its value and gradient fitted from
-  its own readings (:meth:`ContourTracker._local_model`);
-- ``true gradient``: the value from the reading, the gradient of the field's
-  true ``ln E[z]`` at the vehicle;
+  its own readings (:meth:`ContourTracker._local_model`), its tangent from the
+  boundary points behind it (:meth:`ContourTracker._tangent`);
+- ``plane tangent``: the same with ``tangent_window_m: 0``, steering by the
+  local plane's gradient turned by -90 deg;
+- ``true gradient``: the value from the reading, the gradient (and the
+  tangent, ``tangent_window_m: 0``) of the field's true ``ln E[z]`` at the vehicle;
 - ``oracle``: value and gradient both true (no noise, no estimation lag).
 
 The guidance law, the vehicle, the closure and the estimate are the same in
-all three, so the oracle's path and time are what the law and the airframe
+all four, so the oracle's path and time are what the law and the airframe
 can do with a perfect picture of the field, and the gap to ``estimated`` is
 what estimating it costs. Prints per scene and variant the mean Hausdorff
 distance, the tracked path over the true perimeter, the tracking time over
@@ -39,7 +42,7 @@ from companion.tracking.contour import ContourTracker
 from companion.tracking.records import Measurement
 from fakeautopilot.field import RadiationField
 
-VARIANTS = ("estimated", "true gradient", "oracle")
+VARIANTS = ("estimated", "plane tangent", "true gradient", "oracle")
 STEP_M = 1e-3  # central differences of the true field
 
 
@@ -80,9 +83,10 @@ def fly(args: tuple[str, int, str]) -> dict[str, float]:
     )
     mission: MissionFile = configure(base, "contour", starts[i])
     m = mission.mission
-    cfg = m.tracker.contour.model_copy(
-        update={"max_time_s": min(m.tracker.contour.max_time_s, m.time_budget_s)}
-    )
+    update: dict[str, float] = {"max_time_s": min(m.tracker.contour.max_time_s, m.time_budget_s)}
+    if variant != "estimated":
+        update["tangent_window_m"] = 0.0  # steer by the gradient given, turned by -90 deg
+    cfg = m.tracker.contour.model_copy(update=update)
     common: dict[str, Any] = {
         "cfg": cfg,
         "start_m": m.start_m,
@@ -91,7 +95,7 @@ def fly(args: tuple[str, int, str]) -> dict[str, float]:
     }
     tracker = (
         ContourTracker(**common)
-        if variant == "estimated"
+        if variant in ("estimated", "plane tangent")
         else InformedTracker(the_field, variant == "oracle", **common)
     )
     result = simulate(
