@@ -25,6 +25,7 @@ boundary (the cross-track error, ``(ln E[z] - ln beta) / abs(grad ln E[z])``).
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import sys
@@ -38,6 +39,7 @@ from compare import SCENES, configure  # the sibling script: same scenes, same s
 from companion.config import MissionFile, load_mission
 from companion.evaluation import path_length_m
 from companion.simulation import random_starts, score_against_truth, simulate
+from companion.tracking.base import make_tracker
 from companion.tracking.contour import ContourTracker
 from companion.tracking.records import Measurement
 from fakeautopilot.field import RadiationField
@@ -71,33 +73,40 @@ class InformedTracker(ContourTracker):
         return math.log(max(m.value, 1.0)), gradient
 
 
-def fly(args: tuple[str, int, str]) -> dict[str, float]:
-    """One start of one scene, one variant: its scores."""
-    scene_name, i, variant = args
-    k = [s.name for s in SCENES].index(scene_name)
+@functools.cache
+def scene_setup(k: int) -> tuple[MissionFile, RadiationField, list[tuple[float, float]]]:
+    """Scene ``k``'s mission, field and the 10 starts of compare.py (once per worker)."""
     scene = SCENES[k]
     base = load_mission(scene.path)
     the_field = RadiationField.from_config(base.sim.field)
     starts = random_starts(
         the_field, 10, np.random.default_rng(2017 + k), level_range=scene.level_range
     )
+    return base, the_field, starts
+
+
+def fly(args: tuple[str, int, str]) -> dict[str, float]:
+    """One start of one scene, one variant: its scores."""
+    scene_name, i, variant = args
+    base, the_field, starts = scene_setup([s.name for s in SCENES].index(scene_name))
     mission: MissionFile = configure(base, "contour", starts[i])
     m = mission.mission
-    update: dict[str, float] = {"max_time_s": min(m.tracker.contour.max_time_s, m.time_budget_s)}
-    if variant != "estimated":
-        update["tangent_window_m"] = 0.0  # steer by the gradient given, turned by -90 deg
-    cfg = m.tracker.contour.model_copy(update=update)
-    common: dict[str, Any] = {
-        "cfg": cfg,
-        "start_m": m.start_m,
-        "beta": None if m.threshold == "start" else float(m.threshold),
-        "speed_m_s": m.cruise_speed_m_s,
-    }
-    tracker = (
-        ContourTracker(**common)
-        if variant in ("estimated", "plane tangent")
-        else InformedTracker(the_field, variant == "oracle", **common)
-    )
+    if variant != "estimated":  # steer by the gradient given, turned by -90 deg
+        contour = m.tracker.contour.model_copy(update={"tangent_window_m": 0.0})
+        tracker_cfg = m.tracker.model_copy(update={"contour": contour})
+        m = m.model_copy(update={"tracker": tracker_cfg})
+        mission = mission.model_copy(update={"mission": m})
+    tracker = make_tracker(mission)  # the mission's follower, its budgets capped as in flight
+    assert isinstance(tracker, ContourTracker)
+    if variant in ("true gradient", "oracle"):
+        tracker = InformedTracker(
+            the_field,
+            variant == "oracle",
+            cfg=tracker.cfg,
+            start_m=tracker.start_m,
+            beta=tracker.beta,
+            speed_m_s=tracker.speed_m_s,
+        )
     result = simulate(
         mission,
         field_model=the_field,
