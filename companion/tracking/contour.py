@@ -54,6 +54,7 @@ False
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -82,6 +83,7 @@ TRAVEL_READINGS = 3  # the direction of travel is taken over this many readings
 CLOSURE_ALIGN_RAD = 1.2  # closing, the heading is within this of the loop's first heading
 TANGENT_RIDGE = 0.05  # the boundary points' quadratic: ridge on its curvature term [m^2]
 TANGENT_MIN_SPAN = 0.3  # ... fitted once the points span this fraction of the window
+TANGENT_READINGS = 40  # ... of at most this many latest readings
 
 
 def _wrap_pi(angle: float) -> float:
@@ -387,7 +389,8 @@ class ContourTracker:
         # closure: (reading, where, way on) per anchor, and how far the vehicle has
         # been from each since; per loop reading, the path to it and the way on from it
         self._anchors: list[tuple[int, tuple[float, float], float]] = []
-        self._boundary_behind: list[tuple[float, FloatArray]] = []  # (path [m], q [m])
+        # (path [m], q [m]) of the latest readings, for the tangent
+        self._boundary_behind: deque[tuple[float, FloatArray]] = deque(maxlen=TANGENT_READINGS)
         self._away: list[float] = []
         self._loop_along: list[float] = []
         self._loop_travel: list[float] = []
@@ -632,11 +635,11 @@ class ContourTracker:
         """
         plane_rad = math.atan2(-unit[0], unit[1])  # g turned by -90 deg
         window_m = self.cfg.tangent_window_m
-        q = np.asarray(m.xy_m) - cross_track_m * unit
-        self._boundary_behind.append((self.path_m, q))
         if window_m <= 0:
             return plane_rad
-        recent = [b for s, b in self._boundary_behind[-40:] if self.path_m - s <= window_m]
+        q = np.asarray(m.xy_m) - cross_track_m * unit
+        self._boundary_behind.append((self.path_m, q))
+        recent = [b for s, b in self._boundary_behind if self.path_m - s <= window_m]
         tau = np.array([math.cos(plane_rad), math.sin(plane_rad)])
         offsets = np.array(recent) - q
         x, y = offsets @ tau, offsets @ np.array([-tau[1], tau[0]])
