@@ -84,6 +84,7 @@ CLOSURE_ALIGN_RAD = 1.2  # closing, the heading is within this of the loop's fir
 TANGENT_RIDGE = 0.05  # the boundary points' quadratic: ridge on its curvature term [m^2]
 TANGENT_MIN_SPAN = 0.3  # ... fitted once the points span this fraction of the window
 TANGENT_READINGS = 40  # ... of at most this many latest readings
+SIGNAL_VAR_FACTORS = np.logspace(0.0, 2.0, 9)  # the process's variance: this x the residuals'
 
 
 def _wrap_pi(angle: float) -> float:
@@ -261,6 +262,15 @@ class LogFieldModel:
 
     A single Gaussian's ``ln z`` is exactly quadratic, so the trend carries most
     of the field and the process only the mixture's departures from it.
+
+    The process's variance ``s_f^2`` is the one of ``SIGNAL_VAR_FACTORS`` times
+    the residuals' own variance (less the noise's) with the highest marginal
+    likelihood. Fitted to a mixture along a ribbon, the quadratic trend
+    underestimates the gradient across the ribbon (by 15-40 % on the paper's
+    scene 2, noise-free), and that gradient sets how far each reading is moved
+    onto the level set. The residuals' variance alone held the process too
+    close to the trend; the likelihood picks a variance 3-10 times larger,
+    which lets the weave's readings either side of the boundary correct it.
     """
 
     def __init__(self, xy_m: FloatArray, z: FloatArray, *, length_m: float) -> None:
@@ -278,9 +288,18 @@ class LogFieldModel:
         # Cov(trend) = (A^T W A)^-1 chi^2, chi^2 the weighted residual per degree of freedom
         chi2 = float(np.sum(w * residual**2)) / max(len(self.u) - design.shape[1], 1)
         self.trend_cov = np.linalg.pinv(weighted.T @ weighted) * chi2
-        self.signal_var = max(float(np.var(residual)) - float(np.mean(self.noise_var)), 1e-4)
-        gram = self._kernel(xy_m, xy_m) + np.diag(self.noise_var)
-        self._chol = np.linalg.cholesky(gram)
+        scale = max(float(np.var(residual)) - float(np.mean(self.noise_var)), 1e-4)
+        best: tuple[float, float, FloatArray] | None = None
+        for factor in SIGNAL_VAR_FACTORS:
+            self.signal_var = float(factor) * scale
+            chol = np.linalg.cholesky(self._kernel(xy_m, xy_m) + np.diag(self.noise_var))
+            white = np.linalg.solve(chol, residual)
+            # ln p(r | s_f^2) = -r^T K^-1 r / 2 - ln det K / 2 + const
+            log_likelihood = -0.5 * float(white @ white) - float(np.sum(np.log(np.diag(chol))))
+            if best is None or log_likelihood > best[0]:
+                best = (log_likelihood, self.signal_var, np.asarray(chol, dtype=np.float64))
+        assert best is not None
+        _, self.signal_var, self._chol = best
         self._alpha = np.linalg.solve(self._chol.T, np.linalg.solve(self._chol, residual))
 
     def _design(self, xy_m: FloatArray) -> FloatArray:

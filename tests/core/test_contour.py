@@ -255,3 +255,27 @@ def test_the_log_field_model_places_seeds_on_a_gaussian_level_set():
     assert len(kept) > 70
     assert np.abs(np.hypot(*(points - CENTRE).T) - RADIUS_M).max() < 0.05
     assert np.all(std > 0)
+
+
+def test_the_log_field_model_places_a_weave_about_a_mixtures_level_set_onto_it():
+    # the paper's scene 2, two Gaussians: ln z is not quadratic, and a quadratic trend
+    # fitted along the weave underestimates the gradient across it; the process must
+    # correct that, or every reading is moved too far (by up to 0.08 m here)
+    from fakeautopilot.config import FieldConfig
+
+    field = RadiationField.from_config(FieldConfig(noise={"kind": "poisson"}))
+    beta = 0.4 * float(field.expected(np.array([1.5, 2.0])))
+    truth = field.truth_boundary(beta, interior_m=(1.5, 2.0))
+    ring = resample_polyline(truth, 0.2)[:-1]
+    along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(ring, axis=0).T))])
+    tangent = np.gradient(ring, axis=0)
+    tangent /= np.hypot(*tangent.T)[:, None]
+    outward = np.c_[tangent[:, 1], -tangent[:, 0]]
+    path = ring + (0.25 * np.sin(2 * np.pi * along / 1.5))[:, None] * outward
+    z = field.expected(path) * (1 + np.random.default_rng(0).normal(0, 0.03, len(path)))
+    model = LogFieldModel(path, z, length_m=0.9)
+    points, _, kept = model.level_points(path, math.log(beta), max_shift_m=0.6)
+    dense = resample_polyline(truth, 0.01)
+    error = np.min(np.hypot(*(points[:, None] - dense[None]).transpose(2, 0, 1)), axis=1)
+    assert len(kept) == len(path)
+    assert error.max() < 0.05
