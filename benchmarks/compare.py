@@ -137,16 +137,19 @@ def configure(
     *,
     box_m: tuple[tuple[float, float], tuple[float, float]] | None = None,
     spacing_m: float | None = None,
+    cruise_speed_m_s: float | None = None,
 ) -> MissionFile:
-    """``base`` with the method, the start and (lawnmower) the box and spacing set."""
+    """``base`` with the method, the start, (lawnmower) the box and spacing, and a speed set."""
     mission = base.with_overrides(method=method)  # type: ignore[arg-type]
     tracker = mission.mission.tracker
     if method == "lawnmower":
         assert box_m is not None and spacing_m is not None
         mower = tracker.lawnmower.model_copy(update={"box_m": box_m, "line_spacing_m": spacing_m})
         tracker = tracker.model_copy(update={"lawnmower": mower})
-    m = mission.mission.model_copy(update={"start_m": start, "tracker": tracker})
-    return mission.model_copy(update={"mission": m})
+    update: dict[str, Any] = {"start_m": start, "tracker": tracker}
+    if cruise_speed_m_s is not None:
+        update["cruise_speed_m_s"] = cruise_speed_m_s
+    return mission.model_copy(update={"mission": mission.mission.model_copy(update=update)})
 
 
 def survey_box(
@@ -202,11 +205,19 @@ class SceneFlights:
     seed: int
     flight: Flight
     examples: dict[str, SimulationResult]
+    cruise_speed_m_s: float | None = None  # every mission at this speed; None: the file's
 
     def fly(self, method: str, spacing: float | None = None) -> list[dict[str, float]]:
         rows = []
         for i, start in enumerate(self.starts):
-            mission = configure(self.base, method, start, box_m=self.boxes[i], spacing_m=spacing)
+            mission = configure(
+                self.base,
+                method,
+                start,
+                box_m=self.boxes[i],
+                spacing_m=spacing,
+                cruise_speed_m_s=self.cruise_speed_m_s,
+            )
             result = self.flight(mission, self.the_field, self.seed * 100 + i)
             score_against_truth(result, self.the_field, start)
             rows.append(row(result, mission.mission.cruise_speed_m_s))
@@ -223,12 +234,16 @@ def run(
     methods: tuple[str, ...] = METHODS,
     scenes: tuple[str, ...] | None = None,
     spacings: tuple[float, ...] = SPACINGS_M,
+    cruise_speed_m_s: float | None = None,
 ) -> dict[str, Any]:
     """Fly everything asked for; return the table (and one example flight per scene and method).
 
     The lawnmower's match to the contour follower needs both in ``methods``.
+    ``cruise_speed_m_s`` flies every mission at that speed instead of its file's.
     """
     table: dict[str, Any] = {"runs": runs, "seed": seed, "scenes": {}}
+    if cruise_speed_m_s is not None:
+        table["cruise_speed_m_s"] = cruise_speed_m_s
     examples: dict[str, dict[str, SimulationResult]] = {}
     for k, scene in enumerate(SCENES):
         if scenes is not None and scene.name not in scenes:
@@ -241,7 +256,9 @@ def run(
         boxes = [survey_box(the_field, s) for s in starts]
         cells: dict[str, Any] = {}
         examples[scene.name] = {}
-        flown = SceneFlights(base, the_field, starts, boxes, seed, flight, examples[scene.name])
+        flown = SceneFlights(
+            base, the_field, starts, boxes, seed, flight, examples[scene.name], cruise_speed_m_s
+        )
         for method in methods:
             if method == "lawnmower":
                 sweep = {sp: stats(flown.fly(method, sp)) for sp in spacings}
@@ -404,7 +421,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--spacings", default=",".join(f"{sp:g}" for sp in SPACINGS_M), help="lawnmower [m]"
     )
+    parser.add_argument(
+        "--cruise-speed", type=float, help="fly every mission at this speed [m/s], not its file's"
+    )
     args = parser.parse_args(argv)
+    if args.cruise_speed is not None and args.cruise_speed <= 0:
+        parser.error("--cruise-speed must be positive")
     methods = tuple(m.strip() for m in args.methods.split(","))
     unknown = set(methods) - set(METHODS)
     if unknown:
@@ -416,7 +438,15 @@ def main(argv: list[str] | None = None) -> int:
         return fly_mavlink(mission, the_field, seed, speedup=args.speedup)
 
     flight: Flight = through_mavlink if args.mavlink else fly_offline
-    table = run(args.runs, args.seed, flight, methods=methods, scenes=scenes, spacings=spacings)
+    table = run(
+        args.runs,
+        args.seed,
+        flight,
+        methods=methods,
+        scenes=scenes,
+        spacings=spacings,
+        cruise_speed_m_s=args.cruise_speed,
+    )
     examples = table.pop("_examples")
     text = "## Every method\n\n" + render(table)
     if "contour" in methods:
