@@ -60,6 +60,7 @@ from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from companion.config import ContourConfig, EstimatorConfig
 from companion.estimation import PeriodicFit, fit_periodic_model
@@ -67,7 +68,14 @@ from companion.evaluation import path_length_m
 from companion.tracking.base import BoundaryEstimate
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 
-__all__ = ["BandedFit", "ContourTracker", "LogFieldModel", "fit_local_plane", "fit_with_band"]
+__all__ = [
+    "BandedFit",
+    "ContourTracker",
+    "LogFieldModel",
+    "fit_local_plane",
+    "fit_with_band",
+    "stretch_gap_m",
+]
 
 FloatArray = NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
@@ -85,6 +93,7 @@ TANGENT_RIDGE = 0.05  # the boundary points' quadratic: ridge on its curvature t
 TANGENT_MIN_SPAN = 0.3  # ... fitted once the points span this fraction of the window
 TANGENT_READINGS = 40  # ... of at most this many latest readings
 SIGNAL_VAR_FACTORS = np.logspace(0.0, 2.0, 9)  # the process's variance: this x the residuals'
+MAX_STRETCH_GAP_M = 1.0  # a placed point nearer a stretch of path this far from its own is dropped
 
 
 def _wrap_pi(angle: float) -> float:
@@ -136,6 +145,37 @@ def fit_local_plane(
     rhs[1:] += prior_weight * prior_gradient
     solution = np.linalg.lstsq(normal, rhs, rcond=None)[0]
     return float(solution[0]), np.asarray(solution[1:], dtype=np.float64)
+
+
+def stretch_gap_m(
+    points_m: FloatArray,
+    points_flown_m: FloatArray,
+    path_m: FloatArray,
+    path_flown_m: FloatArray,
+    loop_length_m: float = math.inf,
+) -> FloatArray:
+    """Path between each point's seed and the stretch of path nearest the point [m].
+
+    Parameters
+    ----------
+    points_m, points_flown_m
+        Placed points (K, 2) [m] and the path flown to each one's seed (K,) [m].
+    path_m, path_flown_m
+        The flown path, sampled (N, 2) [m], and the path flown to each sample (N,) [m].
+    loop_length_m
+        The closed loop's length [m]: a gap of about one loop is none (the
+        loop's end is back at its start); ``inf`` before closure.
+
+    >>> path = np.c_[np.linspace(0.0, 4.0, 41), np.zeros(41)]
+    >>> flown = np.linspace(0.0, 4.0, 41)
+    >>> stretch_gap_m(np.array([[0.5, 0.1], [3.5, 0.1]]), np.array([0.5, 0.5]), path, flown)
+    array([0., 3.])
+    """
+    nearest = cKDTree(path_m).query(points_m)[1]
+    gap = np.abs(path_flown_m[nearest] - points_flown_m)
+    if math.isfinite(loop_length_m):
+        gap = np.minimum(gap, np.abs(gap - loop_length_m))
+    return np.asarray(gap, dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -528,6 +568,13 @@ class ContourTracker:
         The seeds are the path between readings start..stop-1, every
         ``SEED_SPACING_M``; returns the placed points (K, 2) [m], their standard
         deviation across the level set [m] and the path flown to each seed [m].
+
+        A placed point is dropped if the stretch of path nearest it lies more
+        than ``MAX_STRETCH_GAP_M`` of path from its own seed (:func:`stretch_gap_m`).
+        Where the vehicle cut into the region, its seeds there descend onto
+        the boundary the path follows later, and the flight order would put
+        those points in the wrong place of the closed fit (which then spikes
+        across the region); the later pass has them in its own place.
         """
         assert self.beta is not None
         window = self.readings[start:stop]
@@ -542,7 +589,13 @@ class ContourTracker:
         points, std, kept = model.level_points(
             seeds, math.log(self.beta), max_shift_m=self.cfg.max_shift_m
         )
-        return points, std, flown[kept]
+        end = self.loop_end
+        loop_length_m = (
+            float(along[end - start]) if end is not None and start <= end < stop else math.inf
+        )
+        gap = stretch_gap_m(points, flown[kept], seeds, flown, loop_length_m)
+        own = gap <= MAX_STRETCH_GAP_M
+        return points[own], std[own], flown[kept][own]
 
     # -- phases -----------------------------------------------------------------
 

@@ -9,7 +9,7 @@ from companion.config import ContourConfig, MissionFile, load_mission
 from companion.evaluation import hausdorff_m, resample_polyline
 from companion.simulation import band_coverage, simulate
 from companion.tracking import ContourTracker, Measurement, TrackerState
-from companion.tracking.contour import LogFieldModel, fit_local_plane
+from companion.tracking.contour import LogFieldModel, fit_local_plane, stretch_gap_m
 from fakeautopilot.field import RadiationField
 
 CENTRE = np.array([1.0, -1.0])
@@ -279,3 +279,27 @@ def test_the_log_field_model_places_a_weave_about_a_mixtures_level_set_onto_it()
     error = np.min(np.hypot(*(points[:, None] - dense[None]).transpose(2, 0, 1)), axis=1)
     assert len(kept) == len(path)
     assert error.max() < 0.05
+
+
+def test_a_point_placed_by_a_later_stretch_of_path_is_told_from_its_own():
+    # a hairpin: out along y = 0, back along y = 0.6; a seed on the way out whose
+    # point landed by the way back is 3+ m of path from the stretch nearest it
+    out = np.c_[np.linspace(0.0, 2.0, 41), np.zeros(41)]
+    back = np.c_[np.linspace(2.0, 0.0, 41), np.full(41, 0.6)]
+    path = np.vstack([out, back])
+    flown = np.concatenate([np.linspace(0.0, 2.0, 41), 2.6 + np.linspace(0.0, 2.0, 41)])
+    points = np.array([[0.5, 0.1], [0.5, 0.5]])  # both from the seed at 0.5 m
+    gap = stretch_gap_m(points, np.array([0.5, 0.5]), path, flown)
+    assert gap[0] == pytest.approx(0.0)
+    assert gap[1] == pytest.approx(3.6)
+
+
+def test_the_stretch_gap_wraps_round_a_closed_loop():
+    # a closed 2 pi m circle: a point placed near the start by the loop's last seed
+    # is in its own place, not a whole loop away
+    angle = np.linspace(0.0, 2 * np.pi, 629)
+    path = np.c_[np.cos(angle), np.sin(angle)]
+    gap = stretch_gap_m(
+        np.array([[1.05, 0.01]]), np.array([2 * np.pi - 0.01]), path, angle, 2 * np.pi
+    )
+    assert gap[0] < 0.05
