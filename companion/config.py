@@ -186,6 +186,7 @@ class FailsafeConfig(Frozen):
     """What the companion does when something goes wrong (see docs/architecture.md)."""
 
     resume_after_takeover: bool = False  # the pilot may hand back by switching mode again
+    handback_wait_s: Positive = 600.0  # wait this long for the pilot to hand over or back
     link_timeout_s: Positive = 3.0  # autopilot silent this long: stop streaming, wait
     link_wait_s: Positive = 60.0  # ... and abort if the link is not back after this
     sensor_timeout_s: Positive = 3.0  # sensor silent this long: hold position

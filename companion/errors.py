@@ -222,14 +222,17 @@ class FailsafeTriggered(MissionError):
     Parameters
     ----------
     kind
-        Which failsafe: ``pilot_takeover``, ``link_lost``, ``sensor_silent``,
+        Which failsafe: ``pilot_takeover``, ``autopilot_failsafe`` (the
+        autopilot left our mode itself, with an alert: its offboard-loss, GPS,
+        battery or geofence failsafe), ``link_lost``, ``sensor_silent``,
         ``time_budget``, ``battery_reserve``, or the phase whose command or
         wait failed.
     message
         What happened, for a person to read.
     returns
         Whether the companion commands the return (RTL or land) afterwards;
-        never after a pilot takeover, where the pilot has the vehicle.
+        never after a pilot takeover or the autopilot's own failsafe, where
+        the pilot or the autopilot has the vehicle.
     """
 
     def __init__(self, kind: str, message: str, *, returns: bool) -> None:

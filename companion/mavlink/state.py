@@ -56,6 +56,7 @@ from companion.mavlink.codec import Message
 from companion.mavlink.history import History
 
 __all__ = [
+    "Alert",
     "Attitude",
     "Battery",
     "GlobalPosition",
@@ -163,6 +164,25 @@ class HomePosition:
 
 
 @dataclass(frozen=True)
+class Alert:
+    """A STATUSTEXT from the autopilot of severity CRITICAL or worse.
+
+    Attributes
+    ----------
+    t
+        When it arrived [s, clock].
+    severity
+        MAV_SEVERITY: 0 emergency, 1 alert, 2 critical.
+    text
+        What it said ("Failsafe: ...", "GPS lost: ...", "Battery low: ...").
+    """
+
+    t: float
+    severity: int
+    text: str
+
+
+@dataclass(frozen=True)
 class Battery:
     """Main battery.
 
@@ -247,6 +267,8 @@ class VehicleState:
         Satellites visible, or None.
     last_heartbeat_t
         When the last autopilot HEARTBEAT arrived [s, clock], or None.
+    alert
+        The latest `Alert` (a STATUSTEXT of severity CRITICAL or worse), or None.
     time_boot_ms
         The latest autopilot time seen [ms], or None.
     """
@@ -268,6 +290,7 @@ class VehicleState:
     gps_fix_type: int | None = None
     satellites: int | None = None
     last_heartbeat_t: float | None = None
+    alert: Alert | None = None
     time_boot_ms: int | None = None
 
     @property
@@ -432,4 +455,9 @@ class VehicleStateTracker:
             return {"gps_fix_type": int(msg.fix_type), "satellites": satellites}
         if kind == "EKF_STATUS_REPORT":
             return {"ekf_ready": ekf_ready(int(msg.flags))}
+        if kind == "STATUSTEXT":
+            if int(msg.severity) > mavlink.MAV_SEVERITY_CRITICAL:
+                return None
+            text = msg.text.decode(errors="replace") if isinstance(msg.text, bytes) else msg.text
+            return {"alert": Alert(t, int(msg.severity), text.rstrip("\x00").strip())}
         return None

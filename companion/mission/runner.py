@@ -48,6 +48,7 @@ from companion.mavlink.command import Commander
 from companion.mavlink.connection import MavLink
 from companion.mavlink.discovery import discover_autopilot
 from companion.mavlink.setpoint import global_position_target, local_position_target
+from companion.mavlink.state import Alert
 from companion.mavlink.vehicle import Vehicle
 from companion.mission.frame import MissionFrame
 from companion.mission.geofence import Geofence
@@ -85,6 +86,10 @@ _CONNECT_TIMEOUT_S = 30.0
 _PREFLIGHT_TIMEOUT_S = 180.0
 _PROGRESS_EVERY_S = 2.0
 _STATUSTEXT_EVERY_S = 10.0
+# our mode lost with an autopilot alert (STATUSTEXT CRITICAL or worse) this recent, or
+# arriving within the wait after: the autopilot's own failsafe, not the pilot [s]
+_ALERT_RECENT_S = 3.0
+_ALERT_WAIT_S = 1.0
 
 
 @dataclass
@@ -338,12 +343,22 @@ class MissionRunner:
         self._event(f"waiting for the pilot to take off and switch to {self._control_mode}")
         self.priming = self._px4
         self.setpoint_m = None
+        wait_s = self.m.failsafes.handback_wait_s
+        since = self.clock.now()
         while True:
             s = self._vehicle.state
             if self._px4 and s.global_position is not None:
                 self._set_target(self._position_m())  # a live hold point to hand over to
             if s.armed and s.in_air and s.mode == self._control_mode:
                 break
+            if self.clock.now() - since > wait_s:
+                self.priming = False
+                self.setpoint_m = None
+                raise FailsafeTriggered(
+                    "handover",
+                    f"the pilot did not switch to {self._control_mode} within {wait_s:g} s",
+                    returns=False,
+                )
             await self.clock.sleep(_POLL_S)
         self.priming = False
         self._set_target(self._position_m())
@@ -560,9 +575,16 @@ class MissionRunner:
         s = self._vehicle.state
         f = self.m.failsafes
         now = self.clock.now()
-        # the pilot took the vehicle: never fight them
+        # the pilot, or the autopilot's own failsafe, took the vehicle: never fight them
         if s.mode != self._control_mode and not self.priming and self.setpoint_m is not None:
             self.setpoint_m = None
+            alert = await self._autopilot_alert(since=now - _ALERT_RECENT_S)
+            if alert is not None:
+                mode = self._vehicle.state.mode
+                self._event(f"the autopilot left {self._control_mode} itself: {alert.text}")
+                raise FailsafeTriggered(
+                    "autopilot_failsafe", f"{alert.text} (now {mode})", returns=False
+                )
             self._event(f"pilot took over (mode {s.mode}): stopped commanding")
             if not f.resume_after_takeover:
                 raise FailsafeTriggered(
@@ -592,9 +614,38 @@ class MissionRunner:
                 returns=True,
             )
 
+    async def _autopilot_alert(self, *, since: float) -> Alert | None:
+        """The autopilot's alert since ``since`` [s, clock], waiting briefly for one.
+
+        PX4 and ArduPilot announce their own failsafes (offboard or GPS lost,
+        battery, geofence) by a STATUSTEXT of severity CRITICAL or worse, about
+        when their heartbeat shows the new mode: it may come just after it.
+        """
+        deadline = self.clock.now() + _ALERT_WAIT_S
+        while True:
+            alert = self._vehicle.state.alert
+            if alert is not None and alert.t >= since:
+                return alert
+            if self.clock.now() >= deadline:
+                return None
+            await self.clock.sleep(_POLL_S)
+
     async def _wait_for_handback(self) -> None:
+        """Until the pilot switches back to our mode; the mission ends if they land instead."""
         self._event(f"waiting for the pilot to switch back to {self._control_mode}")
-        while self._vehicle.state.mode != self._control_mode:
+        wait_s = self.m.failsafes.handback_wait_s
+        since = self.clock.now()
+        while (s := self._vehicle.state).mode != self._control_mode:
+            if not s.armed:
+                raise FailsafeTriggered(
+                    "pilot_takeover",
+                    f"the pilot landed and disarmed (mode {s.mode})",
+                    returns=False,
+                )
+            if self.clock.now() - since > wait_s:
+                raise FailsafeTriggered(
+                    "pilot_takeover", f"not handed back within {wait_s:g} s", returns=False
+                )
             await self.clock.sleep(_POLL_S)
         self._set_target(self._position_m())
         self._event("pilot handed back: resuming")

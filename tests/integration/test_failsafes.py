@@ -60,6 +60,26 @@ async def test_pilot_takeover_mid_loop_stops_every_setpoint_and_command(
 
 
 @pytest.mark.parametrize("flavour", list(Flavour))
+async def test_the_autopilots_own_failsafe_is_reported_as_its_not_the_pilots(
+    tmp_path: Path, flavour: Flavour
+) -> None:
+    """GPS lost mid-loop: the autopilot lands by itself and says so (STATUSTEXT CRITICAL)."""
+    lost = faults(gps_loss=[{"start_s": 80, "duration_s": 60}])
+    flight = await fly(tmp_path, flavour, merge(FAST, lost), watch_downlink=True)
+    assert_aborted(flight, "autopilot_failsafe")
+    assert "GPS lost" in str(flight.outcome.failsafe)
+    assert not any("pilot took over" in e for e in flight.outcome.events)
+    seen = next(
+        t for t, mode in heartbeat_modes(flight) if t > 79.5 and mode is not CONTROL[flavour]
+    )
+    after = [(t, m.get_type()) for t, m in flight.wire.up if t > seen]
+    assert not [x for x in after if x[1].startswith("SET_POSITION_TARGET")]
+    assert not [x for x in after if x[1] in ("COMMAND_LONG", "COMMAND_INT", "SET_MODE")]
+    assert flight.fake.vehicle.mode is FlightMode.LAND  # still the autopilot's
+    assert len(flight.outcome.path) > 20  # every reading kept
+
+
+@pytest.mark.parametrize("flavour", list(Flavour))
 async def test_battery_low_returns_and_ends_aborted_with_the_outputs(
     tmp_path: Path, flavour: Flavour
 ) -> None:

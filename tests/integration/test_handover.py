@@ -12,6 +12,7 @@ from pathlib import Path
 from harness import (
     FAST,
     Pilot,
+    assert_aborted,
     assert_done,
     faults,
     fly_in_memory,
@@ -104,3 +105,32 @@ async def test_a_takeover_handed_back_resumes_when_the_mission_allows(tmp_path: 
     assert any(e.startswith("pilot took over") for e in events)
     assert any(e.startswith("pilot handed back") for e in events)
     assert flight.outcome.phase is MissionPhase.DONE
+
+
+async def test_a_takeoff_never_handed_over_ends_after_the_wait(tmp_path: Path) -> None:
+    overrides = {"mission": {"takeoff": "manual", "failsafes": {"handback_wait_s": 20.0}}}
+    path = write_mission(tmp_path, merge(FAST, overrides))
+    flight = await fly_in_memory(path, Flavour.PX4, out=tmp_path, watch_downlink=True)
+    assert_aborted(flight, "handover")
+    assert "within 20 s" in str(flight.outcome.failsafe)
+    assert flight.outcome.flight_time_s < 30.0
+    assert not flight.wire.commands(mavlink.MAV_CMD_COMPONENT_ARM_DISARM)  # never flew it
+
+
+async def test_a_pilot_who_lands_instead_of_handing_back_ends_the_mission(tmp_path: Path) -> None:
+    overrides = merge(FAST, {"mission": {"failsafes": {"resume_after_takeover": True}}})
+    overrides = merge(overrides, faults(pilot_takeovers=[{"at_s": 60, "mode": "position"}]))
+    pilot: list[Pilot] = []
+
+    def land(fake: FakeAutopilot, t: float) -> None:
+        if not pilot:
+            pilot.append(Pilot(fake))
+        if t >= 65 and not pilot[0].sent:
+            pilot[0].set_mode(FlightMode.LAND)  # once
+
+    path = write_mission(tmp_path, overrides)
+    flight = await fly_in_memory(path, Flavour.ARDUPILOT, out=tmp_path, during=land)
+    assert_aborted(flight, "pilot_takeover")
+    assert "landed and disarmed" in str(flight.outcome.failsafe)
+    assert not flight.fake.vehicle.armed
+    assert len(flight.outcome.path) > 20  # the readings before the takeover are kept

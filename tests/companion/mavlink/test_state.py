@@ -227,3 +227,20 @@ def test_snapshots_are_immutable(autopilot_source: Any) -> None:
     s = VehicleStateTracker(PX4).apply(autopilot_source.heartbeat(), t=0.0)
     with pytest.raises(AttributeError):
         s.armed = True  # type: ignore[misc]
+
+
+def test_the_autopilots_critical_statustext_is_kept_as_an_alert(autopilot_source: Any) -> None:
+    tracker = VehicleStateTracker(PX4)
+    text = autopilot_source.mav.statustext_encode
+    info = tracker.apply(autopilot_source(text(mavlink.MAV_SEVERITY_INFO, b"Takeoff detected")), 1)
+    assert info.alert is None  # information is not an alert
+    alert = tracker.apply(
+        autopilot_source(text(mavlink.MAV_SEVERITY_CRITICAL, b"Failsafe: offboard control lost")),
+        t=2.5,
+    ).alert
+    assert alert is not None
+    assert (alert.t, alert.severity, alert.text) == (
+        2.5,
+        mavlink.MAV_SEVERITY_CRITICAL,
+        "Failsafe: offboard control lost",
+    )
