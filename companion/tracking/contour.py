@@ -329,15 +329,17 @@ class LogFieldModel:
         chi2 = float(np.sum(w * residual**2)) / max(len(self.u) - design.shape[1], 1)
         self.trend_cov = np.linalg.pinv(weighted.T @ weighted) * chi2
         scale = max(float(np.var(residual)) - float(np.mean(self.noise_var)), 1e-4)
+        self.signal_var = 1.0
+        shape = self._kernel(xy_m, xy_m)  # the kernel at unit variance
         best: tuple[float, float, FloatArray] | None = None
         for factor in SIGNAL_VAR_FACTORS:
-            self.signal_var = float(factor) * scale
-            chol = np.linalg.cholesky(self._kernel(xy_m, xy_m) + np.diag(self.noise_var))
+            signal_var = float(factor) * scale
+            chol = np.linalg.cholesky(signal_var * shape + np.diag(self.noise_var))
             white = np.linalg.solve(chol, residual)
             # ln p(r | s_f^2) = -r^T K^-1 r / 2 - ln det K / 2 + const
             log_likelihood = -0.5 * float(white @ white) - float(np.sum(np.log(np.diag(chol))))
             if best is None or log_likelihood > best[0]:
-                best = (log_likelihood, self.signal_var, np.asarray(chol, dtype=np.float64))
+                best = (log_likelihood, signal_var, np.asarray(chol, dtype=np.float64))
         assert best is not None
         _, self.signal_var, self._chol = best
         self._alpha = np.linalg.solve(self._chol.T, np.linalg.solve(self._chol, residual))
