@@ -7,6 +7,7 @@ sending the commands a pilot's transmitter or QGroundControl would.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 from harness import (
@@ -80,18 +81,29 @@ async def test_manual_takeoff_is_handed_over_by_a_mode_switch(tmp_path: Path) ->
     assert any("pilot handed over" in e for e in flight.outcome.events)
 
 
-async def test_a_takeover_handed_back_resumes_when_the_mission_allows(tmp_path: Path) -> None:
-    overrides = merge(FAST, {"mission": {"failsafes": {"resume_after_takeover": True}}})
-    overrides = merge(overrides, faults(pilot_takeovers=[{"at_s": 60, "mode": "position"}]))
+# a takeover at 60 s to POSITION that the mission may resume from
+RESUMABLE_TAKEOVER = merge(
+    merge(FAST, {"mission": {"failsafes": {"resume_after_takeover": True}}}),
+    faults(pilot_takeovers=[{"at_s": 60, "mode": "position"}]),
+)
+
+
+def switch_once(at_s: float, mode: FlightMode) -> Callable[[FakeAutopilot, float], None]:
+    """A pilot who switches the vehicle to ``mode`` once, at ``at_s``."""
     pilot: list[Pilot] = []
 
-    def hand_back(fake: FakeAutopilot, t: float) -> None:
+    def during(fake: FakeAutopilot, t: float) -> None:
         if not pilot:
             pilot.append(Pilot(fake))
-        if t >= 70 and not pilot[0].sent:
-            pilot[0].set_mode(FlightMode.GUIDED)  # once
+        if t >= at_s and not pilot[0].sent:
+            pilot[0].set_mode(mode)
 
-    path = write_mission(tmp_path, overrides)
+    return during
+
+
+async def test_a_takeover_handed_back_resumes_when_the_mission_allows(tmp_path: Path) -> None:
+    path = write_mission(tmp_path, RESUMABLE_TAKEOVER)
+    hand_back = switch_once(70.0, FlightMode.GUIDED)
     flight = await fly_in_memory(
         path, Flavour.ARDUPILOT, out=tmp_path, during=hand_back, watch_downlink=True
     )
@@ -118,17 +130,8 @@ async def test_a_takeoff_never_handed_over_ends_after_the_wait(tmp_path: Path) -
 
 
 async def test_a_pilot_who_lands_instead_of_handing_back_ends_the_mission(tmp_path: Path) -> None:
-    overrides = merge(FAST, {"mission": {"failsafes": {"resume_after_takeover": True}}})
-    overrides = merge(overrides, faults(pilot_takeovers=[{"at_s": 60, "mode": "position"}]))
-    pilot: list[Pilot] = []
-
-    def land(fake: FakeAutopilot, t: float) -> None:
-        if not pilot:
-            pilot.append(Pilot(fake))
-        if t >= 65 and not pilot[0].sent:
-            pilot[0].set_mode(FlightMode.LAND)  # once
-
-    path = write_mission(tmp_path, overrides)
+    path = write_mission(tmp_path, RESUMABLE_TAKEOVER)
+    land = switch_once(65.0, FlightMode.LAND)
     flight = await fly_in_memory(path, Flavour.ARDUPILOT, out=tmp_path, during=land)
     assert_aborted(flight, "pilot_takeover")
     assert "landed and disarmed" in str(flight.outcome.failsafe)
