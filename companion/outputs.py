@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import json
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -159,6 +160,33 @@ def write_outputs(
     return written
 
 
+def title_lines(title: str, summary: dict[str, Any]) -> list[str]:
+    """``mission.png``'s title: the mission, its figures, and why it ended if not done.
+
+    >>> title_lines("demo.yaml", {"samples": 21, "status": "tracking",
+    ...     "outcome": "aborted", "failsafe": "autopilot_failsafe: GPS lost (now AUTO.LAND)"})
+    ['demo.yaml', '21 samples, tracking', 'ABORTED: autopilot_failsafe: GPS lost (now AUTO.LAND)']
+    """
+    lines = [title]
+    facts = []
+    if "hausdorff_m" in summary:
+        facts.append(f"Hausdorff {summary['hausdorff_m']:.3f} m")
+    if "path_length_m" in summary:
+        facts.append(f"path {summary['path_length_m']:.1f} m")
+    if "samples" in summary:
+        facts.append(f"{summary['samples']} samples")
+    if "status" in summary:
+        facts.append(str(summary["status"]))
+    if facts:
+        lines.append(", ".join(facts))
+    outcome = summary.get("outcome")
+    if outcome not in (None, "done"):
+        why = summary.get("failsafe")
+        ended = f"{str(outcome).upper()}: {why}" if why else str(outcome).upper()
+        lines.extend(textwrap.wrap(ended, 80))
+    return lines
+
+
 def plot_mission(
     png: Path,
     *,
@@ -204,19 +232,7 @@ def plot_mission(
         ax.plot(*reference_m, marker="+", color="k", ms=12, mew=2, ls="none", label="O_ref")
     if start_m is not None:
         ax.plot(*start_m, marker="o", mfc="none", color="k", ms=9, ls="none", label="start x0")
-    lines = [title]
-    facts = []
-    if "hausdorff_m" in summary:
-        facts.append(f"Hausdorff {summary['hausdorff_m']:.3f} m")
-    if "path_length_m" in summary:
-        facts.append(f"path {summary['path_length_m']:.1f} m")
-    if "samples" in summary:
-        facts.append(f"{summary['samples']} samples")
-    if "status" in summary:
-        facts.append(str(summary["status"]))
-    if facts:
-        lines.append(", ".join(facts))
-    ax.set_title("\n".join(lines), fontsize=10)
+    ax.set_title("\n".join(title_lines(title, summary)), fontsize=10)
     ax.set_xlabel("x east [m]")
     ax.set_ylabel("y north [m]")
     ax.set_aspect("equal")
