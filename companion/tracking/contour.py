@@ -438,6 +438,7 @@ class ContourTracker:
         self.first_boundary_m: tuple[float, float] | None = None
         self.first_pass: BandedFit | None = None
         self.second_look: dict[str, Any] = {}
+        self._fits: dict[tuple[int, EstimatorConfig], BandedFit | None] = {}  # (stop, cfg) -> fit
         self._gradient = np.zeros(2)
         self._probe_centre = (start_m[0] - cfg.probe_radius_m, start_m[1])
         self._probe_swept_rad = 0.0
@@ -518,10 +519,22 @@ class ContourTracker:
     def banded_estimate(
         self, cfg: EstimatorConfig, *, first_pass: bool = False
     ) -> BandedFit | None:
-        """:meth:`estimate` with the band's detail; ``first_pass`` ignores the second look."""
+        """:meth:`estimate` with the band's detail; ``first_pass`` ignores the second look.
+
+        Each fit is kept: without a second look, the estimate is the fit made
+        at closure (about 0.7 s of compute, not done twice).
+        """
         if self.loop_end is None:
             return None
         stop = self.loop_end + 1 if first_pass else len(self.readings)
+        key = (stop, cfg)
+        if key not in self._fits:
+            self._fits[key] = self._banded_fit(stop, cfg)
+        return self._fits[key]
+
+    def _banded_fit(self, stop: int, cfg: EstimatorConfig) -> BandedFit | None:
+        """The closed fit of the loop's readings before ``stop``, with its band."""
+        assert self.loop_end is not None
         points, std, flown = self._placed(self.loop_start, stop)
         if len(points) < 8:
             return None

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from companion.config import ContourConfig, MissionFile, load_mission
+from companion.config import ContourConfig, EstimatorConfig, MissionFile, load_mission
 from companion.evaluation import hausdorff_m, resample_polyline
 from companion.simulation import band_coverage, simulate
-from companion.tracking import ContourTracker, Measurement, TrackerState
+from companion.tracking import ContourTracker, Measurement, TrackerState, make_tracker
 from companion.tracking.contour import LogFieldModel, fit_local_plane, stretch_gap_m
 from fakeautopilot.field import RadiationField
 
@@ -82,6 +82,15 @@ def test_no_second_look_where_no_stretch_is_worse_than_the_rest():
     look = result.extra["second_look"]
     assert "median" in look["skipped"] and "flown_path_m" not in look
     assert result.path_length_m < 1.4 * 2 * math.pi * RADIUS_M
+
+
+def test_without_a_second_look_the_estimate_is_the_fit_made_at_closure():
+    tracker = make_tracker(mission())
+    assert isinstance(tracker, ContourTracker)
+    rng = np.random.default_rng(3)
+    simulate(mission(), field_model=CircularField(0.03), rng=rng, tracker=tracker)
+    assert "skipped" in tracker.second_look
+    assert tracker.banded_estimate(EstimatorConfig()) is tracker.first_pass  # not refitted
 
 
 def test_no_second_look_beyond_the_budget():
