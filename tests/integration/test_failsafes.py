@@ -35,6 +35,18 @@ DEG_E7_M = 0.012  # a degE7 on the wire, in metres (latitude)
 CONTROL = {Flavour.PX4: FlightMode.OFFBOARD, Flavour.ARDUPILOT: FlightMode.GUIDED}
 
 
+def first_mode_change_after(flight: Flight, flavour: Flavour, t0: float) -> float:
+    """When the companion was first sent a heartbeat out of its mode, after ``t0`` [s]."""
+    return next(t for t, mode in heartbeat_modes(flight) if t > t0 and mode is not CONTROL[flavour])
+
+
+def assert_nothing_commanded_after(flight: Flight, t0: float) -> None:
+    """No setpoint and no command went up to the vehicle after ``t0`` [s]."""
+    after = [m.get_type() for t, m in flight.wire.up if t > t0]
+    assert not [kind for kind in after if kind.startswith("SET_POSITION_TARGET")]
+    assert not [kind for kind in after if kind in ("COMMAND_LONG", "COMMAND_INT", "SET_MODE")]
+
+
 async def fly(tmp_path: Path, flavour: Flavour, overrides: dict[str, Any], **kwargs: Any) -> Flight:
     return await fly_in_memory(write_mission(tmp_path, overrides), flavour, out=tmp_path, **kwargs)
 
@@ -47,14 +59,10 @@ async def test_pilot_takeover_mid_loop_stops_every_setpoint_and_command(
     flight = await fly(tmp_path, flavour, merge(FAST, takeover), watch_downlink=True)
     assert_aborted(flight, "pilot_takeover")
     # on the wire: the first heartbeat the companion got that shows the pilot's mode ...
-    seen = next(
-        t for t, mode in heartbeat_modes(flight) if t > 79.5 and mode is not CONTROL[flavour]
-    )
+    seen = first_mode_change_after(flight, flavour, 79.5)
     assert seen < 81.5
     # ... and nothing that commands the vehicle after it: no setpoint, no command
-    after = [(t, m.get_type()) for t, m in flight.wire.up if t > seen]
-    assert not [x for x in after if x[1].startswith("SET_POSITION_TARGET")]
-    assert not [x for x in after if x[1] in ("COMMAND_LONG", "COMMAND_INT", "SET_MODE")]
+    assert_nothing_commanded_after(flight, seen)
     assert flight.fake.vehicle.mode is FlightMode.POSITION  # still the pilot's
     assert flight.outcome.estimate is None or len(flight.outcome.path) > 0
 
@@ -69,12 +77,7 @@ async def test_the_autopilots_own_failsafe_is_reported_as_its_not_the_pilots(
     assert_aborted(flight, "autopilot_failsafe")
     assert "GPS lost" in str(flight.outcome.failsafe)
     assert not any("pilot took over" in e for e in flight.outcome.events)
-    seen = next(
-        t for t, mode in heartbeat_modes(flight) if t > 79.5 and mode is not CONTROL[flavour]
-    )
-    after = [(t, m.get_type()) for t, m in flight.wire.up if t > seen]
-    assert not [x for x in after if x[1].startswith("SET_POSITION_TARGET")]
-    assert not [x for x in after if x[1] in ("COMMAND_LONG", "COMMAND_INT", "SET_MODE")]
+    assert_nothing_commanded_after(flight, first_mode_change_after(flight, flavour, 79.5))
     assert flight.fake.vehicle.mode is FlightMode.LAND  # still the autopilot's
     assert len(flight.outcome.path) > 20  # every reading kept
 
