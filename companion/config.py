@@ -71,11 +71,14 @@ class EkfConfig(Frozen):
 class ContourConfig(Frozen):
     """The Cartesian contour follower (``contour``); see docs/algorithm.md, "Beyond the paper"."""
 
+    steering: Literal["intercept", "pursuit"] = "intercept"  # the guidance law (docs/algorithm.md)
     lookahead_m: Positive = 1.0  # target this far ahead of the vehicle along the heading
     approach_length_m: Positive = 0.2  # L_c: heading offset atan(d / L_c) for cross-track d
     max_turn_rate_rad_s: Positive = 3.0  # the commanded heading turns at most this fast
     fit_window_s: Positive = 0.8  # the local value/gradient fit uses readings this recent
     tangent_window_m: NonNegative = 1.0  # the tangent: from the boundary points this far back
+    pursuit_lookahead_m: Positive = 0.6  # pursuit: head for the local boundary this far on ...
+    pursuit_predict_s: NonNegative = 0.3  # ... from where the vehicle will be this much later
     gp_length_m: Positive = 0.9  # length scale of the Gaussian process on ln z (estimation)
     max_shift_m: Positive = 0.6  # a reading further than this from the level set is not placed
     probe_radius_m: Positive = 0.3  # first, a circle this big around x0 to find the gradient

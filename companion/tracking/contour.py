@@ -20,11 +20,16 @@ omega_max       turn-rate limit [rad/s]                         ``max_turn_rate_
 
 The tangent is not the plane's (its direction across the path is poorly
 known) but the slope of the boundary points ``q`` of the last
-``tangent_window_m`` of path (:meth:`ContourTracker._tangent`). Each reading
+``tangent_window_m`` of path (:meth:`ContourTracker._local_boundary`). Each reading
 moves the heading towards ``psi_d = angle(tau) - atan(d / L_c)``
-(a vector-field guidance law: along the tangent on the boundary, turning
-outward when inside and inward when outside), by at most ``omega_max dt``, and
-puts the target ``lookahead_m`` ahead of the vehicle along ``psi``. The local
+(``steering: intercept``, a vector-field guidance law: along the tangent on the
+boundary, turning outward when inside and inward when outside), by at most
+``omega_max dt``, and puts the target ``lookahead_m`` ahead of the vehicle along
+``psi``. With ``steering: pursuit``, ``psi_d`` instead points at the local
+boundary curve ``pursuit_lookahead_m`` ahead of where the vehicle will be
+``pursuit_predict_s`` later (:meth:`ContourTracker._pursuit_heading`): a
+smoother, shorter flight on rounded boundaries, which cuts narrow necks and
+bays (docs/algorithm.md, "Steering"). The local
 model is a weighted least-squares plane through the readings of the last
 ``fit_window_s`` seconds, with a ridge prior pulling the gradient towards its
 previous value, so the component across a straight stretch of path (which
@@ -71,6 +76,7 @@ from companion.tracking.records import Measurement, PositionTarget, TrackerState
 __all__ = [
     "BandedFit",
     "ContourTracker",
+    "LocalBoundary",
     "LogFieldModel",
     "fit_local_plane",
     "fit_with_band",
@@ -176,6 +182,40 @@ def stretch_gap_m(
     if math.isfinite(loop_length_m):
         gap = np.minimum(gap, np.abs(gap - loop_length_m))
     return np.asarray(gap, dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class LocalBoundary:
+    """The boundary just behind the vehicle: ``y = a + b x + c x^2`` in a local frame.
+
+    Attributes
+    ----------
+    origin_m : ndarray (2,)
+        The frame's origin, the newest boundary point q [m].
+    frame_rad : float
+        Direction of the frame's x axis (the plane's tangent) [rad]; y is to its left.
+    coefficients : tuple
+        (a [m], b, c [1/m]).
+
+    >>> local = LocalBoundary(np.zeros(2), math.pi / 2, (0.0, 0.0, 0.5))  # x axis north
+    >>> [round(v, 9) for v in local.frame(np.array([-1.0, 2.0]))], local.y(1.0)
+    ([2.0, 1.0], 0.5)
+    """
+
+    origin_m: FloatArray
+    frame_rad: float
+    coefficients: tuple[float, float, float]
+
+    def frame(self, xy_m: FloatArray) -> tuple[float, float]:
+        """``xy_m`` (2,) [m] in the local frame: (along, left) [m]."""
+        c, s = math.cos(self.frame_rad), math.sin(self.frame_rad)
+        dx, dy = np.asarray(xy_m, dtype=np.float64) - self.origin_m
+        return float(c * dx + s * dy), float(-s * dx + c * dy)
+
+    def y(self, x: float) -> float:
+        """The boundary's offset to the left at ``x`` along the frame [m]."""
+        a, b, c = self.coefficients
+        return a + b * x + c * x * x
 
 
 @dataclass(frozen=True)
@@ -462,6 +502,7 @@ class ContourTracker:
         self._closure_path_m = 0.0
         self._last_turn_rad = 0.0
         self._target: PositionTarget | None = None
+        self._curvature_prior = 0.0  # pursuit: the last local boundary's c [1/m]
 
     # -- protocol ------------------------------------------------------------
 
@@ -571,7 +612,12 @@ class ContourTracker:
         prior = float(weights.sum()) * PRIOR_LENGTH_M**2
         if self.phase == "probe":
             prior *= 1e-3  # nothing is known yet: let the probe's readings speak
-        return fit_local_plane(offsets, values, weights, self._gradient, prior)
+        value, gradient = fit_local_plane(offsets, values, weights, self._gradient, prior)
+        if self.cfg.steering == "pursuit":
+            # the reading itself: the plane's value at p carries the errors of its
+            # gradient across the path (0.05-0.09 m of d, against 0.03 m of noise)
+            value = float(values[-1])
+        return value, gradient
 
     def _placed_points(self, start: int, stop: int) -> FloatArray:
         """The path along readings start..stop-1 moved onto the level set."""
@@ -699,31 +745,46 @@ class ContourTracker:
         assert self.beta is not None
         g_norm = max(float(np.hypot(*gradient)), MIN_GRADIENT_PER_M)
         cross_track_m = (value - math.log(self.beta)) / g_norm  # d > 0: inside the region
-        tangent_rad = self._tangent(m, cross_track_m, gradient / g_norm)
-        # psi_d = angle(tau) - atan(d / L_c): inside, turn outward (right); outside, inward
-        self._turn_towards(tangent_rad - math.atan(cross_track_m / self.cfg.approach_length_m), dt)
+        unit = gradient / g_norm
+        local = self._local_boundary(m, cross_track_m, unit)
+        if self.cfg.steering == "pursuit" and local is not None:
+            desired_rad = self._pursuit_heading(m, local)
+        else:
+            tangent_rad = self._tangent(local, unit)
+            # psi_d = angle(tau) - atan(d / L_c): inside, turn outward (right); outside, inward
+            desired_rad = tangent_rad - math.atan(cross_track_m / self.cfg.approach_length_m)
+        self._turn_towards(desired_rad, dt)
         self._target = self._ahead(m)
         if self.phase == "follow":
             self._check_closure(m)
         elif self.path_m - self._closure_path_m >= self._second_look_path_m:
             self._end_second_look()
 
-    def _tangent(self, m: Measurement, cross_track_m: float, unit: FloatArray) -> float:
-        """The boundary's direction at the vehicle [rad], from the boundary points behind it.
+    def _local_boundary(
+        self, m: Measurement, cross_track_m: float, unit: FloatArray
+    ) -> LocalBoundary | None:
+        """The boundary behind the vehicle: a quadratic through its last boundary points.
 
         The plane's gradient is poorly known across the path (the readings lie
         along it), and its direction is what the law turns by. Each reading's
         boundary point ``q = p - d g / abs(g)`` depends on that direction only
-        through ``d``, which is small. So the tangent is the slope at the newest
-        ``q`` of ``y = a + b x + c x^2`` fitted to the ``q`` of the last
-        ``tangent_window_m`` of path, in the frame of the plane's tangent (a
-        ridge of ``TANGENT_RIDGE`` on ``c``); the plane's own tangent stands in
-        until the points span ``TANGENT_MIN_SPAN`` of the window.
+        through ``d``, which is small. So the boundary is ``y = a + b x + c x^2``
+        fitted to the ``q`` of the last ``tangent_window_m`` of path, in the
+        frame of the plane's tangent at the newest ``q``, with a ridge of
+        ``TANGENT_RIDGE`` on ``c``; None until the points span
+        ``TANGENT_MIN_SPAN`` of the window.
+
+        The ridge pulls ``c`` towards zero for the intercept law: on a bend of
+        1.4 m radius, with 5 points in the window, that turns the tangent about
+        11 deg outward, and the vehicle rides about 0.1 m outside. That margin
+        keeps it out of narrow necks and bays, and centring the ridge cut more
+        of them (docs/algorithm.md, "Steering"). The pursuit law, which needs
+        the curve ahead, pulls ``c`` towards the previous fit's instead.
         """
-        plane_rad = math.atan2(-unit[0], unit[1])  # g turned by -90 deg
         window_m = self.cfg.tangent_window_m
         if window_m <= 0:
-            return plane_rad
+            return None
+        plane_rad = math.atan2(-unit[0], unit[1])  # g turned by -90 deg
         q = np.asarray(m.xy_m) - cross_track_m * unit
         self._boundary_behind.append((self.path_m, q))
         recent = [b for s, b in self._boundary_behind if self.path_m - s <= window_m]
@@ -731,11 +792,41 @@ class ContourTracker:
         offsets = np.array(recent) - q
         x, y = offsets @ tau, offsets @ np.array([-tau[1], tau[0]])
         if len(recent) < 4 or float(np.ptp(x)) < TANGENT_MIN_SPAN * window_m:
-            return plane_rad
+            return None
         design = np.c_[np.ones_like(x), x, x * x]
         normal = design.T @ design + np.diag([1e-9, 1e-9, TANGENT_RIDGE])
-        slope = float(np.linalg.solve(normal, design.T @ y)[1])
-        return plane_rad + math.atan(slope)
+        rhs = design.T @ y
+        if self.cfg.steering == "pursuit":
+            rhs[2] += TANGENT_RIDGE * self._curvature_prior
+        a, b, c = (float(v) for v in np.linalg.solve(normal, rhs))
+        self._curvature_prior = c
+        return LocalBoundary(origin_m=q, frame_rad=plane_rad, coefficients=(a, b, c))
+
+    @staticmethod
+    def _tangent(local: LocalBoundary | None, unit: FloatArray) -> float:
+        """The boundary's direction at the vehicle [rad]: the local quadratic's slope at
+        the newest boundary point, or the plane's tangent until there is one."""
+        if local is None:
+            return math.atan2(-unit[0], unit[1])
+        return local.frame_rad + math.atan(local.coefficients[1])
+
+    def _pursuit_heading(self, m: Measurement, local: LocalBoundary) -> float:
+        """Heading for the local boundary ``pursuit_lookahead_m`` on from where the vehicle
+        will be ``pursuit_predict_s`` from now [rad].
+
+        The quadratic carries the bend ahead (the intercept law has no
+        feed-forward of it), and steering from the predicted position damps
+        the loop: the vehicle's course lags its command by about 0.3 s, which
+        is what makes the intercept law weave (docs/algorithm.md, "Steering").
+        """
+        here = np.asarray(m.xy_m, dtype=np.float64)
+        previous = self.readings[-2]
+        if m.t > previous.t:
+            velocity = (here - np.asarray(previous.xy_m)) / (m.t - previous.t)
+            here = here + self.cfg.pursuit_predict_s * velocity
+        x, y = local.frame(here)
+        look = self.cfg.pursuit_lookahead_m
+        return local.frame_rad + math.atan2(local.y(x + look) - y, look)
 
     def _check_closure(self, m: Measurement) -> None:
         """Closed: back near an anchor, travelling the same way, past the closest approach.

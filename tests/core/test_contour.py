@@ -7,9 +7,14 @@ import pytest
 
 from companion.config import ContourConfig, EstimatorConfig, MissionFile, load_mission
 from companion.evaluation import hausdorff_m, resample_polyline
-from companion.simulation import band_coverage, simulate
+from companion.simulation import band_coverage, random_starts, simulate
 from companion.tracking import ContourTracker, Measurement, TrackerState, make_tracker
-from companion.tracking.contour import LogFieldModel, fit_local_plane, stretch_gap_m
+from companion.tracking.contour import (
+    LocalBoundary,
+    LogFieldModel,
+    fit_local_plane,
+    stretch_gap_m,
+)
 from fakeautopilot.field import RadiationField
 
 CENTRE = np.array([1.0, -1.0])
@@ -236,11 +241,74 @@ def test_the_tangent_follows_the_boundary_points_not_the_planes_direction():
     for k in range(8):
         tracker.path_m = 0.2 * k
         xy = (0.2 * k * math.cos(along), 0.2 * k * math.sin(along))
-        tangents.append(tracker._tangent(Measurement(0.2 * k, xy, 100.0), 0.0, north))
+        local = tracker._local_boundary(Measurement(0.2 * k, xy, 100.0), 0.0, north)
+        tangents.append(tracker._tangent(local, north))
     assert tangents[0] == pytest.approx(0.0)  # too few points: the plane's
     assert tangents[-1] == pytest.approx(along, abs=0.02)
     off = ContourTracker(ContourConfig(tangent_window_m=0.0), start_m=(0.0, 0.0))
-    assert off._tangent(Measurement(0.0, (0.0, 0.0), 100.0), 0.0, north) == 0.0
+    assert off._local_boundary(Measurement(0.0, (0.0, 0.0), 100.0), 0.0, north) is None
+    assert off._tangent(None, north) == 0.0
+
+
+def _fit_along_a_bend(steering, radius_m=1.4, readings=20):
+    """The local boundary after flying ``readings`` boundary points 0.2 m apart on a
+    counter-clockwise circle, the plane's gradient pointing at its centre."""
+    tracker = ContourTracker(ContourConfig(steering=steering), start_m=(radius_m, 0.0))
+    for k in range(readings):
+        angle = 0.2 * k / radius_m
+        tracker.path_m = 0.2 * k
+        xy = (radius_m * math.cos(angle), radius_m * math.sin(angle))
+        inward = -np.array([math.cos(angle), math.sin(angle)])
+        local = tracker._local_boundary(Measurement(0.2 * k, xy, 100.0), 0.0, inward)
+    error = tracker._tangent(local, inward) - (angle + math.pi / 2)
+    return local, math.degrees((error + math.pi) % (2 * math.pi) - math.pi)
+
+
+def test_the_pursuit_law_keeps_a_steady_bend_that_the_intercept_law_straightens():
+    # y ~ c x^2 with c ~ 1 / (2 R): the intercept law's ridge pulls c towards zero,
+    # which turns its tangent outward; the pursuit law, which flies the curve ahead,
+    # keeps it (a parabola through a circle's arc has a little more than 1 / (2 R))
+    straight, straight_error = _fit_along_a_bend("intercept")
+    bent, bent_error = _fit_along_a_bend("pursuit")
+    true_c = 1.0 / (2 * 1.4)
+    assert straight.coefficients[2] < 0.6 * true_c and straight_error < -8.0
+    assert bent.coefficients[2] == pytest.approx(true_c, rel=0.3) and abs(bent_error) < 3.0
+
+
+def test_the_pursuit_heading_aims_at_the_boundary_one_lookahead_beyond_the_predicted_position():
+    cfg = ContourConfig(steering="pursuit", pursuit_lookahead_m=0.6, pursuit_predict_s=0.5)
+    tracker = ContourTracker(cfg, start_m=(0.0, 0.0))
+    # flying east at 1 m/s, 0.3 m south (outside) of a boundary along the x axis
+    tracker.readings = [Measurement(0.0, (-0.2, -0.3), 100.0), Measurement(0.2, (0.0, -0.3), 100.0)]
+    straight = LocalBoundary(np.zeros(2), 0.0, (0.0, 0.0, 0.0))
+    heading = tracker._pursuit_heading(tracker.readings[-1], straight)
+    assert heading == pytest.approx(math.atan2(0.3, 0.6))
+    # a bend ahead: the aim leads it by c L^2 over L (the prediction moves along x only)
+    bend = LocalBoundary(np.zeros(2), 0.0, (0.0, 0.0, 0.5))
+    x = 0.5 + 0.6
+    assert tracker._pursuit_heading(tracker.readings[-1], bend) == pytest.approx(
+        math.atan2(0.5 * x * x + 0.3, 0.6)
+    )
+
+
+def test_the_pursuit_law_flies_a_shorter_loop_round_a_rounded_boundary():
+    scene = load_mission("missions/paper-scene2.yaml").with_overrides(method="contour")
+    the_field = RadiationField.from_config(scene.sim.field)
+    for start in random_starts(the_field, 3, np.random.default_rng(3)):
+        path = {}
+        for steering in ("intercept", "pursuit"):
+            tracker = scene.mission.tracker
+            contour = tracker.contour.model_copy(update={"steering": steering})
+            tracker = tracker.model_copy(update={"contour": contour})
+            update = {"start_m": start, "tracker": tracker}
+            mission = scene.model_copy(update={"mission": scene.mission.model_copy(update=update)})
+            result = simulate(mission, field_model=the_field)
+            assert result.status.state is TrackerState.CLOSED
+            assert result.metrics["hausdorff_m"] < 0.15
+            perimeter = float(np.sum(np.hypot(*np.diff(result.truth_m, axis=0).T)))
+            path[steering] = result.path_length_m / perimeter
+        # offline the intercept law flies 1.33-1.37x here, the pursuit law 1.19-1.25x
+        assert path["pursuit"] < min(0.95 * path["intercept"], 1.3)
 
 
 def test_the_local_plane_keeps_the_unseen_gradient_from_its_prior():
