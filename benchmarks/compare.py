@@ -19,7 +19,9 @@ transit, tracking, estimate, landing, at ``--speedup``), scored on the tracking
 alone: path and time from the ``acquire`` phase to ``estimate``, the tracker's
 compute counted at 1x. A MAVLink
 flight takes seconds of wall time where an offline one takes milliseconds:
-``--methods``, ``--scenes`` and ``--spacings`` pick a subset.
+``--methods``, ``--scenes`` and ``--spacings`` pick a subset. ``--cruise-speed``
+and ``--steering`` fly every mission at one speed, or the contour follower with
+one guidance law, instead of each mission file's.
 """
 
 from __future__ import annotations
@@ -138,10 +140,15 @@ def configure(
     box_m: tuple[tuple[float, float], tuple[float, float]] | None = None,
     spacing_m: float | None = None,
     cruise_speed_m_s: float | None = None,
+    steering: str | None = None,
 ) -> MissionFile:
-    """``base`` with the method, the start, (lawnmower) the box and spacing, and a speed set."""
+    """``base`` with the method, the start, (lawnmower) the box and spacing, and a speed set;
+    ``steering`` sets the contour follower's guidance law."""
     mission = base.with_overrides(method=method)  # type: ignore[arg-type]
     tracker = mission.mission.tracker
+    if steering is not None:
+        contour = tracker.contour.model_copy(update={"steering": steering})
+        tracker = tracker.model_copy(update={"contour": contour})
     if method == "lawnmower":
         assert box_m is not None and spacing_m is not None
         mower = tracker.lawnmower.model_copy(update={"box_m": box_m, "line_spacing_m": spacing_m})
@@ -206,6 +213,7 @@ class SceneFlights:
     flight: Flight
     examples: dict[str, SimulationResult]
     cruise_speed_m_s: float | None = None  # every mission at this speed; None: the file's
+    steering: str | None = None  # the contour follower's guidance law; None: the file's
 
     def fly(self, method: str, spacing: float | None = None) -> list[dict[str, float]]:
         rows = []
@@ -217,6 +225,7 @@ class SceneFlights:
                 box_m=self.boxes[i],
                 spacing_m=spacing,
                 cruise_speed_m_s=self.cruise_speed_m_s,
+                steering=self.steering,
             )
             result = self.flight(mission, self.the_field, self.seed * 100 + i)
             score_against_truth(result, self.the_field, start)
@@ -235,15 +244,19 @@ def run(
     scenes: tuple[str, ...] | None = None,
     spacings: tuple[float, ...] = SPACINGS_M,
     cruise_speed_m_s: float | None = None,
+    steering: str | None = None,
 ) -> dict[str, Any]:
     """Fly everything asked for; return the table (and one example flight per scene and method).
 
     The lawnmower's match to the contour follower needs both in ``methods``.
-    ``cruise_speed_m_s`` flies every mission at that speed instead of its file's.
+    ``cruise_speed_m_s`` flies every mission at that speed instead of its file's,
+    and ``steering`` the contour follower with that guidance law.
     """
     table: dict[str, Any] = {"runs": runs, "seed": seed, "scenes": {}}
     if cruise_speed_m_s is not None:
         table["cruise_speed_m_s"] = cruise_speed_m_s
+    if steering is not None:
+        table["steering"] = steering
     examples: dict[str, dict[str, SimulationResult]] = {}
     for k, scene in enumerate(SCENES):
         if scenes is not None and scene.name not in scenes:
@@ -257,7 +270,15 @@ def run(
         cells: dict[str, Any] = {}
         examples[scene.name] = {}
         flown = SceneFlights(
-            base, the_field, starts, boxes, seed, flight, examples[scene.name], cruise_speed_m_s
+            base,
+            the_field,
+            starts,
+            boxes,
+            seed,
+            flight,
+            examples[scene.name],
+            cruise_speed_m_s,
+            steering,
         )
         for method in methods:
             if method == "lawnmower":
@@ -424,6 +445,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--cruise-speed", type=float, help="fly every mission at this speed [m/s], not its file's"
     )
+    parser.add_argument(
+        "--steering",
+        choices=("intercept", "pursuit"),
+        help="the contour follower's guidance law (default: each mission file's)",
+    )
     args = parser.parse_args(argv)
     if args.cruise_speed is not None and args.cruise_speed <= 0:
         parser.error("--cruise-speed must be positive")
@@ -446,6 +472,7 @@ def main(argv: list[str] | None = None) -> int:
         scenes=scenes,
         spacings=spacings,
         cruise_speed_m_s=args.cruise_speed,
+        steering=args.steering,
     )
     examples = table.pop("_examples")
     text = "## Every method\n\n" + render(table)

@@ -1,6 +1,7 @@
 """The contour follower flown through MAVLink against the fake autopilot, every scene.
 
     python benchmarks/contour_mavlink.py --runs 10 [--flavour px4] [--speedup 20] [--json FILE]
+        [--steering intercept|pursuit] [--scenes NAME,...]
 
 The same scenes and random starts as ``benchmarks/compare.py`` (seeded the
 same way), but each start is a whole mission: the fake autopilot serves UDP
@@ -107,7 +108,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--flavour", choices=("px4", "ardupilot"), default="px4")
     parser.add_argument("--speedup", type=float, default=20.0)
     parser.add_argument("--json", type=Path)
+    parser.add_argument(
+        "--steering",
+        choices=("intercept", "pursuit"),
+        help="the contour follower's guidance law (default: each mission file's)",
+    )
+    parser.add_argument("--scenes", help="comma-separated scene names (default: all)")
     args = parser.parse_args(argv)
+    wanted = None if args.scenes is None else {n.strip() for n in args.scenes.split(",")}
     table: dict[str, Any] = {}
     print(
         "| scene | Hausdorff (m) | tracked path / perimeter | tracking time / (perimeter / "
@@ -115,6 +123,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     print("|---|---|---|---|---|---|---|")
     for k, scene in enumerate(SCENES):
+        if wanted is not None and scene.name not in wanted:
+            continue  # k stays the scene's index: the same starts as a full run
         base = load_mission(scene.path)
         base = base.model_copy(
             update={"mission": base.mission.model_copy(update={"altitude_m": 2.0})}
@@ -128,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         rows = []
         for start in starts:
-            mission = configure(base, "contour", start)
+            mission = configure(base, "contour", start, steering=args.steering)
             with tempfile.TemporaryDirectory() as tmp:
                 outcome = asyncio.run(fly(mission, Flavour(args.flavour), args.speedup, Path(tmp)))
                 phases = phase_times(Path(tmp) / "flight.jsonl")
