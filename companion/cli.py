@@ -175,7 +175,7 @@ def _simulate(args: argparse.Namespace) -> int:
             result.inner_m,
             result.outer_m,
         ),
-        title=f"{args.mission.name}: {m.tracker.method} + {m.estimator.method} fit",
+        title=f"{args.mission.name}: {m.tracker.label} + {m.estimator.method} fit",
     )
     status = result.status
     print(f"  beta = {result.beta:g} counts, O_ref = {_fmt(result.reference_m)}")

@@ -132,6 +132,17 @@ class TrackerConfig(Frozen):
     contour: ContourConfig = ContourConfig()
     lawnmower: LawnmowerConfig = LawnmowerConfig()
 
+    @property
+    def label(self) -> str:
+        """The method as a crew reads it: ``contour (pursuit)`` when not the default law.
+
+        >>> TrackerConfig(contour=ContourConfig(steering="pursuit")).label
+        'contour (pursuit)'
+        """
+        if self.method == "contour" and self.contour.steering != "intercept":
+            return f"contour ({self.contour.steering})"
+        return self.method
+
     @model_validator(mode="after")
     def _ordered(self) -> TrackerConfig:
         if not self.delta_theta_min_rad <= self.delta_theta0_rad <= self.delta_theta_max_rad:

@@ -164,7 +164,7 @@ def demo(
         outcome,
         truth_m=truth,
         field_grid=the_field.grid(),
-        title=f"{mission_path.name}: {mission.mission.tracker.method}, {flavour} (MAVLink)",
+        title=f"{mission_path.name}: {mission.mission.tracker.label}, {flavour} (MAVLink)",
     )
     summary["files"] = [str(p) for p in [*written, out / "flight.jsonl"]]
     return outcome, summary

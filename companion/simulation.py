@@ -157,6 +157,8 @@ def simulate(
         result = _fly_continuous(mission, tracker, the_field, rng, timing or SensorTiming())
     else:
         result = _fly_steps(mission, tracker, the_field, rng)
+    if m.tracker.method == "contour":
+        result.extra["steering"] = m.tracker.contour.steering
     if score and isinstance(the_field, RadiationField) and tracker.beta is not None:
         score_against_truth(result, the_field, m.start_m)
     return result

@@ -955,6 +955,8 @@ def write_flight_outputs(
 
     summary = outcome.summary()
     summary["method"] = mission.mission.tracker.method
+    if mission.mission.tracker.method == "contour":
+        summary["steering"] = mission.mission.tracker.contour.steering
     summary["estimator"] = mission.mission.estimator.method
     est = outcome.estimate
     ring = None if est is None else est.ring_m
