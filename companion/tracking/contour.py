@@ -612,12 +612,7 @@ class ContourTracker:
         prior = float(weights.sum()) * PRIOR_LENGTH_M**2
         if self.phase == "probe":
             prior *= 1e-3  # nothing is known yet: let the probe's readings speak
-        value, gradient = fit_local_plane(offsets, values, weights, self._gradient, prior)
-        if self.cfg.steering == "pursuit":
-            # the reading itself: the plane's value at p carries the errors of its
-            # gradient across the path (0.05-0.09 m of d, against 0.03 m of noise)
-            value = float(values[-1])
-        return value, gradient
+        return fit_local_plane(offsets, values, weights, self._gradient, prior)
 
     def _placed_points(self, start: int, stop: int) -> FloatArray:
         """The path along readings start..stop-1 moved onto the level set."""

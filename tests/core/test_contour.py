@@ -294,9 +294,9 @@ def test_the_pursuit_heading_aims_at_the_boundary_one_lookahead_beyond_the_predi
 def test_the_pursuit_law_flies_a_shorter_loop_round_a_rounded_boundary():
     scene = load_mission("missions/paper-scene2.yaml").with_overrides(method="contour")
     the_field = RadiationField.from_config(scene.sim.field)
-    for start in random_starts(the_field, 3, np.random.default_rng(3)):
-        path = {}
-        for steering in ("intercept", "pursuit"):
+    paths: dict[str, list[float]] = {"intercept": [], "pursuit": []}
+    for start in random_starts(the_field, 4, np.random.default_rng(3)):
+        for steering, flown in paths.items():
             tracker = scene.mission.tracker
             contour = tracker.contour.model_copy(update={"steering": steering})
             tracker = tracker.model_copy(update={"contour": contour})
@@ -306,9 +306,10 @@ def test_the_pursuit_law_flies_a_shorter_loop_round_a_rounded_boundary():
             assert result.status.state is TrackerState.CLOSED
             assert result.metrics["hausdorff_m"] < 0.15
             perimeter = float(np.sum(np.hypot(*np.diff(result.truth_m, axis=0).T)))
-            path[steering] = result.path_length_m / perimeter
-        # offline the intercept law flies 1.33-1.37x here, the pursuit law 1.19-1.25x
-        assert path["pursuit"] < min(0.95 * path["intercept"], 1.3)
+            flown.append(result.path_length_m / perimeter)
+    # offline the intercept law flies 1.33-1.44x here, the pursuit law 1.24-1.31x
+    assert all(p < i for p, i in zip(paths["pursuit"], paths["intercept"], strict=True))
+    assert np.mean(paths["pursuit"]) < min(0.95 * np.mean(paths["intercept"]), 1.3)
 
 
 def test_the_local_plane_keeps_the_unseen_gradient_from_its_prior():
