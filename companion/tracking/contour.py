@@ -106,6 +106,11 @@ def _wrap_pi(angle: float) -> float:
     return (angle + math.pi) % TWO_PI - math.pi
 
 
+def _tangent_of(gradient: FloatArray) -> float:
+    """The level set's direction, region on the left: the gradient turned by -90 deg [rad]."""
+    return math.atan2(-float(gradient[0]), float(gradient[1]))
+
+
 def fit_local_plane(
     offsets_m: FloatArray,
     values: FloatArray,
@@ -731,7 +736,7 @@ class ContourTracker:
         self._loop_start_path_m = self.path_m
         self._loop_along = [0.0]
         self.first_boundary_m = m.xy_m
-        self.heading_rad = math.atan2(-gradient[0], gradient[1])  # the tangent
+        self.heading_rad = _tangent_of(gradient)
         self.turn_rad = 0.0
         self._target = self._ahead(m)
 
@@ -779,7 +784,7 @@ class ContourTracker:
         window_m = self.cfg.tangent_window_m
         if window_m <= 0:
             return None
-        plane_rad = math.atan2(-unit[0], unit[1])  # g turned by -90 deg
+        plane_rad = _tangent_of(unit)
         q = np.asarray(m.xy_m) - cross_track_m * unit
         self._boundary_behind.append((self.path_m, q))
         recent = [b for s, b in self._boundary_behind if self.path_m - s <= window_m]
@@ -802,7 +807,7 @@ class ContourTracker:
         """The boundary's direction at the vehicle [rad]: the local quadratic's slope at
         the newest boundary point, or the plane's tangent until there is one."""
         if local is None:
-            return math.atan2(-unit[0], unit[1])
+            return _tangent_of(unit)
         return local.frame_rad + math.atan(local.coefficients[1])
 
     def _pursuit_heading(self, m: Measurement, local: LocalBoundary) -> float:
