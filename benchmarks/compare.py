@@ -33,7 +33,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import matplotlib
 
@@ -41,7 +41,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from companion.config import MissionFile, load_mission
+from companion.config import MissionFile, Steering, load_mission
 from companion.evaluation import path_length_m
 from companion.simulation import SimulationResult, random_starts, score_against_truth, simulate
 from fakeautopilot.field import RadiationField
@@ -140,7 +140,7 @@ def configure(
     box_m: tuple[tuple[float, float], tuple[float, float]] | None = None,
     spacing_m: float | None = None,
     cruise_speed_m_s: float | None = None,
-    steering: str | None = None,
+    steering: Steering | None = None,
 ) -> MissionFile:
     """``base`` with the method, the start, (lawnmower) the box and spacing, and a speed set;
     ``steering`` sets the contour follower's guidance law."""
@@ -213,7 +213,7 @@ class SceneFlights:
     flight: Flight
     examples: dict[str, SimulationResult]
     cruise_speed_m_s: float | None = None  # every mission at this speed; None: the file's
-    steering: str | None = None  # the contour follower's guidance law; None: the file's
+    steering: Steering | None = None  # the contour follower's guidance law; None: the file's
 
     def fly(self, method: str, spacing: float | None = None) -> list[dict[str, float]]:
         rows = []
@@ -244,7 +244,7 @@ def run(
     scenes: tuple[str, ...] | None = None,
     spacings: tuple[float, ...] = SPACINGS_M,
     cruise_speed_m_s: float | None = None,
-    steering: str | None = None,
+    steering: Steering | None = None,
 ) -> dict[str, Any]:
     """Fly everything asked for; return the table (and one example flight per scene and method).
 
@@ -447,7 +447,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--steering",
-        choices=("intercept", "pursuit"),
+        choices=get_args(Steering),
         help="the contour follower's guidance law (default: each mission file's)",
     )
     args = parser.parse_args(argv)

@@ -23,13 +23,13 @@ import json
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 import yaml
 from compare import SCENES, configure  # the sibling script: same scenes, same starts
 
-from companion.config import MissionFile, load_mission
+from companion.config import MissionFile, Steering, load_mission
 from companion.evaluation import hausdorff_m, path_length_m
 from companion.mavlink.clock import ScaledClock
 from companion.mavlink.connection import MavLink
@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path)
     parser.add_argument(
         "--steering",
-        choices=("intercept", "pursuit"),
+        choices=get_args(Steering),
         help="the contour follower's guidance law (default: each mission file's)",
     )
     parser.add_argument("--scenes", help="comma-separated scene names (default: all)")

@@ -44,6 +44,7 @@ __all__ = [
     "MissionConfig",
     "MissionFile",
     "PolygonFence",
+    "Steering",
     "TrackerConfig",
     "TrackerMethod",
     "load_mission",
@@ -53,6 +54,7 @@ Vec2 = tuple[float, float]
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
 TrackerMethod = Literal["deterministic", "adaptive", "adaptive_ekf", "contour", "lawnmower"]
+Steering = Literal["intercept", "pursuit"]  # the contour follower's guidance laws
 
 
 class Frozen(BaseModel):
@@ -71,7 +73,7 @@ class EkfConfig(Frozen):
 class ContourConfig(Frozen):
     """The Cartesian contour follower (``contour``); see docs/algorithm.md, "Beyond the paper"."""
 
-    steering: Literal["intercept", "pursuit"] = "intercept"  # the guidance law (docs/algorithm.md)
+    steering: Steering = "intercept"  # the guidance law (docs/algorithm.md)
     lookahead_m: Positive = 1.0  # target this far ahead of the vehicle along the heading
     approach_length_m: Positive = 0.2  # L_c: heading offset atan(d / L_c) for cross-track d
     max_turn_rate_rad_s: Positive = 3.0  # the commanded heading turns at most this fast
