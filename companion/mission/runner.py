@@ -81,6 +81,11 @@ _OFFBOARD_ATTEMPTS = 3
 # while still closing in, measuring ~5 cm short of every target.
 _SETTLE_SPEED_M_S = 0.05  # [m/s, horizontal]
 _SETTLE_AFTER_MS = 300  # settled is judged on samples this long after the target [ms, autopilot]
+# A continuous tracker's target is reached at cruise, slowing within cruise / this
+# of it [1/s]: the proportional gain of the point-mass controller the offline
+# simulation flies (fakeautopilot/dynamics.py), so a target as near as the
+# probe's asks for the same slower, tighter pass through MAVLink as offline.
+_APPROACH_GAIN_1_S = 1.5
 _LINK_ALIVE_S = 1.0  # the autopilot heard this recently: the link is up [s]
 _CONNECT_TIMEOUT_S = 30.0
 _PREFLIGHT_TIMEOUT_S = 180.0
@@ -781,9 +786,10 @@ class MissionRunner:
             if self._speed_limited:
                 # A continuous tracker's target sits ahead of the vehicle, and an
                 # autopilot flies to a position target at its own top speed. So the
-                # vehicle is sent towards it at cruise speed instead: a point one
-                # stream period ahead of it, with that velocity as the feed-forward
-                # (what the offline simulation flies, and what the tracker expects).
+                # vehicle is sent towards it at cruise speed instead (slower when
+                # the target is near): a point one stream period ahead of it, with
+                # that velocity as the feed-forward (what the offline simulation
+                # flies, and what the tracker expects).
                 goal, velocity = _lead_point(
                     self._position_m(), goal, self.m.cruise_speed_m_s, period
                 )
@@ -924,15 +930,19 @@ def _lead_point(
 ) -> tuple[tuple[float, float], tuple[float, float]]:
     """The point ``lead_s`` ahead of ``here`` towards ``goal`` at ``speed_m_s``, and that velocity.
 
-    Within reach of the goal: the goal itself, at rest. The velocity is
-    (x east, y north) [m/s].
+    Nearer the goal than ``speed_m_s / _APPROACH_GAIN_1_S`` the speed falls
+    in proportion to the distance; once the point would pass the goal, the
+    goal itself, at rest. The velocity is (x east, y north) [m/s].
 
     >>> _lead_point((0.0, 0.0), (2.0, 0.0), 1.0, 0.1)
     ((0.1, 0.0), (1.0, 0.0))
-    >>> _lead_point((0.0, 0.0), (0.05, 0.0), 1.0, 0.1)
-    ((0.05, 0.0), (0.0, 0.0))
+    >>> _lead_point((0.0, 0.0), (0.5, 0.0), 1.0, 0.25)  # near: 1.5 /s x 0.5 m
+    ((0.1875, 0.0), (0.75, 0.0))
+    >>> _lead_point((0.0, 0.0), (0.5, 0.0), 1.0, 1.0)
+    ((0.5, 0.0), (0.0, 0.0))
     """
     d = math.dist(here, goal)
+    speed_m_s = min(speed_m_s, _APPROACH_GAIN_1_S * d)
     step = speed_m_s * lead_s
     if d <= step:
         return goal, (0.0, 0.0)

@@ -36,7 +36,10 @@ def test_a_local_ned_mission_flies_and_sends_only_local_setpoints(
     cruise = flight.mission.mission.cruise_speed_m_s
     speeds = [math.hypot(m.vx, m.vy) for m in moving]
     assert len(moving) > 50 and max(speeds) <= cruise + 1e-6
-    assert np.median(speeds) == pytest.approx(cruise)  # the carrot walks at cruise speed
+    assert np.median(speeds) == pytest.approx(cruise)  # the carrot walks at cruise speed ...
+    # ... but slows where the target is near, as offline: round the contour probe's circle
+    probe = [v for v in speeds[:12] if v > 0.1]
+    assert probe and max(probe) < 0.8 * cruise
     assert all(m.vz == 0.0 for m in moving)
     altitude = flight.mission.mission.altitude_m
     assert all(math.isclose(m.z, -altitude, abs_tol=1e-6) for m in setpoints)
