@@ -71,7 +71,13 @@ from companion.config import ContourConfig, EstimatorConfig
 from companion.estimation import PeriodicFit, fit_periodic_model
 from companion.evaluation import path_length_m
 from companion.tracking.base import BoundaryEstimate
-from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
+from companion.tracking.records import (
+    NO_LEVEL_AT_START,
+    Measurement,
+    PositionTarget,
+    TrackerState,
+    TrackerStatus,
+)
 
 __all__ = [
     "BandedFit",
@@ -527,6 +533,9 @@ class ContourTracker:
         self.readings.append(m)
         if self.beta is None:
             self.beta = m.value  # the paper: beta = z(x0)
+            if self.beta <= 0:
+                self._finish(TrackerState.NO_REGION, NO_LEVEL_AT_START)
+                return self._status()
         value, gradient = self._local_model(m)
         self._gradient = gradient
         self.gradients.append(gradient)

@@ -38,7 +38,13 @@ from companion.estimation import estimate_boundary
 from companion.tracking.acquire import ReferenceFinder
 from companion.tracking.base import BoundaryEstimate
 from companion.tracking.ekf import ReadingFilter
-from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
+from companion.tracking.records import (
+    NO_LEVEL_AT_START,
+    Measurement,
+    PositionTarget,
+    TrackerState,
+    TrackerStatus,
+)
 
 __all__ = ["ExploredPoint", "PolarTracker"]
 
@@ -152,6 +158,9 @@ class PolarTracker:
             self._start_reading = m
             if self.beta is None:
                 self.beta = m.value  # the paper: beta = z(x0)
+                if self.beta <= 0:
+                    self._finish(TrackerState.NO_REGION, NO_LEVEL_AT_START)
+                    return
             if self.reference_m is None:
                 a = self.acquire_cfg
                 self._finder = ReferenceFinder(

@@ -5,7 +5,13 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
-__all__ = ["Measurement", "PositionTarget", "TrackerState", "TrackerStatus"]
+__all__ = ["NO_LEVEL_AT_START", "Measurement", "PositionTarget", "TrackerState", "TrackerStatus"]
+
+NO_LEVEL_AT_START = (
+    "the reading at the start x0 is 0, so beta = z(x0) bounds no region: "
+    "start on the boundary, or give mission.threshold"
+)
+"""The ``no_region`` message when ``threshold: start`` reads nothing at x0."""
 
 
 @dataclass(frozen=True)

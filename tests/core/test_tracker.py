@@ -91,6 +91,16 @@ def test_beta_is_the_first_reading_when_the_threshold_is_start():
     assert status.state is TrackerState.ACQUIRING  # now climbing for O_ref
 
 
+@pytest.mark.parametrize("method", ["deterministic", "adaptive_ekf", "contour"])
+def test_a_start_that_reads_nothing_ends_with_no_region_not_a_crash(method):
+    # threshold: start takes beta = z(x0); a 0 there bounds no region (it divided by zero)
+    nothing = type("Nothing", (), {"reading": lambda self, xy, rng: 0.0})()
+    result = simulate(mission(method), field_model=nothing, score=False)
+    assert result.status.state is TrackerState.NO_REGION
+    assert "reading at the start x0 is 0" in result.status.message
+    assert result.estimate_m is None and len(result.path) == 1
+
+
 def test_a_start_with_nothing_above_beta_ends_with_no_region_not_a_hang():
     flat = type("Flat", (), {"reading": lambda self, xy, rng: 10.0})()
     result = simulate(mission("adaptive_ekf", threshold=50.0), field_model=flat, score=False)
