@@ -189,6 +189,7 @@ def row(result: SimulationResult, cruise_speed_m_s: float) -> dict[str, float]:
         "second_look_path_m": look.get("flown_path_m", 0.0),
         "stretch_band_before_m": look.get("stretch_band_before_m", np.nan),
         "stretch_band_after_m": look.get("stretch_band_after_m", np.nan),
+        "level_set": float(result.extra.get("estimate_from") == "level set"),
     }
 
 
@@ -351,11 +352,11 @@ def render(table: dict[str, Any]) -> str:
 
 def render_contour(table: dict[str, Any]) -> str:
     head = (
-        "| scene | Hausdorff, first pass (m) | Hausdorff, with second look (m) "
+        "| scene | Hausdorff, first pass's fit (m) | Hausdorff, estimate (m) "
         "| second-look path (m) | stretch band before -> after (m) | band half-width (m) "
-        "| truth inside band |"
+        "| truth inside band | level set instead of the fit |"
     )
-    lines = [head, "|" + "---|" * 7]
+    lines = [head, "|" + "---|" * 8]
     for scene, cells in table["scenes"].items():
         if "contour" not in cells:
             continue
@@ -364,7 +365,7 @@ def render_contour(table: dict[str, Any]) -> str:
             f"| {scene} | {c['hausdorff_first_pass_m'][0]:.3f} | {c['hausdorff_m'][0]:.3f} "
             f"| {c['second_look_path_m'][0]:.2f} | {c['stretch_band_before_m'][0]:.3f} -> "
             f"{c['stretch_band_after_m'][0]:.3f} | {c['band_half_width_mean_m'][0]:.3f} "
-            f"| {c['band_coverage'][0]:.0%} |"
+            f"| {c['band_coverage'][0]:.0%} | {c['level_set'][0]:.0%} of starts |"
         )
     return "\n".join(lines)
 

@@ -13,7 +13,7 @@ import typing
 from collections.abc import Sequence
 from pathlib import Path
 
-from companion.config import ConfigError, MissionFile, TrackerMethod, load_mission
+from companion.config import ConfigError, MissionConfig, MissionFile, TrackerMethod, load_mission
 
 __all__ = ["main"]
 
@@ -122,6 +122,13 @@ def _fly(args: argparse.Namespace) -> int:
     return outcome_exit_code(outcome)
 
 
+def _estimate_label(summary: dict[str, typing.Any], m: MissionConfig) -> str:
+    """What the estimate is, for a plot's title: the fit, or the field model's level set."""
+    if summary.get("estimate_from") == "level set":
+        return "field model's level set"
+    return f"{m.estimator.method} fit"
+
+
 def _replay(args: argparse.Namespace) -> int:
     from companion.flight import replay
 
@@ -175,7 +182,7 @@ def _simulate(args: argparse.Namespace) -> int:
             result.inner_m,
             result.outer_m,
         ),
-        title=f"{args.mission.name}: {m.tracker.label} + {m.estimator.method} fit",
+        title=f"{args.mission.name}: {m.tracker.label} + {_estimate_label(summary, m)}",
     )
     status = result.status
     print(f"  beta = {result.beta:g} counts, O_ref = {_fmt(result.reference_m)}")
@@ -191,6 +198,8 @@ def _simulate(args: argparse.Namespace) -> int:
         )
     if status.message:
         print(f"  {status.message}")
+    if summary.get("estimate_note"):
+        print(f"  note: {summary['estimate_note']}")
     print(f"  wrote {', '.join(str(p) for p in written)}")
     return EXIT_OK if result.estimate_m is not None else EXIT_ABORTED
 

@@ -34,6 +34,8 @@ __all__ = [
     "fit_periodic",
     "fit_periodic_model",
     "fit_polynomial",
+    "resample_ring",
+    "ring_crossings",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -227,3 +229,56 @@ def estimate_boundary(
             points_m, reference_m, degree=cfg.polynomial_degree, samples=cfg.resample_points
         )
     return fit_periodic(points_m, max_harmonics=cfg.max_harmonics, samples=cfg.resample_points)
+
+
+def ring_crossings(ring_m: ArrayLike) -> int:
+    """How many times a closed ring crosses itself: pairs of its segments that cross.
+
+    Segments that share a vertex (neighbours, and the last with the first)
+    do not count; a simple closed curve has none.
+
+    >>> square = [(0, 0), (1, 0), (1, 1), (0, 1), (0, 0)]
+    >>> ring_crossings(square)
+    0
+    >>> ring_crossings([(0, 0), (1, 1), (1, 0), (0, 1), (0, 0)])  # a bow tie
+    1
+    """
+    p = np.asarray(ring_m, dtype=np.float64)
+    if len(p) > 1 and np.allclose(p[0], p[-1]):
+        p = p[:-1]
+    n = len(p)
+    if n < 4:
+        return 0
+    a, d = p, np.roll(p, -1, axis=0) - p  # segment k runs from a[k] along d[k]
+
+    def cross(u: FloatArray, v: FloatArray) -> FloatArray:
+        return np.asarray(u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0])
+
+    i, j = np.triu_indices(n, 2)
+    apart = ~((i == 0) & (j == n - 1))
+    i, j = i[apart], j[apart]
+    r = a[j] - a[i]
+    den = cross(d[i], d[j])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = cross(r, d[j]) / den  # a[i] + t d[i] = a[j] + u d[j]
+        u = cross(r, d[i]) / den
+    return int(np.count_nonzero((t > 0) & (t < 1) & (u > 0) & (u < 1)))
+
+
+def resample_ring(ring_m: ArrayLike, samples: int) -> FloatArray:
+    """A closed ring (samples + 1, 2) [m], evenly spaced in arc length, counter-clockwise.
+
+    >>> ring = resample_ring([(0, 0), (0, 2), (2, 2), (2, 0), (0, 0)], 4)  # clockwise in
+    >>> ring.tolist()
+    [[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0], [0.0, 0.0]]
+    """
+    p = np.asarray(ring_m, dtype=np.float64)
+    if not np.allclose(p[0], p[-1]):
+        p = np.vstack([p, p[:1]])
+    area = 0.5 * float(np.sum(p[:-1, 0] * p[1:, 1] - p[1:, 0] * p[:-1, 1]))
+    if area < 0:
+        p = p[::-1]
+    along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
+    s = np.arange(samples) * along[-1] / samples
+    out = np.c_[np.interp(s, along, p[:, 0]), np.interp(s, along, p[:, 1])]
+    return np.vstack([out, out[:1]])

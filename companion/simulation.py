@@ -270,6 +270,12 @@ def _fly_continuous(
     first_pass = getattr(tracker, "first_pass", None)
     if first_pass is not None:
         result.first_pass_m = first_pass.ring_m
+    estimate_from = getattr(tracker, "estimate_from", None)
+    if found is not None and estimate_from is not None:
+        result.extra["estimate_from"] = estimate_from
+        note = getattr(tracker, "estimate_note", "")
+        if note:
+            result.extra["estimate_note"] = note
     second_look = getattr(tracker, "second_look", None)
     if second_look:
         result.extra["second_look"] = {k: v for k, v in second_look.items() if k != "stretch_m"}

@@ -469,10 +469,14 @@ class MissionRunner:
 
     async def _estimate(self) -> BoundaryEstimate | None:
         try:
-            return await self._compute(self.tracker.estimate, self.m.estimator)
+            estimate = await self._compute(self.tracker.estimate, self.m.estimator)
         except ValueError as exc:
             self._event(f"no estimate: {exc}")
             return None
+        note = getattr(self.tracker, "estimate_note", "")
+        if note:
+            self._event(note, severity=mavlink.MAV_SEVERITY_WARNING)
+        return estimate
 
     async def _return(self) -> None:
         v = self._vehicle
@@ -538,6 +542,7 @@ class MissionRunner:
                 for k, v in getattr(self.tracker, "second_look", {}).items()
                 if k != "stretch_m"
             },
+            "estimate_from": getattr(self.tracker, "estimate_from", "fit"),
             "compute_s": self.compute_s,
             "step_compute_s": self.step_compute_s,
             "reading_to_setpoint_median_s": (

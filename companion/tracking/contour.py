@@ -63,12 +63,13 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import contourpy
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from companion.config import ContourConfig, EstimatorConfig
-from companion.estimation import PeriodicFit, fit_periodic_model
+from companion.estimation import PeriodicFit, fit_periodic_model, resample_ring, ring_crossings
 from companion.evaluation import path_length_m
 from companion.tracking.base import BoundaryEstimate
 from companion.tracking.records import (
@@ -105,6 +106,7 @@ TANGENT_RIDGE = 0.05  # the boundary points' quadratic: ridge on its curvature t
 TANGENT_MIN_SPAN = 0.3  # ... fitted once the points span this fraction of the window
 TANGENT_READINGS = 40  # ... of at most this many latest readings
 SIGNAL_VAR_FACTORS = np.logspace(0.0, 2.0, 9)  # the process's variance: this x the residuals'
+GRID_SPACING_M = 0.03  # the field model's level set is traced on a grid this fine
 MAX_STRETCH_GAP_M = 1.0  # a placed point nearer a stretch of path this far from its own is dropped
 
 
@@ -418,6 +420,47 @@ class LogFieldModel:
         var = np.maximum(self.signal_var - np.sum(v * v, axis=0), 1e-12) + trend_var
         return mean, trend_grad + gp_grad, var
 
+    def mean(self, q_m: FloatArray, chunk: int = 4096) -> FloatArray:
+        """Mean ``mu`` (M,) of ``u`` at ``q_m``, without :meth:`predict`'s gradient and variance."""
+        out = np.empty(len(q_m))
+        for start in range(0, len(q_m), chunk):
+            q = q_m[start : start + chunk]
+            out[start : start + chunk] = (
+                self._design(q) @ self.trend + self._kernel(q, self.xy) @ self._alpha
+            )
+        return out
+
+    def level_set(
+        self,
+        level: float,
+        path_m: FloatArray,
+        *,
+        margin_m: float,
+        spacing_m: float = GRID_SPACING_M,
+    ) -> FloatArray | None:
+        """The closed line ``{mu = level}`` round the flown path: the one enclosing most area.
+
+        ``mu`` is traced on a grid of ``spacing_m`` over the path's bounding
+        box, widened by ``margin_m``. Where the path left a gap (a stretch it
+        never flew), the line follows the model's own trend across it, as the
+        fit would. Returns the ring (K, 2) [m], first point repeated last, or
+        None when no line closes within the grid.
+        """
+        low, high = path_m.min(axis=0) - margin_m, path_m.max(axis=0) + margin_m
+        xs = np.arange(low[0], high[0] + spacing_m, spacing_m)
+        ys = np.arange(low[1], high[1] + spacing_m, spacing_m)
+        grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+        values = self.mean(grid).reshape(len(ys), len(xs))
+        best, best_area = None, 0.0
+        for line in contourpy.contour_generator(xs, ys, values).lines(level):
+            line = np.asarray(line, dtype=np.float64)
+            if len(line) < 4 or not np.allclose(line[0], line[-1]):
+                continue  # it leaves the grid
+            area = 0.5 * abs(float(np.sum(line[:-1, 0] * line[1:, 1] - line[1:, 0] * line[:-1, 1])))
+            if area > best_area:
+                best, best_area = line, area
+        return best
+
     def level_points(
         self, seeds_m: FloatArray, level: float, *, max_shift_m: float, iterations: int = 8
     ) -> tuple[FloatArray, FloatArray, NDArray[np.intp]]:
@@ -490,6 +533,9 @@ class ContourTracker:
         self.first_pass: BandedFit | None = None
         self.second_look: dict[str, Any] = {}
         self._fits: dict[tuple[int, EstimatorConfig], BandedFit | None] = {}  # (stop, cfg) -> fit
+        self._level_sets: dict[EstimatorConfig, BoundaryEstimate | None] = {}
+        self.estimate_from = "fit"  # or "level set": see estimate()
+        self.estimate_note = ""  # what the crew should know of how the estimate was made
         self._gradient = np.zeros(2)
         self._probe_centre = (start_m[0] - cfg.probe_radius_m, start_m[1])
         self._probe_swept_rad = 0.0
@@ -565,11 +611,62 @@ class ContourTracker:
         return self._placed_points(self.loop_start, len(self.readings))
 
     def estimate(self, cfg: EstimatorConfig) -> BoundaryEstimate | None:
-        """The closed curve through the placed points, with its band; None unless closed."""
+        """The closed curve through the placed points, with its band; None unless closed.
+
+        A boundary the follower went round is a simple closed curve, but the
+        fit through the placed points can cross itself: where the path wove
+        wide in a bay, or passed the same stretch twice, the flight order of
+        the points is not their order along the boundary. The field model
+        has no order: then the estimate is its level set near the path
+        instead (:meth:`_level_set_estimate`), and ``estimate_from`` says so.
+        """
         banded = self.banded_estimate(cfg)
         if banded is None:
             return None
-        return BoundaryEstimate(banded.ring_m, banded.inner_m, banded.outer_m)
+        crossings = ring_crossings(banded.ring_m)
+        if crossings == 0:
+            self.estimate_from = "fit"
+            return BoundaryEstimate(banded.ring_m, banded.inner_m, banded.outer_m)
+        if cfg not in self._level_sets:
+            self._level_sets[cfg] = self._level_set_estimate(cfg)
+        level_set = self._level_sets[cfg]
+        if level_set is None or ring_crossings(level_set.ring_m) > 0:
+            self.estimate_from = "fit"
+            self.estimate_note = (
+                f"the closed fit crosses itself ({crossings}x) and the field model's level set "
+                "did not close: the estimate is the fit; re-fly the loop"
+            )
+            return BoundaryEstimate(banded.ring_m, banded.inner_m, banded.outer_m)
+        self.estimate_from = "level set"
+        self.estimate_note = (
+            f"the closed fit crossed itself ({crossings}x): the estimate is the field "
+            "model's level set near the path"
+        )
+        return level_set
+
+    def _level_set_estimate(self, cfg: EstimatorConfig) -> BoundaryEstimate | None:
+        """The level set ``{mu = ln beta}`` of the loop's field model, with a band.
+
+        The band's half-width at each point is ``band_sigmas`` standard
+        deviations across the level set, ``sqrt(var(q)) / abs(grad mu(q))``,
+        as for each placed point of the fit.
+        """
+        assert self.beta is not None
+        window = self.readings[self.loop_start :]
+        xy = np.array([r.xy_m for r in window], dtype=np.float64)
+        z = np.array([r.value for r in window], dtype=np.float64)
+        model = LogFieldModel(xy, z, length_m=self.cfg.gp_length_m)
+        line = model.level_set(math.log(self.beta), xy, margin_m=self.cfg.max_shift_m)
+        if line is None:
+            return None
+        ring = resample_ring(line, cfg.resample_points)
+        _, grad, var = model.predict(ring[:-1])
+        g = np.maximum(np.hypot(*grad.T), MIN_GRADIENT_PER_M)
+        inward = grad / g[:, None]  # ln z rises into the region
+        half = self.cfg.band_sigmas * np.sqrt(var) / g
+        inner = ring[:-1] + half[:, None] * inward
+        outer = ring[:-1] - half[:, None] * inward
+        return BoundaryEstimate(ring, np.vstack([inner, inner[:1]]), np.vstack([outer, outer[:1]]))
 
     def banded_estimate(
         self, cfg: EstimatorConfig, *, first_pass: bool = False

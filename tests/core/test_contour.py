@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from companion.config import ContourConfig, EstimatorConfig, MissionFile, load_mission
+from companion.estimation import ring_crossings
 from companion.evaluation import hausdorff_m, resample_polyline
 from companion.simulation import band_coverage, random_starts, simulate
 from companion.tracking import ContourTracker, Measurement, TrackerState, make_tracker
@@ -357,6 +358,50 @@ def test_the_log_field_model_places_a_weave_about_a_mixtures_level_set_onto_it()
     error = np.min(np.hypot(*(points[:, None] - dense[None]).transpose(2, 0, 1)), axis=1)
     assert len(kept) == len(path)
     assert error.max() < 0.05
+
+
+def test_the_log_field_models_level_set_is_the_closed_curve_round_the_path():
+    rng = np.random.default_rng(1)
+    angle = np.linspace(0, 2 * np.pi, 80, endpoint=False)
+    radius = 2.0 + 0.2 * np.sin(5 * angle)
+    xy = CENTRE + np.c_[radius * np.cos(angle), radius * np.sin(angle)]
+    z = np.array([CircularField().expected(p) for p in xy]) * (1 + rng.normal(0, 0.02, 80))
+    model = LogFieldModel(xy, z, length_m=0.5)
+    level = math.log(CircularField().expected(CENTRE + np.array([RADIUS_M, 0.0])))
+    ring = model.level_set(level, xy, margin_m=0.6)
+    assert ring is not None and np.allclose(ring[0], ring[-1])
+    assert ring_crossings(ring) == 0
+    assert np.abs(np.hypot(*(ring - CENTRE).T) - RADIUS_M).max() < 0.05
+
+
+def test_a_fit_that_crosses_itself_gives_way_to_the_field_models_level_set():
+    # the lobes scene, a start where the vehicle goes round all three lobes but
+    # weaves wide in the bays: the fit through the placed points, in flight
+    # order, crosses itself three times (0.36 m); the level set does not
+    scene = load_mission("missions/scene-lobes.yaml")
+    the_field = RadiationField.from_config(scene.sim.field)
+    start = random_starts(the_field, 3, np.random.default_rng(2022), level_range=(0.3, 0.45))[2]
+    mission = scene.model_copy(
+        update={"mission": scene.mission.model_copy(update={"start_m": start})}
+    )
+    tracker = make_tracker(mission)
+    rng = np.random.default_rng(2017 * 100 + 2)  # the flight of benchmarks/compare.py
+    result = simulate(mission, field_model=the_field, rng=rng, tracker=tracker)
+    assert result.status.state is TrackerState.CLOSED
+    fit = tracker.banded_estimate(mission.mission.estimator)
+    assert fit is not None and ring_crossings(fit.ring_m) > 0
+    assert hausdorff_m(fit.ring_m, result.truth_m) > 0.3
+    assert result.extra["estimate_from"] == "level set"
+    assert "crossed itself" in result.extra["estimate_note"]
+    assert ring_crossings(result.estimate_m) == 0
+    assert result.metrics["hausdorff_m"] < 0.15
+    assert result.metrics["band_coverage"] > 0.95
+
+
+def test_a_fit_that_does_not_cross_itself_is_the_estimate():
+    result = simulate(mission(), field_model=CircularField(0.03), rng=np.random.default_rng(3))
+    assert result.extra["estimate_from"] == "fit"
+    assert "estimate_note" not in result.extra
 
 
 def test_a_point_placed_by_a_later_stretch_of_path_is_told_from_its_own():

@@ -37,3 +37,16 @@ def test_method_override_is_applied(tmp_path):
     out = tmp_path / "det"
     main(["simulate", "missions/paper-scene2.yaml", "--out", str(out), "--method", "deterministic"])
     assert json.loads((out / "summary.json").read_text())["method"] == "deterministic"
+
+
+def test_an_estimate_from_the_field_models_level_set_says_so(tmp_path, capsys):
+    # the lobes mission's own start: the vehicle cuts across the middle, and the
+    # fit through its points crosses itself, so the estimate is the level set
+    out = tmp_path / "lobes"
+    main(["simulate", "missions/scene-lobes.yaml", "--out", str(out)])
+    assert "note: the closed fit crossed itself" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["estimate_from"] == "level set"
+    geo = json.loads((out / "boundary.geojson").read_text())
+    assert geo["features"][0]["properties"]["estimate_from"] == "level set"
+    assert "crossed itself" in geo["features"][0]["properties"]["estimate_note"]
