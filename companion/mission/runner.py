@@ -543,6 +543,7 @@ class MissionRunner:
                 if k != "stretch_m"
             },
             "estimate_from": getattr(self.tracker, "estimate_from", "fit"),
+            "estimate_note": getattr(self.tracker, "estimate_note", ""),
             "compute_s": self.compute_s,
             "step_compute_s": self.step_compute_s,
             "reading_to_setpoint_median_s": (
@@ -973,6 +974,8 @@ def write_flight_outputs(
     if mission.mission.tracker.method == "contour":
         summary["steering"] = mission.mission.tracker.contour.steering
     summary["estimator"] = mission.mission.estimator.method
+    if summary.get("estimate_from") == "level set":
+        title += " + field model's level set"
     est = outcome.estimate
     ring = None if est is None else est.ring_m
     band = None

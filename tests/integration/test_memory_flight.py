@@ -159,3 +159,24 @@ def test_the_compute_time_is_counted_apart_from_the_flight(flight: Flight) -> No
     summary = flight.summary
     assert 0.0 <= summary["step_compute_s"] <= summary["compute_s"]
     assert summary["compute_s"] < flight.outcome.flight_time_s
+
+
+def test_a_flight_whose_fit_crosses_itself_says_so_and_keeps_a_simple_boundary(
+    tmp_path: Path,
+) -> None:
+    # the lobes mission's own start: the vehicle cuts across the middle and the
+    # closed fit crosses itself; the estimate is the field model's level set
+    from companion.estimation import ring_crossings
+
+    path = write_mission(tmp_path, {"mission": {"altitude_m": 2.0}}, base="scene-lobes.yaml")
+    flight = asyncio.run(fly_in_memory(path, Flavour.PX4, out=tmp_path))
+    assert_done(flight)
+    assert flight.summary["estimate_from"] == "level set"
+    assert any("crossed itself" in event for event in flight.outcome.events)
+    assert flight.outcome.estimate is not None
+    assert ring_crossings(flight.outcome.estimate.ring_m) == 0
+    write_flight_outputs(tmp_path / "out", flight.mission, flight.outcome)
+    saved = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert "crossed itself" in saved["estimate_note"]
+    geo = json.loads((tmp_path / "out" / "boundary.geojson").read_text())
+    assert geo["features"][0]["properties"]["estimate_from"] == "level set"
