@@ -542,7 +542,7 @@ class MissionRunner:
                 for k, v in getattr(self.tracker, "second_look", {}).items()
                 if k != "stretch_m"
             },
-            "estimate_from": getattr(self.tracker, "estimate_from", "fit"),
+            "estimate_from": getattr(self.tracker, "estimate_from", None),  # contour only
             "estimate_note": getattr(self.tracker, "estimate_note", ""),
             "compute_s": self.compute_s,
             "step_compute_s": self.step_compute_s,

@@ -47,7 +47,9 @@ path and time ends any flight that does not close.
 The estimate places every reading on the level set by one Newton step along
 its local gradient, ``q = p - (a - beta) g / abs(g)^2``, and fits a closed
 Fourier curve to the placed points (:func:`companion.estimation.fit_periodic_model`),
-with a pointwise band from the local scatter of the points about it.
+with a pointwise band from the local scatter of the points about it. A fit
+that crosses itself gives way to the level set of the field model the points
+were placed with (:meth:`ContourTracker.estimate`).
 
 >>> import math
 >>> from companion.config import ContourConfig
@@ -625,7 +627,7 @@ class ContourTracker:
             return None
         crossings = ring_crossings(banded.ring_m)
         if crossings == 0:
-            self.estimate_from = "fit"
+            self.estimate_from, self.estimate_note = "fit", ""
             return BoundaryEstimate(banded.ring_m, banded.inner_m, banded.outer_m)
         if cfg not in self._level_sets:
             self._level_sets[cfg] = self._level_set_estimate(cfg)

@@ -374,6 +374,13 @@ def test_the_log_field_models_level_set_is_the_closed_curve_round_the_path():
     assert np.abs(np.hypot(*(ring - CENTRE).T) - RADIUS_M).max() < 0.05
 
 
+def test_the_level_set_is_none_where_no_line_closes_round_the_path():
+    # readings all far above the level: no line {mu = level} within the grid
+    xy = np.c_[np.linspace(0.0, 2.0, 30), np.zeros(30)]
+    model = LogFieldModel(xy, np.full(30, 500.0), length_m=0.5)
+    assert model.level_set(math.log(10.0), xy, margin_m=0.6) is None
+
+
 def test_a_fit_that_crosses_itself_gives_way_to_the_field_models_level_set():
     # the lobes scene, a start where the vehicle goes round all three lobes but
     # weaves wide in the bays: the fit through the placed points, in flight
