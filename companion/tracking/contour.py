@@ -108,7 +108,8 @@ TANGENT_RIDGE = 0.05  # the boundary points' quadratic: ridge on its curvature t
 TANGENT_MIN_SPAN = 0.3  # ... fitted once the points span this fraction of the window
 TANGENT_READINGS = 40  # ... of at most this many latest readings
 SIGNAL_VAR_FACTORS = np.logspace(0.0, 2.0, 9)  # the process's variance: this x the residuals'
-GRID_SPACING_M = 0.03  # the field model's level set is traced on a grid this fine
+GRID_SPACING_M = 0.03  # the field model's level set is traced on a grid this fine ...
+GRID_CELLS = 400  # ... or this many cells across its box, if coarser
 MAX_STRETCH_GAP_M = 1.0  # a placed point nearer a stretch of path this far from its own is dropped
 
 
@@ -443,12 +444,14 @@ class LogFieldModel:
         """The closed line ``{mu = level}`` round the flown path: the one enclosing most area.
 
         ``mu`` is traced on a grid of ``spacing_m`` over the path's bounding
-        box, widened by ``margin_m``. Where the path left a gap (a stretch it
-        never flew), the line follows the model's own trend across it, as the
-        fit would. Returns the ring (K, 2) [m], first point repeated last, or
-        None when no line closes within the grid.
+        box, widened by ``margin_m`` (coarser on a box over ``GRID_CELLS``
+        cells across, so a big survey costs no more). Where the path left a
+        gap (a stretch it never flew), the line follows the model's own trend
+        across it, as the fit would. Returns the ring (K, 2) [m], first point
+        repeated last, or None when no line closes within the grid.
         """
         low, high = path_m.min(axis=0) - margin_m, path_m.max(axis=0) + margin_m
+        spacing_m = max(spacing_m, float(np.max(high - low)) / GRID_CELLS)
         xs = np.arange(low[0], high[0] + spacing_m, spacing_m)
         ys = np.arange(low[1], high[1] + spacing_m, spacing_m)
         grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)

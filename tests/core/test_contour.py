@@ -374,6 +374,17 @@ def test_the_log_field_models_level_set_is_the_closed_curve_round_the_path():
     assert np.abs(np.hypot(*(ring - CENTRE).T) - RADIUS_M).max() < 0.05
 
 
+def test_a_big_regions_level_set_closes_round_it():
+    # a 40 m wide region (its grid is 400 cells across the box, not 3 cm ones)
+    angle = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    xy = 20.0 * np.c_[np.cos(angle), np.sin(angle)]
+    z = 1000.0 * np.exp(-np.sum(xy**2, axis=1) / (2 * 15.0**2))
+    model = LogFieldModel(xy, z, length_m=5.0)
+    ring = model.level_set(float(np.log(z[0])), xy, margin_m=0.6)
+    assert ring is not None
+    assert np.abs(np.hypot(*ring.T) - 20.0).max() < 0.1
+
+
 def test_the_level_set_is_none_where_no_line_closes_round_the_path():
     # readings all far above the level: no line {mu = level} within the grid
     xy = np.c_[np.linspace(0.0, 2.0, 30), np.zeros(30)]
