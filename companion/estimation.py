@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 
+import contourpy
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -34,8 +35,10 @@ __all__ = [
     "fit_periodic",
     "fit_periodic_model",
     "fit_polynomial",
+    "largest_closed_ring",
     "resample_ring",
     "ring_crossings",
+    "signed_area",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -265,6 +268,37 @@ def ring_crossings(ring_m: ArrayLike) -> int:
     return int(np.count_nonzero((t > 0) & (t < 1) & (u > 0) & (u < 1)))
 
 
+def signed_area(ring_m: ArrayLike) -> float:
+    """Area [m^2] a closed ring (N, 2) encloses by the shoelace formula, > 0 counter-clockwise.
+
+    >>> signed_area([(0, 0), (2, 0), (2, 1), (0, 1), (0, 0)])
+    2.0
+    """
+    p = np.asarray(ring_m, dtype=np.float64)
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def largest_closed_ring(
+    xs: FloatArray, ys: FloatArray, values: ArrayLike, level: float
+) -> FloatArray | None:
+    """The closed line ``{values = level}`` on a grid that encloses most area, counter-clockwise.
+
+    ``values`` is (len(ys), len(xs)), masked where unknown. Lines that leave
+    the grid (or a masked cell) do not close and do not count. Returns the
+    ring (K, 2), first point repeated last, or None when no line closes.
+    """
+    rings = []
+    for raw in contourpy.contour_generator(xs, ys, values).lines(level):
+        line = np.asarray(raw, dtype=np.float64)
+        if len(line) >= 4 and np.allclose(line[0], line[-1]):
+            rings.append(line)
+    if not rings:
+        return None
+    best = max(rings, key=lambda r: abs(signed_area(r)))
+    return best if signed_area(best) > 0 else best[::-1].copy()
+
+
 def resample_ring(ring_m: ArrayLike, samples: int) -> FloatArray:
     """A closed ring (samples + 1, 2) [m], evenly spaced in arc length, counter-clockwise.
 
@@ -275,8 +309,7 @@ def resample_ring(ring_m: ArrayLike, samples: int) -> FloatArray:
     p = np.asarray(ring_m, dtype=np.float64)
     if not np.allclose(p[0], p[-1]):
         p = np.vstack([p, p[:1]])
-    area = 0.5 * float(np.sum(p[:-1, 0] * p[1:, 1] - p[1:, 0] * p[:-1, 1]))
-    if area < 0:
+    if signed_area(p) < 0:
         p = p[::-1]
     along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
     s = np.arange(samples) * along[-1] / samples

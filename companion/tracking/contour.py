@@ -65,13 +65,18 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any, Literal
 
-import contourpy
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from companion.config import ContourConfig, EstimatorConfig
-from companion.estimation import PeriodicFit, fit_periodic_model, resample_ring, ring_crossings
+from companion.estimation import (
+    PeriodicFit,
+    fit_periodic_model,
+    largest_closed_ring,
+    resample_ring,
+    ring_crossings,
+)
 from companion.evaluation import path_length_m
 from companion.tracking.base import BoundaryEstimate
 from companion.tracking.records import (
@@ -455,16 +460,7 @@ class LogFieldModel:
         xs = np.arange(low[0], high[0] + spacing_m, spacing_m)
         ys = np.arange(low[1], high[1] + spacing_m, spacing_m)
         grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
-        values = self.mean(grid).reshape(len(ys), len(xs))
-        best, best_area = None, 0.0
-        for line in contourpy.contour_generator(xs, ys, values).lines(level):
-            line = np.asarray(line, dtype=np.float64)
-            if len(line) < 4 or not np.allclose(line[0], line[-1]):
-                continue  # it leaves the grid
-            area = 0.5 * abs(float(np.sum(line[:-1, 0] * line[1:, 1] - line[1:, 0] * line[:-1, 1])))
-            if area > best_area:
-                best, best_area = line, area
-        return best
+        return largest_closed_ring(xs, ys, self.mean(grid).reshape(len(ys), len(xs)), level)
 
     def level_points(
         self, seeds_m: FloatArray, level: float, *, max_shift_m: float, iterations: int = 8

@@ -21,12 +21,12 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-import contourpy
 import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import griddata
 
 from companion.config import EstimatorConfig, LawnmowerConfig
+from companion.estimation import largest_closed_ring
 from companion.tracking.base import BoundaryEstimate
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 
@@ -50,11 +50,6 @@ def survey_waypoints(
         ends = (x0, x1) if (k % 2 == 0) == left_first else (x1, x0)
         points += [(ends[0], y), (ends[1], y)]
     return points
-
-
-def _signed_area(ring: FloatArray) -> float:
-    x, y = ring[:, 0], ring[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
 
 
 def contour_from_readings(
@@ -82,16 +77,7 @@ def contour_from_readings(
     ys = np.arange(y0, y1 + grid_spacing_m / 2, grid_spacing_m)
     xx, yy = np.meshgrid(xs, ys)
     z = griddata(points_m, values, (xx, yy), method=method)
-    masked = np.ma.masked_invalid(z)
-    rings = []
-    for raw in contourpy.contour_generator(xs, ys, masked).lines(beta):
-        line = np.asarray(raw, dtype=np.float64)
-        if len(line) >= 4 and np.allclose(line[0], line[-1]):
-            rings.append(line)
-    if not rings:
-        return None
-    best = max(rings, key=lambda r: abs(_signed_area(r)))
-    return best if _signed_area(best) > 0 else best[::-1].copy()
+    return largest_closed_ring(xs, ys, np.ma.masked_invalid(z), beta)
 
 
 class LawnmowerTracker:
