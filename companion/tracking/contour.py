@@ -535,6 +535,7 @@ class ContourTracker:
         self.second_look: dict[str, Any] = {}
         self._fits: dict[tuple[int, EstimatorConfig], BandedFit | None] = {}  # (stop, cfg) -> fit
         self._level_sets: dict[EstimatorConfig, BoundaryEstimate | None] = {}
+        self._models: dict[tuple[int, int], LogFieldModel] = {}  # (start, stop) -> field model
         self.estimate_from = "fit"  # or "level set": see estimate()
         self.estimate_note = ""  # what the crew should know of how the estimate was made
         self._gradient = np.zeros(2)
@@ -653,11 +654,8 @@ class ContourTracker:
         as for each placed point of the fit.
         """
         assert self.beta is not None
-        window = self.readings[self.loop_start :]
-        xy = np.array([r.xy_m for r in window], dtype=np.float64)
-        z = np.array([r.value for r in window], dtype=np.float64)
-        model = LogFieldModel(xy, z, length_m=self.cfg.gp_length_m)
-        line = model.level_set(math.log(self.beta), xy, margin_m=self.cfg.max_shift_m)
+        model = self._field_model(self.loop_start, len(self.readings))
+        line = model.level_set(math.log(self.beta), model.xy, margin_m=self.cfg.max_shift_m)
         if line is None:
             return None
         ring = resample_ring(line, cfg.resample_points)
@@ -748,12 +746,11 @@ class ContourTracker:
         window = self.readings[start:stop]
         if len(window) < 3:
             return np.zeros((0, 2)), np.zeros(0), np.zeros(0)
-        xy = np.array([r.xy_m for r in window], dtype=np.float64)
-        z = np.array([r.value for r in window], dtype=np.float64)
+        model = self._field_model(start, stop)
+        xy = model.xy
         along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
         flown = np.arange(0.0, along[-1] + 1e-9, SEED_SPACING_M)
         seeds = np.c_[np.interp(flown, along, xy[:, 0]), np.interp(flown, along, xy[:, 1])]
-        model = LogFieldModel(xy, z, length_m=self.cfg.gp_length_m)
         points, std, kept = model.level_points(
             seeds, math.log(self.beta), max_shift_m=self.cfg.max_shift_m
         )
@@ -764,6 +761,17 @@ class ContourTracker:
         gap = stretch_gap_m(points, flown[kept], seeds, flown, loop_length_m)
         own = gap <= MAX_STRETCH_GAP_M
         return points[own], std[own], flown[kept][own]
+
+    def _field_model(self, start: int, stop: int) -> LogFieldModel:
+        """The field model of readings start..stop-1, kept: the fit's placed points, the
+        explored points and the level set of the same readings share one."""
+        key = (start, stop)
+        if key not in self._models:
+            window = self.readings[start:stop]
+            xy = np.array([r.xy_m for r in window], dtype=np.float64)
+            z = np.array([r.value for r in window], dtype=np.float64)
+            self._models[key] = LogFieldModel(xy, z, length_m=self.cfg.gp_length_m)
+        return self._models[key]
 
     # -- phases -----------------------------------------------------------------
 
