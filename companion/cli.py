@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import sys
 import typing
 from collections.abc import Sequence
@@ -198,6 +199,16 @@ def _simulate(args: argparse.Namespace) -> int:
         )
     if status.message:
         print(f"  {status.message}")
+    look = summary.get("second_look", {})
+    if look.get("looks"):
+        bought = ", ".join(
+            f"{x['stretch_band_before_m']:.2f} -> {x.get('stretch_band_after_m', math.nan):.2f}"
+            for x in look["stretches"]
+        )
+        print(
+            f"  second looks: {look['looks']}, {look['flown_path_m']:.1f} m of path; "
+            f"band over their stretches {bought} m"
+        )
     if summary.get("estimate_note"):
         print(f"  note: {summary['estimate_note']}")
     print(f"  wrote {', '.join(str(p) for p in written)}")

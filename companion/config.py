@@ -88,10 +88,13 @@ class ContourConfig(Frozen):
     closure_radius_m: Positive = 0.5  # closed once back this near the first boundary point ...
     closure_away_m: Positive = 0.6  # ... having first been at least this far from it
     band_sigmas: Positive = 2.0  # the band is +/- this many standard deviations
-    second_look: bool = True  # re-fly the worst stretch when the budget allows
-    second_look_max_fraction: NonNegative = 0.15  # of the loop's length: longest second look
-    second_look_length_m: Positive = 1.0  # length of the stretch re-flown
-    second_look_min_band_ratio: NonNegative = 1.5  # ... only if its band is this x the median
+    second_look: bool = True  # after closing, re-fly the stretches whose band is widest ...
+    second_look_min_band_ratio: NonNegative = 3.0  # ... if this x the estimate's median band
+    second_look_length_m: Positive = 1.0  # the band is averaged over stretches this long
+    second_look_lead_m: NonNegative = 0.8  # a second look joins the boundary this far before
+    second_look_speed_fraction: Annotated[float, Field(gt=0, le=1)] = 0.5  # of cruise speed
+    second_look_max_fraction: NonNegative = 1.5  # of the loop's length: longest second look
+    second_look_count: Annotated[int, Field(ge=0)] = 2  # at most this many second looks
     max_path_m: Positive = 300.0  # budget: status budget_exhausted past this path ...
     max_time_s: Positive = 900.0  # ... or this time since the first reading
 

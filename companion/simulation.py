@@ -225,7 +225,10 @@ def _fly_continuous(
     turns: list[tuple[float, float]] = []
     while status.target is not None and t < m.time_budget_s:
         tx, ty = status.target.xy_m
-        command = PositionCommand((ty, tx, -m.altitude_m), speed_limit_m_s=m.cruise_speed_m_s)
+        speed_m_s = m.cruise_speed_m_s
+        if status.target.speed_m_s is not None:
+            speed_m_s = min(speed_m_s, status.target.speed_m_s)
+        command = PositionCommand((ty, tx, -m.altitude_m), speed_limit_m_s=speed_m_s)
         interval_s = period_s * (1.0 + timing_rng.uniform(-1.0, 1.0) * timing.jitter_fraction)
         before = state.position_ned_m
         state = advance(state, command, limits, interval_s, timing.physics_step_s)
@@ -267,7 +270,7 @@ def _fly_continuous(
         inner_m=None if found is None else found.inner_m,
         outer_m=None if found is None else found.outer_m,
     )
-    first_pass = getattr(tracker, "first_pass", None)
+    first_pass = getattr(tracker, "first_estimate", None)
     if first_pass is not None:
         result.first_pass_m = first_pass.ring_m
     estimate_from = getattr(tracker, "estimate_from", None)

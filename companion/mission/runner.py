@@ -188,6 +188,8 @@ class MissionRunner:
         self.events: list[str] = []
         self.fence_clamps = 0
         self.setpoint_m: tuple[float, float] | None = None  # None: stream nothing
+        self.setpoint_speed_m_s: float | None = None  # the tracker's cap on the speed towards it
+        self._looks_reported = 0  # the contour tracker's second looks announced so far
         self.priming = False  # PX4: stream before OFFBOARD is ours
         self.setpoints_sent = 0
         self.latencies_s: list[float] = []  # reading arrival -> next setpoint [s, clock]
@@ -419,6 +421,7 @@ class MissionRunner:
         self._drain_readings()
         while status.target is not None:
             self._set_target(status.target.xy_m)
+            self.setpoint_speed_m_s = status.target.speed_m_s
             reading = await self._next_reading()
             m = Measurement(reading.time_boot_ms / 1000.0, reading.xy_m, reading.value)
             status = await self._feed(m)
@@ -456,6 +459,14 @@ class MissionRunner:
             where = "" if ref is None else f", O_ref ({ref[0]:.2f}, {ref[1]:.2f}) m"
             beta = "from the first reading" if status.beta is None else f"{status.beta:g} counts"
             self._event(f"threshold beta = {beta}{where}: tracking")
+        looks: list[dict[str, Any]] = getattr(self.tracker, "second_looks", [])  # contour only
+        if len(looks) > self._looks_reported:
+            self._looks_reported = len(looks)
+            x, y = looks[-1]["centre_m"]
+            self._event(
+                f"second look {len(looks)}: to the stretch at ({x:.1f}, {y:.1f}) m, "
+                f"band {looks[-1]['stretch_band_before_m']:.2f} m"
+            )
         if status.state.terminal and (previous is None or not previous.state.terminal):
             self._event(f"tracker {status.state.value} {status.message}".strip())
 
@@ -796,9 +807,10 @@ class MissionRunner:
                 # the target is near): a point one stream period ahead of it, with
                 # that velocity as the feed-forward (what the offline simulation
                 # flies, and what the tracker expects).
-                goal, velocity = _lead_point(
-                    self._position_m(), goal, self.m.cruise_speed_m_s, period
-                )
+                speed_m_s = self.m.cruise_speed_m_s
+                if self.setpoint_speed_m_s is not None:
+                    speed_m_s = min(speed_m_s, self.setpoint_speed_m_s)
+                goal, velocity = _lead_point(self._position_m(), goal, speed_m_s, period)
             self._send_setpoint(goal, velocity)
 
     def _send_setpoint(

@@ -116,10 +116,18 @@ SIGNAL_VAR_FACTORS = np.logspace(0.0, 2.0, 9)  # the process's variance: this x 
 GRID_SPACING_M = 0.03  # the field model's level set is traced on a grid this fine ...
 GRID_CELLS = 400  # ... or this many cells across its box, if coarser
 MAX_STRETCH_GAP_M = 1.0  # a placed point nearer a stretch of path this far from its own is dropped
+SECOND_LOOK_JOIN_M = 0.25  # a second look's transit ends this near its entry ...
+SECOND_LOOK_TAIL_M = 0.6  # ... and the look this far past its stretch ...
+SECOND_LOOK_REJOIN_M = 0.3  # ... once the vehicle is this near the estimate there
 
 
 def _wrap_pi(angle: float) -> float:
     return (angle + math.pi) % TWO_PI - math.pi
+
+
+def _arc_apart(a: Any, b: Any, perimeter_m: float) -> Any:
+    """How far apart arc lengths ``a`` and ``b`` are round a closed curve [m]."""
+    return np.abs((a - b + perimeter_m / 2) % perimeter_m - perimeter_m / 2)
 
 
 def _tangent_of(gradient: FloatArray) -> float:
@@ -531,10 +539,16 @@ class ContourTracker:
         self.loop_start = 0  # index of the first reading of the loop
         self.loop_end: int | None = None  # index of the reading that closed it
         self.first_boundary_m: tuple[float, float] | None = None
-        self.first_pass: BandedFit | None = None
-        self.second_look: dict[str, Any] = {}
+        self.first_pass: BandedFit | None = None  # the closed fit at closure
+        self.first_estimate: BoundaryEstimate | None = None  # the estimate at closure
+        self.second_look: dict[str, Any] = {}  # what the second looks flew and bought
+        self.second_looks: list[dict[str, Any]] = []  # each second look flown
+        self._looked_at: list[FloatArray] = []  # the centre of each stretch looked at
+        # the estimate a look steers by: ring, arc length, perimeter, entry, span, cap
+        self._look_ring: tuple[FloatArray, FloatArray, float, int, float, float] | None = None
+        self._look_start_path_m = 0.0
         self._fits: dict[tuple[int, EstimatorConfig], BandedFit | None] = {}  # (stop, cfg) -> fit
-        self._level_sets: dict[EstimatorConfig, BoundaryEstimate | None] = {}
+        self._level_sets: dict[tuple[int, EstimatorConfig], BoundaryEstimate | None] = {}
         self._models: dict[tuple[int, int], LogFieldModel] = {}  # (start, stop) -> field model
         self.estimate_from = "fit"  # or "level set": see estimate()
         self.estimate_note = ""  # what the crew should know of how the estimate was made
@@ -557,8 +571,6 @@ class ContourTracker:
         self._loop_travel: list[float] = []
         self._next_anchor = 0
         self._loop_start_path_m = 0.0
-        self._second_look_path_m = 0.0
-        self._closure_path_m = 0.0
         self._last_turn_rad = 0.0
         self._target: PositionTarget | None = None
         self._curvature_prior = 0.0  # pursuit: the last local boundary's c [1/m]
@@ -589,13 +601,19 @@ class ContourTracker:
         self.gradients.append(gradient)
         if self.phase == "probe":
             self._probe(m)
+        elif self.phase == "transit":
+            self._transit(m)
         elif self.phase == "seek":
             self._seek(m, value, gradient, dt)
         else:
             self._follow(m, value, gradient, dt)
         if not self.state.terminal:
             elapsed_s = m.t - self.readings[0].t
-            if self.path_m > self.cfg.max_path_m or elapsed_s > self.cfg.max_time_s:
+            over = self.path_m > self.cfg.max_path_m or elapsed_s > self.cfg.max_time_s
+            if over and self.loop_end is not None:  # closed: a second look ends here
+                self.second_look["ended"] = "at the tracker's path and time budget"
+                self._finish(TrackerState.CLOSED, "")
+            elif over:
                 self._finish(
                     TrackerState.BUDGET_EXHAUSTED,
                     f"no loop closure within {self.path_m:.1f} m and {elapsed_s:.0f} s",
@@ -621,29 +639,36 @@ class ContourTracker:
         the points is not their order along the boundary. The field model
         has no order: then the estimate is its level set near the path
         instead (:meth:`_level_set_estimate`), and ``estimate_from`` says so.
+        After a second look the flight order is not the boundary's either
+        (the look may have found a lobe the loop cut off), so the estimate is
+        the level set of every reading, the transits' included.
         """
-        banded = self.banded_estimate(cfg)
+        looked = sum("flown_path_m" in look for look in self.second_looks)
+        banded = self.banded_estimate(cfg, first_pass=looked > 0)
         if banded is None:
             return None
         crossings = ring_crossings(banded.ring_m)
-        if crossings == 0:
+        if crossings == 0 and not looked:
             self.estimate_from, self.estimate_note = "fit", ""
             return BoundaryEstimate(banded.ring_m, banded.inner_m, banded.outer_m)
-        if cfg not in self._level_sets:
-            self._level_sets[cfg] = self._level_set_estimate(cfg)
-        level_set = self._level_sets[cfg]
+        key = (len(self.readings), cfg)
+        if key not in self._level_sets:
+            self._level_sets[key] = self._level_set_estimate(cfg)
+        level_set = self._level_sets[key]
+        why = (
+            f"after {looked} second look{'s' if looked > 1 else ''}"
+            if looked
+            else f"the closed fit crossed itself ({crossings}x)"
+        )
         if level_set is None or ring_crossings(level_set.ring_m) > 0:
             self.estimate_from = "fit"
             self.estimate_note = (
-                f"the closed fit crosses itself ({crossings}x) and the field model's level set "
-                "did not close: the estimate is the fit; re-fly the loop"
+                f"{why}, the field model's level set did not close: the estimate is the "
+                "fit at closure; re-fly the loop"
             )
             return BoundaryEstimate(banded.ring_m, banded.inner_m, banded.outer_m)
         self.estimate_from = "level set"
-        self.estimate_note = (
-            f"the closed fit crossed itself ({crossings}x): the estimate is the field "
-            "model's level set near the path"
-        )
+        self.estimate_note = f"{why}: the estimate is the field model's level set near the path"
         return level_set
 
     def _level_set_estimate(self, cfg: EstimatorConfig) -> BoundaryEstimate | None:
@@ -778,9 +803,13 @@ class ContourTracker:
     def _ahead(self, m: Measurement) -> PositionTarget:
         x, y = m.xy_m
         look = self.cfg.lookahead_m
+        speed_m_s = None
+        if self.phase == "second_look":
+            speed_m_s = self.cfg.second_look_speed_fraction * self.speed_m_s
         return PositionTarget(
             (x + look * math.cos(self.heading_rad), y + look * math.sin(self.heading_rad)),
             measure=False,
+            speed_m_s=speed_m_s,
         )
 
     def _turn_towards(self, desired_rad: float, dt: float) -> None:
@@ -872,7 +901,7 @@ class ContourTracker:
         self._target = self._ahead(m)
         if self.phase == "follow":
             self._check_closure(m)
-        elif self.path_m - self._closure_path_m >= self._second_look_path_m:
+        elif self._second_look_done(m):
             self._end_second_look()
 
     def _local_boundary(
@@ -999,7 +1028,6 @@ class ContourTracker:
             return
         self.loop_end = len(self.readings) - 1
         self.anchor_index = self._closing_anchor
-        self._closure_path_m = self.path_m
         self._plan_second_look()
 
     def _travel_rad(self) -> float:
@@ -1008,75 +1036,148 @@ class ContourTracker:
         return math.atan2(b[1] - a[1], b[0] - a[0])
 
     def _plan_second_look(self) -> None:
-        """Pick the stretch with the widest band within reach; or end here."""
-        banded = self.banded_estimate(EstimatorConfig(), first_pass=True)
-        self.first_pass = banded
-        if banded is None:
+        """After closing (or a second look): fly to the stretch with the widest band, or end.
+
+        The stretch is the ``second_look_length_m`` of the estimate (fit or
+        level set, whichever the crew would get now) with the widest mean
+        band, anywhere on the loop, not yet looked at. It is worth a look only
+        where its band is at least ``second_look_min_band_ratio`` times the
+        estimate's median: a stretch that much less certain than the rest is
+        where the vehicle cut across the region (a neck or a bay it could not
+        turn into at cruise) rather than where the noise happened to be worse.
+        The vehicle flies straight to the estimate ``second_look_lead_m``
+        before the stretch, then follows the boundary from there at
+        ``second_look_speed_fraction`` of cruise until it is back on the
+        estimate past the stretch (:meth:`_follow`).
+        """
+        if self.first_pass is None:
+            self.first_pass = self.banded_estimate(EstimatorConfig(), first_pass=True)
+        estimate = self.estimate(EstimatorConfig())
+        if not self.second_looks:
+            self.first_estimate = estimate
+        if estimate is None or estimate.inner_m is None or estimate.outer_m is None:
             self._finish(TrackerState.CLOSED, "")
             return
-        half = banded.half_width_m[:-1]
-        samples = len(half)
-        length_m = path_length_m(banded.ring_m)
-        # the vehicle is back at the loop's start, s ~ 0 of the first-pass fit
-        here_s = float(_nearest_parameter(banded.fit, np.array([self.readings[-1].xy_m]))[0])
-        window = max(1, round(self.cfg.second_look_length_m / length_m * samples))
-        reach = int(self.cfg.second_look_max_fraction * samples)
-        self.second_look = {
-            "enabled": self.cfg.second_look,
-            "first_pass_band_mean_m": float(half.mean()),
-            "first_pass_band_max_m": float(half.max()),
-        }
-        if not self.cfg.second_look or reach < window:
-            self._finish(TrackerState.CLOSED, "")
-            return
-        start = round(here_s * samples)
-        best, best_mean = 0, -1.0
-        for offset in range(0, reach - window + 1):
-            idx = (start + offset + np.arange(window)) % samples
-            mean = float(half[idx].mean())
-            if mean > best_mean:
-                best, best_mean = offset, mean
-        idx = (start + best + np.arange(window)) % samples
-        planned_m = (best + window) / samples * length_m
-        self.second_look.update(
-            stretch_s=[float(idx[0] / samples), float((idx[-1] + 1) / samples)],
-            stretch_m=banded.ring_m[idx].tolist(),
-            planned_path_m=planned_m,
-            stretch_band_before_m=best_mean,
-            global_worst_band_m=float(half.max()),
-        )
-        # worth it only where the band is markedly wider than along the rest of the
-        # loop, and only within the budget
+        ring = estimate.ring_m[:-1]
+        half = np.hypot(*(estimate.inner_m[:-1] - estimate.outer_m[:-1]).T) / 2.0
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(estimate.ring_m, axis=0).T))])
+        perimeter_m, s = float(s[-1]), s[:-1]
+        window_m = self.cfg.second_look_length_m
+        # the mean band over the window centred on each point (arc length, periodic)
+        inside = _arc_apart(s[None, :], s[:, None], perimeter_m) <= window_m / 2
+        windowed = (inside * half[None, :]).sum(axis=1) / inside.sum(axis=1)
+        for seen in self._looked_at:
+            windowed[np.hypot(*(ring - seen).T) < window_m] = -1.0
+        worst = int(np.argmax(windowed))
         median = float(np.median(half))
+        look: dict[str, Any] = {"stretch_band_before_m": float(windowed[worst])}
+        if not self.second_looks:
+            self.second_look = {
+                "enabled": self.cfg.second_look,
+                "first_pass_band_mean_m": float(half.mean()),
+                "first_pass_band_max_m": float(half.max()),
+                "first_pass_band_median_m": median,
+                "stretch_band_before_m": look["stretch_band_before_m"],
+            }
+        entry_s = s[worst] - window_m / 2 - self.cfg.second_look_lead_m
+        entry = int(
+            np.argmin(np.abs((s - entry_s + perimeter_m / 2) % perimeter_m - perimeter_m / 2))
+        )
+        span_m = self.cfg.second_look_lead_m + window_m + SECOND_LOOK_TAIL_M
+        transit_m = math.dist(self.readings[-1].xy_m, tuple(ring[entry]))
+        assert self.loop_end is not None
+        loop_m = path_length_m([r.xy_m for r in self.readings[self.loop_start : self.loop_end + 1]])
+        cap_m = max(self.cfg.second_look_max_fraction * loop_m, span_m)
+        slow_m_s = self.cfg.second_look_speed_fraction * self.speed_m_s
         elapsed_s = self.readings[-1].t - self.readings[0].t
         skipped = None
-        if best_mean < self.cfg.second_look_min_band_ratio * median:
+        if not self.cfg.second_look or len(self.second_looks) >= self.cfg.second_look_count:
+            skipped = "" if self.second_looks else "second_look is off"
+        elif windowed[worst] < self.cfg.second_look_min_band_ratio * median:
             skipped = (
-                f"the worst stretch's band ({best_mean:.3f} m) is under "
-                f"{self.cfg.second_look_min_band_ratio:g}x the loop's median ({median:.3f} m)"
+                f"the worst stretch's band ({windowed[worst]:.3f} m) is under "
+                f"{self.cfg.second_look_min_band_ratio:g}x the estimate's median ({median:.3f} m)"
             )
         elif (
-            self.path_m + planned_m > self.cfg.max_path_m
-            or elapsed_s + planned_m / self.speed_m_s > self.cfg.max_time_s
+            self.path_m + transit_m + cap_m > self.cfg.max_path_m
+            or elapsed_s + transit_m / self.speed_m_s + cap_m / slow_m_s > self.cfg.max_time_s
         ):
             skipped = "not within the tracker's path and time budget"
         if skipped is not None:
-            self.second_look["skipped"] = skipped
+            if skipped and not self.second_looks:
+                self.second_look["skipped"] = skipped
             self._finish(TrackerState.CLOSED, "")
             return
-        self._second_look_path_m = planned_m
+        self._looked_at.append(ring[worst].copy())
+        look.update(
+            stretch_m=ring[inside[worst]].tolist(),
+            centre_m=ring[worst].tolist(),
+            transit_m=transit_m,
+        )
+        self.second_looks.append(look)
+        self._look_ring = (ring, s, perimeter_m, entry, span_m, cap_m)
+        self._look_start_path_m = self.path_m
+        self.phase = "transit"
+        self._target = PositionTarget((float(ring[entry][0]), float(ring[entry][1])), False)
+
+    def _transit(self, m: Measurement) -> None:
+        """Straight to the second look's entry; there, start following along the estimate."""
+        assert self._look_ring is not None
+        ring, _, _, entry, _, _ = self._look_ring
+        here = ring[entry]
+        if math.dist(m.xy_m, here) > SECOND_LOOK_JOIN_M:
+            self._target = PositionTarget((float(here[0]), float(here[1])), False)
+            return
+        ahead = ring[(entry + 2) % len(ring)]
+        self.heading_rad = math.atan2(ahead[1] - here[1], ahead[0] - here[0])
+        # the estimate says where the boundary runs here: the gradient points into
+        # the region (left of the way on), as steep as it was along the loop; the
+        # boundary points behind the vehicle are the transit's and say nothing of it
+        steepness = float(np.median(np.hypot(*np.array(self.gradients[self.loop_start :]).T)))
+        self._gradient = steepness * np.array(
+            [-math.sin(self.heading_rad), math.cos(self.heading_rad)]
+        )
+        self._boundary_behind.clear()
+        self._look_start_path_m = self.path_m
         self.phase = "second_look"
+        self._target = self._ahead(m)
+
+    def _second_look_done(self, m: Measurement) -> bool:
+        """Back on the estimate past the stretch, or flown as far as allowed."""
+        assert self._look_ring is not None
+        ring, s, perimeter_m, entry, span_m, cap_m = self._look_ring
+        flown_m = self.path_m - self._look_start_path_m
+        distance = np.hypot(*(ring - np.asarray(m.xy_m)).T)
+        nearest = int(np.argmin(distance))
+        on_m = (s[nearest] - s[entry]) % perimeter_m
+        rejoined = (
+            distance[nearest] <= SECOND_LOOK_REJOIN_M
+            and span_m <= on_m < perimeter_m / 2 + span_m
+            and flown_m >= 0.8 * span_m
+        )
+        return rejoined or flown_m >= cap_m
 
     def _end_second_look(self) -> None:
-        self.second_look["flown_path_m"] = self.path_m - self._closure_path_m
-        final = self.banded_estimate(EstimatorConfig())
-        if final is not None and "stretch_m" in self.second_look:
-            stretch = np.asarray(self.second_look["stretch_m"])
+        """Note what the look flew and bought, then look again or end."""
+        look = self.second_looks[-1]
+        look["flown_path_m"] = self.path_m - self._look_start_path_m + look["transit_m"]
+        self.second_look["flown_path_m"] = sum(x["flown_path_m"] for x in self.second_looks)
+        self.second_look["looks"] = len(self.second_looks)
+        final = self.estimate(EstimatorConfig())
+        if final is not None and final.inner_m is not None and final.outer_m is not None:
             ring = final.ring_m[:-1]
-            nearest = np.argmin(np.sum((stretch[:, None] - ring[None]) ** 2, axis=2), axis=1)
-            self.second_look["stretch_band_after_m"] = float(final.half_width_m[nearest].mean())
-            self.second_look["final_band_mean_m"] = float(final.half_width_m[:-1].mean())
-        self._finish(TrackerState.CLOSED, "")
+            half = np.hypot(*(final.inner_m[:-1] - final.outer_m[:-1]).T) / 2.0
+            for x in self.second_looks:
+                stretch = np.asarray(x["stretch_m"])
+                nearest = np.argmin(np.sum((stretch[:, None] - ring[None]) ** 2, axis=2), axis=1)
+                x["stretch_band_after_m"] = float(half[nearest].mean())
+            self.second_look["stretch_band_after_m"] = self.second_looks[0]["stretch_band_after_m"]
+            self.second_look["final_band_mean_m"] = float(half.mean())
+        self.second_look["stretches"] = [
+            {k: v for k, v in x.items() if k != "stretch_m"} for x in self.second_looks
+        ]
+        self.phase = "follow"  # between looks
+        self._plan_second_look()
 
     # -- status ----------------------------------------------------------------
 

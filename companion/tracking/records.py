@@ -39,10 +39,13 @@ class PositionTarget:
 
     ``measure`` is True when the tracker wants a reading taken there (step
     mode: fly, settle within tolerance, dwell, then report one measurement).
+    ``speed_m_s``, if given, caps the speed the vehicle flies towards it at,
+    below the mission's cruise speed (continuous mode).
     """
 
     xy_m: tuple[float, float]
     measure: bool = True
+    speed_m_s: float | None = None
 
 
 class TrackerState(enum.Enum):

@@ -70,16 +70,20 @@ def test_the_contour_follower_is_the_default_and_a_continuous_tracker():
 
 
 def test_loop_closure_fires_after_one_lap_and_recovers_the_circle():
-    # a second look whatever the band (ratio 0), to see it flown and ended too
-    looked = mission(second_look_min_band_ratio=0.0)
+    # one second look whatever the band (ratio 0), to see it flown and ended too
+    looked = mission(second_look_min_band_ratio=0.0, second_look_count=1)
     result = simulate(looked, field_model=CircularField(0.03), rng=np.random.default_rng(3))
     assert result.status.state is TrackerState.CLOSED
     assert result.status.swept_fraction == 1.0
     perimeter = 2 * math.pi * RADIUS_M
-    # one lap, a probe and a short second look: not two laps
-    assert perimeter < result.path_length_m < 1.6 * perimeter
+    look = result.extra["second_look"]
+    (stretch,) = look["stretches"]
+    # the look: a transit to its entry, then its stretch and a little more, not a lap
+    span_m = 0.8 + 1.0 + 0.6  # second_look_lead_m + second_look_length_m + the tail
+    assert span_m < stretch["flown_path_m"] - stretch["transit_m"] < 1.5 * span_m
+    # one lap and a probe, plus the look
+    assert perimeter < result.path_length_m - look["flown_path_m"] < 1.4 * perimeter
     assert hausdorff_m(result.estimate_m, circle(radius_at(result.beta))) < 0.05
-    assert result.extra["second_look"]["flown_path_m"] > 0.5
 
 
 def test_no_second_look_where_no_stretch_is_worse_than_the_rest():
@@ -105,6 +109,54 @@ def test_no_second_look_beyond_the_budget():
     result = simulate(tight, field_model=CircularField(0.03), rng=np.random.default_rng(3))
     assert result.status.state is TrackerState.CLOSED
     assert result.extra["second_look"]["skipped"] == "not within the tracker's path and time budget"
+
+
+def test_a_second_look_cut_short_by_the_budget_still_ends_closed():
+    # a look planned within the budget, then a budget cut below it mid-look: the
+    # loop closed, so the flight ends closed, and the summary says where the look ended
+    looked = mission(second_look_min_band_ratio=0.0, second_look_count=1)
+    tracker = make_tracker(looked)
+    assert isinstance(tracker, ContourTracker)
+    original = tracker._transit
+
+    def transit_then_tighten(m: Measurement) -> None:
+        original(m)
+        tracker.cfg = tracker.cfg.model_copy(update={"max_path_m": tracker.path_m + 0.5})
+
+    tracker._transit = transit_then_tighten  # type: ignore[method-assign]
+    result = simulate(
+        looked, field_model=CircularField(0.03), rng=np.random.default_rng(3), tracker=tracker
+    )
+    assert result.status.state is TrackerState.CLOSED
+    assert tracker.second_look["ended"] == "at the tracker's path and time budget"
+    assert result.estimate_m is not None
+
+
+def test_a_second_look_flies_back_into_the_neck_the_loop_cut_across():
+    # the neck scene, a start where the loop cuts across the neck at cruise and
+    # misses the far lobe (2.5 m off). The estimate's band is widest at the cut; the
+    # second look flies there, follows the boundary at half speed, and goes round
+    # the lobe. Without it the estimate misses the lobe (what this start gave before)
+    scene = load_mission("missions/scene-neck.yaml")
+    the_field = RadiationField.from_config(scene.sim.field)
+    start = random_starts(the_field, 10, np.random.default_rng(2021), level_range=(0.3, 0.45))[8]
+    neck = scene.model_copy(update={"mission": scene.mission.model_copy(update={"start_m": start})})
+    tracker = make_tracker(neck)
+    assert isinstance(tracker, ContourTracker)
+    rng = np.random.default_rng(2017 * 100 + 8)  # the flight of benchmarks/compare.py
+    result = simulate(neck, field_model=the_field, rng=rng, tracker=tracker)
+    assert result.status.state is TrackerState.CLOSED
+    look = result.extra["second_look"]
+    assert look["hausdorff_first_pass_m"] > 2.0
+    (stretch,) = look["stretches"]
+    assert stretch["stretch_band_before_m"] > 3.0 * look["first_pass_band_median_m"]
+    assert result.metrics["hausdorff_m"] < 0.15
+    assert result.extra["estimate_from"] == "level set"
+    assert ring_crossings(result.estimate_m) == 0
+    # flown at half the cruise speed: readings 0.1 m apart at 5 Hz, not 0.2 m
+    looked = np.array([r.xy_m for r in tracker.readings[tracker.loop_end + 1 :]])
+    steps = np.hypot(*np.diff(looked, axis=0).T)
+    assert np.median(steps) < 0.6 * neck.mission.cruise_speed_m_s / neck.sensor.rate_hz
 
 
 @pytest.mark.parametrize("seed", [5, 8])

@@ -39,14 +39,22 @@ def test_method_override_is_applied(tmp_path):
     assert json.loads((out / "summary.json").read_text())["method"] == "deterministic"
 
 
-def test_an_estimate_from_the_field_models_level_set_says_so(tmp_path, capsys):
-    # the lobes mission's own start: the vehicle cuts across the middle, and the
-    # fit through its points crosses itself, so the estimate is the level set
+def test_second_looks_find_the_lobes_the_loop_cut_off_and_say_so(tmp_path, capsys):
+    # the lobes mission's own start: at cruise the loop cuts across the middle and
+    # misses two lobes (1.5 m); the band is widest there, and two second looks,
+    # flown slower, go round them. The estimate is the level set of every reading
     out = tmp_path / "lobes"
     main(["simulate", "missions/scene-lobes.yaml", "--out", str(out)])
-    assert "note: the closed fit crossed itself" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "second looks: 2" in printed
+    assert "note: after 2 second looks" in printed
     summary = json.loads((out / "summary.json").read_text())
+    look = summary["second_look"]
+    assert look["hausdorff_first_pass_m"] > 1.0
+    assert summary["hausdorff_m"] < 0.15
+    for stretch in look["stretches"]:
+        assert stretch["stretch_band_after_m"] < 0.5 * stretch["stretch_band_before_m"]
     assert summary["estimate_from"] == "level set"
     geo = json.loads((out / "boundary.geojson").read_text())
     assert geo["features"][0]["properties"]["estimate_from"] == "level set"
-    assert "crossed itself" in geo["features"][0]["properties"]["estimate_note"]
+    assert "second look" in geo["features"][0]["properties"]["estimate_note"]

@@ -161,22 +161,30 @@ def test_the_compute_time_is_counted_apart_from_the_flight(flight: Flight) -> No
     assert summary["compute_s"] < flight.outcome.flight_time_s
 
 
-def test_a_flight_whose_fit_crosses_itself_says_so_and_keeps_a_simple_boundary(
+def test_a_flight_with_second_looks_flies_them_slower_says_so_and_keeps_a_simple_boundary(
     tmp_path: Path,
 ) -> None:
-    # the lobes mission's own start: the vehicle cuts across the middle and the
-    # closed fit crosses itself; the estimate is the field model's level set
+    # the lobes mission's own start: the loop cuts across the middle, and second
+    # looks fly back, at half the cruise speed, to the lobes it missed; the
+    # estimate is the field model's level set of every reading
     from companion.estimation import ring_crossings
 
     path = write_mission(tmp_path, {"mission": {"altitude_m": 2.0}}, base="scene-lobes.yaml")
     flight = asyncio.run(fly_in_memory(path, Flavour.PX4, out=tmp_path))
     assert_done(flight)
     assert flight.summary["estimate_from"] == "level set"
-    assert any("crossed itself" in event for event in flight.outcome.events)
+    assert any(event.startswith("second look 1: to the stretch") for event in flight.outcome.events)
+    assert any("second look" in event and "level set" in event for event in flight.outcome.events)
+    # the runner holds the carrot to the tracker's speed: half of cruise on the looks
+    cruise = flight.mission.mission.cruise_speed_m_s
+    speeds = np.array([math.hypot(m.vx, m.vy) for _, m in flight.wire.setpoints()])
+    assert speeds.max() <= cruise + 1e-6
+    assert np.sum(np.abs(speeds - 0.5 * cruise) < 0.01) > 50
     assert flight.outcome.estimate is not None
     assert ring_crossings(flight.outcome.estimate.ring_m) == 0
     write_flight_outputs(tmp_path / "out", flight.mission, flight.outcome)
     saved = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert "crossed itself" in saved["estimate_note"]
+    assert "second look" in saved["estimate_note"]
+    assert saved["second_look"]["looks"] >= 1
     geo = json.loads((tmp_path / "out" / "boundary.geojson").read_text())
     assert geo["features"][0]["properties"]["estimate_from"] == "level set"
