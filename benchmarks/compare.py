@@ -173,6 +173,7 @@ def row(result: SimulationResult, cruise_speed_m_s: float) -> dict[str, float]:
     """One flight's scores."""
     m = result.metrics
     look = result.extra.get("second_look", {})
+    looked = "flown_path_m" in look
     perimeter = m.get("true_perimeter_m", np.nan)
     return {
         "closed": float(result.estimate_m is not None),
@@ -186,9 +187,14 @@ def row(result: SimulationResult, cruise_speed_m_s: float) -> dict[str, float]:
         "band_coverage": m.get("band_coverage", np.nan),
         "band_half_width_mean_m": result.extra.get("band_half_width_mean_m", np.nan),
         "hausdorff_first_pass_m": look.get("hausdorff_first_pass_m", np.nan),
+        "looked": float("flown_path_m" in look),
         "second_look_path_m": look.get("flown_path_m", 0.0),
-        "stretch_band_before_m": look.get("stretch_band_before_m", np.nan),
+        # of the first stretch looked at, where a look flew
+        "stretch_band_before_m": look.get("stretch_band_before_m", np.nan) if looked else np.nan,
         "stretch_band_after_m": look.get("stretch_band_after_m", np.nan),
+        # the widest stretch's band at closure over the median: what decides a look
+        "band_ratio": look.get("stretch_band_before_m", np.nan)
+        / look.get("first_pass_band_median_m", np.nan),
         "level_set": float(result.extra.get("estimate_from") == "level set"),
     }
 
@@ -352,19 +358,22 @@ def render(table: dict[str, Any]) -> str:
 
 def render_contour(table: dict[str, Any]) -> str:
     head = (
-        "| scene | Hausdorff, first pass's fit (m) | Hausdorff, estimate (m) "
-        "| second-look path (m) | stretch band before -> after (m) | band half-width (m) "
-        "| truth inside band | level set instead of the fit |"
+        "| scene | Hausdorff at closure (m) | Hausdorff, estimate (m) "
+        "| starts with a second look | second-look path (m) "
+        "| its stretch's band before -> after (m) | widest stretch's band / median, at closure "
+        "| band half-width (m) | truth inside band | level set instead of the fit |"
     )
-    lines = [head, "|" + "---|" * 8]
+    lines = [head, "|" + "---|" * 10]
     for scene, cells in table["scenes"].items():
         if "contour" not in cells:
             continue
         c = cells["contour"]
         lines.append(
             f"| {scene} | {c['hausdorff_first_pass_m'][0]:.3f} | {c['hausdorff_m'][0]:.3f} "
-            f"| {c['second_look_path_m'][0]:.2f} | {c['stretch_band_before_m'][0]:.3f} -> "
-            f"{c['stretch_band_after_m'][0]:.3f} | {c['band_half_width_mean_m'][0]:.3f} "
+            f"| {c['looked'][0]:.0%} | {c['second_look_path_m'][0]:.2f} "
+            f"| {c['stretch_band_before_m'][0]:.3f} -> {c['stretch_band_after_m'][0]:.3f} "
+            f"| {c['band_ratio'][0]:.1f} "
+            f"| {c['band_half_width_mean_m'][0]:.3f} "
             f"| {c['band_coverage'][0]:.0%} | {c['level_set'][0]:.0%} of starts |"
         )
     return "\n".join(lines)

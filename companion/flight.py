@@ -241,6 +241,20 @@ def check(mission: MissionFile) -> str:
         lines.append(
             f"estimated flight: {total:.0f} s, {verdict} the budget of {m.time_budget_s:g} s"
         )
+        contour = m.tracker.contour
+        if m.tracker.method == "contour" and contour.second_look and contour.second_look_count:
+            # each look: a transit of at most half the loop, then at most
+            # second_look_max_fraction of it at second_look_speed_fraction of cruise
+            slow_m_s = contour.second_look_speed_fraction * m.cruise_speed_m_s
+            look_s = 0.5 * perimeter / m.cruise_speed_m_s
+            look_s += contour.second_look_max_fraction * perimeter / slow_m_s
+            most = total + contour.second_look_count * look_s
+            verdict = "fits in" if most <= m.time_budget_s else "EXCEEDS"
+            lines.append(
+                f"second looks: up to {contour.second_look_count}, only where the loop cut "
+                f"something off; with all of them at their longest {most:.0f} s, {verdict} "
+                "the budget"
+            )
     return "\n".join(lines)
 
 

@@ -651,10 +651,7 @@ class ContourTracker:
         if crossings == 0 and not looked:
             self.estimate_from, self.estimate_note = "fit", ""
             return BoundaryEstimate(banded.ring_m, banded.inner_m, banded.outer_m)
-        key = (len(self.readings), cfg)
-        if key not in self._level_sets:
-            self._level_sets[key] = self._level_set_estimate(cfg)
-        level_set = self._level_sets[key]
+        level_set = self._level_set(cfg)
         why = (
             f"after {looked} second look{'s' if looked > 1 else ''}"
             if looked
@@ -670,6 +667,13 @@ class ContourTracker:
         self.estimate_from = "level set"
         self.estimate_note = f"{why}: the estimate is the field model's level set near the path"
         return level_set
+
+    def _level_set(self, cfg: EstimatorConfig) -> BoundaryEstimate | None:
+        """:meth:`_level_set_estimate` of the readings so far, kept."""
+        key = (len(self.readings), cfg)
+        if key not in self._level_sets:
+            self._level_sets[key] = self._level_set_estimate(cfg)
+        return self._level_sets[key]
 
     def _level_set_estimate(self, cfg: EstimatorConfig) -> BoundaryEstimate | None:
         """The level set ``{mu = ln beta}`` of the loop's field model, with a band.
@@ -1055,6 +1059,12 @@ class ContourTracker:
         estimate = self.estimate(EstimatorConfig())
         if not self.second_looks:
             self.first_estimate = estimate
+        # the band that says where a look would buy most is the level set's, the
+        # estimate a look leads to: where the loop cut something off, it runs where
+        # no reading was, and its band there widens with the model's variance
+        level_set = self._level_set(EstimatorConfig())
+        if level_set is not None and ring_crossings(level_set.ring_m) == 0:
+            estimate = level_set
         if estimate is None or estimate.inner_m is None or estimate.outer_m is None:
             self._finish(TrackerState.CLOSED, "")
             return

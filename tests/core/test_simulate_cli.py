@@ -2,6 +2,7 @@
 
 import csv
 import json
+import re
 
 import numpy as np
 
@@ -58,3 +59,17 @@ def test_second_looks_find_the_lobes_the_loop_cut_off_and_say_so(tmp_path, capsy
     geo = json.loads((out / "boundary.geojson").read_text())
     assert geo["features"][0]["properties"]["estimate_from"] == "level set"
     assert "second look" in geo["features"][0]["properties"]["estimate_note"]
+
+
+def test_check_counts_what_the_second_looks_may_add(capsys):
+    # the lobes mission (contour, second looks on): the loop alone, then at worst
+    # two looks, each half the loop of transit and 1.5 loops at half speed
+    assert main(["check", "missions/scene-lobes.yaml"]) == 0
+    text = capsys.readouterr().out
+    loop = re.search(r"boundary ([\d.]+) m long", text)
+    total = re.search(r"estimated flight: (\d+) s", text)
+    looks = re.search(r"second looks: up to 2, .* at their longest (\d+) s, fits in", text)
+    assert loop and total and looks
+    perimeter_m = float(loop.group(1))
+    added_s = float(looks.group(1)) - float(total.group(1))
+    assert abs(added_s - 2 * (0.5 * perimeter_m + 1.5 * perimeter_m / 0.5)) < 2.0
