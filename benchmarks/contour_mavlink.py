@@ -57,7 +57,7 @@ async def fly(mission: MissionFile, flavour: Flavour, speedup: float, tmp: Path)
 
 def phase_times(record: Path) -> dict[str, float]:
     """When each phase began [s, the companion's clock], from the flight record."""
-    out = {}
+    out: dict[str, float] = {}
     for line in record.read_text().splitlines():
         entry = json.loads(line)
         if entry["kind"] == "phase":
@@ -92,12 +92,15 @@ def score(
     perimeter = path_length_m(truth)
     flown_s = phases["estimate"] - phases["acquire"]
     tracking_s = tracking_time_s(outcome, phases, speedup)
+    look = outcome.counters.get("second_look", {})
     return {
         "hausdorff_m": hausdorff_m(outcome.estimate.ring_m, truth),
         "path_ratio": path_length_m(tracked) / perimeter,
         "tracking_time_ratio": tracking_s / (perimeter / cruise_m_s),
         "other_time_s": outcome.flight_time_s - flown_s,
         "flight_time_s": outcome.flight_time_s,
+        "second_looks": float(look.get("looks", 0)),
+        "level_set": float(outcome.counters.get("estimate_from") == "level set"),
     }
 
 
@@ -119,9 +122,10 @@ def main(argv: list[str] | None = None) -> int:
     table: dict[str, Any] = {}
     print(
         "| scene | Hausdorff (m) | tracked path / perimeter | tracking time / (perimeter / "
-        "cruise) | take-off, transit, return, landing (s) | flight (s) | closed |"
+        "cruise) | take-off, transit, return, landing (s) | flight (s) | closed "
+        "| starts with a second look |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     for k, scene in enumerate(SCENES):
         if wanted is not None and scene.name not in wanted:
             continue  # k stays the scene's index: the same starts as a full run
@@ -145,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
             cruise = mission.mission.cruise_speed_m_s
             rows.append(score(outcome, the_field, start, phases, cruise, args.speedup))
         done = [r for r in rows if r is not None]
-        cell = (
+        cell: dict[str, Any] = (
             {
                 key: (float(np.mean([r[key] for r in done])), float(np.std([r[key] for r in done])))
                 for key in (
@@ -154,23 +158,26 @@ def main(argv: list[str] | None = None) -> int:
                     "tracking_time_ratio",
                     "other_time_s",
                     "flight_time_s",
+                    "second_looks",
                 )
             }
             if done
             else {}
         )
         cell["closed"] = len(done) / len(rows)
+        cell["flights"] = rows  # each start's, in order (None: no estimate)
         table[scene.name] = cell
         if done:
             h, hs = cell["hausdorff_m"]
             print(
                 f"| {scene.name} | {h:.3f} +/- {hs:.3f} | {cell['path_ratio'][0]:.2f} "
                 f"| {cell['tracking_time_ratio'][0]:.2f} | {cell['other_time_s'][0]:.0f} "
-                f"| {cell['flight_time_s'][0]:.0f} | {100 * cell['closed']:.0f} % |",
+                f"| {cell['flight_time_s'][0]:.0f} | {100 * cell['closed']:.0f} % "
+                f"| {sum(r['second_looks'] > 0 for r in done)} of {len(rows)} |",
                 flush=True,
             )
         else:
-            print(f"| {scene.name} | - | - | - | - | - | 0 % |", flush=True)
+            print(f"| {scene.name} | - | - | - | - | - | 0 % | - |", flush=True)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(table, indent=2) + "\n")

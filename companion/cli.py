@@ -125,9 +125,11 @@ def _fly(args: argparse.Namespace) -> int:
 
 def _estimate_label(summary: dict[str, typing.Any], m: MissionConfig) -> str:
     """What the estimate is, for a plot's title: the fit, or the field model's level set."""
+    looks = summary.get("second_look", {}).get("looks", 0)
+    after = f" after {looks} second look{'s' if looks > 1 else ''}" if looks else ""
     if summary.get("estimate_from") == "level set":
-        return "field model's level set"
-    return f"{m.estimator.method} fit"
+        return f"field model's level set{after}"
+    return f"{m.estimator.method} fit{after}"
 
 
 def _replay(args: argparse.Namespace) -> int:

@@ -988,6 +988,9 @@ def write_flight_outputs(
     summary["estimator"] = mission.mission.estimator.method
     if summary.get("estimate_from") == "level set":
         title += " + field model's level set"
+    looks = summary.get("second_look", {}).get("looks", 0)
+    if looks:
+        title += f" after {looks} second look{'s' if looks > 1 else ''}"
     est = outcome.estimate
     ring = None if est is None else est.ring_m
     band = None
