@@ -356,6 +356,11 @@ def render(table: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _band_change(before: float, after: float) -> str:
+    """``before -> after`` [m], or a dash where no start flew a second look."""
+    return "-" if not np.isfinite(before) else f"{before:.3f} -> {after:.3f}"
+
+
 def render_contour(table: dict[str, Any]) -> str:
     head = (
         "| scene | Hausdorff at closure (m) | Hausdorff, estimate (m) "
@@ -371,7 +376,7 @@ def render_contour(table: dict[str, Any]) -> str:
         lines.append(
             f"| {scene} | {c['hausdorff_first_pass_m'][0]:.3f} | {c['hausdorff_m'][0]:.3f} "
             f"| {c['looked'][0]:.0%} | {c['second_look_path_m'][0]:.2f} "
-            f"| {c['stretch_band_before_m'][0]:.3f} -> {c['stretch_band_after_m'][0]:.3f} "
+            f"| {_band_change(c['stretch_band_before_m'][0], c['stretch_band_after_m'][0])} "
             f"| {c['band_ratio'][0]:.1f} "
             f"| {c['band_half_width_mean_m'][0]:.3f} "
             f"| {c['band_coverage'][0]:.0%} | {c['level_set'][0]:.0%} of starts |"
