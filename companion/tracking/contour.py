@@ -94,6 +94,7 @@ __all__ = [
     "LogFieldModel",
     "fit_local_plane",
     "fit_with_band",
+    "level_set_near_path",
     "stretch_gap_m",
 ]
 
@@ -115,6 +116,7 @@ TANGENT_READINGS = 40  # ... of at most this many latest readings
 SIGNAL_VAR_FACTORS = np.logspace(0.0, 2.0, 9)  # the process's variance: this x the residuals'
 GRID_SPACING_M = 0.03  # the field model's level set is traced on a grid this fine ...
 GRID_CELLS = 400  # ... or this many cells across its box, if coarser
+LEVEL_SET_WIDER = 2.0  # a level set that runs off its grid is traced again on one this much wider
 MAX_STRETCH_GAP_M = 1.0  # a placed point nearer a stretch of path this far from its own is dropped
 SECOND_LOOK_JOIN_M = 0.25  # a second look's transit ends this near its entry ...
 SECOND_LOOK_TAIL_M = 0.6  # ... and the look this far past its stretch ...
@@ -497,6 +499,24 @@ class LogFieldModel:
         return q[ok], np.sqrt(var[ok]) / g[ok], np.flatnonzero(ok)
 
 
+def level_set_near_path(
+    model: LogFieldModel, level: float, *, margin_m: float
+) -> FloatArray | None:
+    """:meth:`LogFieldModel.level_set` round the model's readings, with room to close.
+
+    Within ``margin_m`` of the path the line closes wherever the path went
+    round the region outside it. Where it did not (a second look flown
+    inside a lobe, not along its edge), the model's mean stays over the
+    level to the grid's edge and the line does not close there: then it is
+    traced again over ``LEVEL_SET_WIDER`` times the margin, where the
+    model's trend brings it down.
+    """
+    line = model.level_set(level, model.xy, margin_m=margin_m)
+    if line is None:
+        line = model.level_set(level, model.xy, margin_m=LEVEL_SET_WIDER * margin_m)
+    return line
+
+
 class ContourTracker:
     """The contour follower (a continuous-mode :class:`~companion.tracking.base.Tracker`).
 
@@ -684,7 +704,7 @@ class ContourTracker:
         """
         assert self.beta is not None
         model = self._field_model(self.loop_start, len(self.readings))
-        line = model.level_set(math.log(self.beta), model.xy, margin_m=self.cfg.max_shift_m)
+        line = level_set_near_path(model, math.log(self.beta), margin_m=self.cfg.max_shift_m)
         if line is None:
             return None
         ring = resample_ring(line, cfg.resample_points)

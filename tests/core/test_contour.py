@@ -14,6 +14,7 @@ from companion.tracking.contour import (
     LocalBoundary,
     LogFieldModel,
     fit_local_plane,
+    level_set_near_path,
     stretch_gap_m,
 )
 from fakeautopilot.field import RadiationField
@@ -435,6 +436,20 @@ def test_a_big_regions_level_set_closes_round_it():
     ring = model.level_set(float(np.log(z[0])), xy, margin_m=0.6)
     assert ring is not None
     assert np.abs(np.hypot(*ring.T) - 20.0).max() < 0.1
+
+
+def test_a_level_set_beyond_the_margin_is_traced_again_on_a_wider_grid():
+    # readings inside the region only (a second look flown inside a lobe): the
+    # line {z = beta} lies 0.9 m outside them, beyond the 0.6 m margin
+    angle = np.linspace(0.0, 2 * math.pi, 60, endpoint=False)
+    xy = np.vstack([np.c_[np.cos(angle), np.sin(angle)], [[0.0, 0.0]]])
+    z = 1000.0 * np.exp(-np.sum(xy**2, axis=1) / (2 * 1.0**2))
+    model = LogFieldModel(xy, z, length_m=0.9)
+    beta = 1000.0 * math.exp(-(1.9**2) / 2)  # the circle of radius 1.9 m
+    assert model.level_set(math.log(beta), xy, margin_m=0.6) is None
+    ring = level_set_near_path(model, math.log(beta), margin_m=0.6)
+    assert ring is not None
+    assert np.abs(np.hypot(*ring.T) - 1.9).max() < 0.1
 
 
 def test_the_level_set_is_none_where_no_line_closes_round_the_path():
