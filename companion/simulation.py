@@ -281,9 +281,9 @@ def _fly_continuous(
             result.extra["estimate_note"] = note
     second_look = getattr(tracker, "second_look", None)
     if second_look:
-        result.extra["second_look"] = {k: v for k, v in second_look.items() if k != "stretch_m"}
-    if found is not None and found.inner_m is not None and found.outer_m is not None:
-        width = np.hypot(*(found.outer_m - found.inner_m).T) / 2.0
+        result.extra["second_look"] = dict(second_look)
+    width = None if found is None else found.half_width_m()
+    if width is not None:
         result.extra["band_half_width_mean_m"] = float(width.mean())
         result.extra["band_half_width_max_m"] = float(width.max())
     return result

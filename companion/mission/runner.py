@@ -548,11 +548,7 @@ class MissionRunner:
             "messages_ignored": {} if intake is None else dict(intake.ignored),
             "geofence_clamps": self.fence_clamps,
             "setpoints_sent": self.setpoints_sent,
-            "second_look": {
-                k: v
-                for k, v in getattr(self.tracker, "second_look", {}).items()
-                if k != "stretch_m"
-            },
+            "second_look": dict(getattr(self.tracker, "second_look", {})),
             "estimate_from": getattr(self.tracker, "estimate_from", None),  # contour only
             "estimate_note": getattr(self.tracker, "estimate_note", ""),
             "compute_s": self.compute_s,
@@ -994,9 +990,10 @@ def write_flight_outputs(
     est = outcome.estimate
     ring = None if est is None else est.ring_m
     band = None
+    half_width = None if est is None else est.half_width_m()
     if est is not None and est.inner_m is not None and est.outer_m is not None:
         band = (est.inner_m, est.outer_m)
-        half_width = np.hypot(*(est.outer_m - est.inner_m).T) / 2.0
+    if half_width is not None:
         summary["band_half_width_mean_m"] = float(half_width.mean())
     if truth_m is not None:
         perimeter = path_length_m(truth_m)

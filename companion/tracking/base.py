@@ -45,6 +45,12 @@ class BoundaryEstimate:
     inner_m: FloatArray | None = None
     outer_m: FloatArray | None = None
 
+    def half_width_m(self) -> FloatArray | None:
+        """The band's half-width at each point of the rings (M,) [m]; None without a band."""
+        if self.inner_m is None or self.outer_m is None:
+            return None
+        return np.hypot(*(self.outer_m - self.inner_m).T) / 2.0
+
 
 class Tracker(Protocol):
     """The interface the simulation and the mission runner drive."""

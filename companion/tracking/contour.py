@@ -77,7 +77,6 @@ from companion.estimation import (
     resample_ring,
     ring_crossings,
 )
-from companion.evaluation import path_length_m
 from companion.tracking.base import BoundaryEstimate
 from companion.tracking.records import (
     NO_LEVEL_AT_START,
@@ -1085,11 +1084,11 @@ class ContourTracker:
         level_set = self._level_set(EstimatorConfig())
         if level_set is not None and ring_crossings(level_set.ring_m) == 0:
             estimate = level_set
-        if estimate is None or estimate.inner_m is None or estimate.outer_m is None:
+        band = None if estimate is None else estimate.half_width_m()
+        if estimate is None or band is None:
             self._finish(TrackerState.CLOSED, "")
             return
-        ring = estimate.ring_m[:-1]
-        half = np.hypot(*(estimate.inner_m[:-1] - estimate.outer_m[:-1]).T) / 2.0
+        ring, half = estimate.ring_m[:-1], band[:-1]
         s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(estimate.ring_m, axis=0).T))])
         perimeter_m, s = float(s[-1]), s[:-1]
         window_m = self.cfg.second_look_length_m
@@ -1110,13 +1109,10 @@ class ContourTracker:
                 "stretch_band_before_m": look["stretch_band_before_m"],
             }
         entry_s = s[worst] - window_m / 2 - self.cfg.second_look_lead_m
-        entry = int(
-            np.argmin(np.abs((s - entry_s + perimeter_m / 2) % perimeter_m - perimeter_m / 2))
-        )
+        entry = int(np.argmin(_arc_apart(s, entry_s, perimeter_m)))
         span_m = self.cfg.second_look_lead_m + window_m + SECOND_LOOK_TAIL_M
         transit_m = math.dist(self.readings[-1].xy_m, tuple(ring[entry]))
-        assert self.loop_end is not None
-        loop_m = path_length_m([r.xy_m for r in self.readings[self.loop_start : self.loop_end + 1]])
+        loop_m = self._loop_along[-1]  # the path from the loop's first reading to its last
         cap_m = max(self.cfg.second_look_max_fraction * loop_m, span_m)
         slow_m_s = self.cfg.second_look_speed_fraction * self.speed_m_s
         elapsed_s = self.readings[-1].t - self.readings[0].t
@@ -1168,6 +1164,7 @@ class ContourTracker:
             [-math.sin(self.heading_rad), math.cos(self.heading_rad)]
         )
         self._boundary_behind.clear()
+        self.second_looks[-1]["transit_m"] = self.path_m - self._look_start_path_m  # as flown
         self._look_start_path_m = self.path_m
         self.phase = "second_look"
         self._target = self._ahead(m)
@@ -1194,9 +1191,9 @@ class ContourTracker:
         self.second_look["flown_path_m"] = sum(x["flown_path_m"] for x in self.second_looks)
         self.second_look["looks"] = len(self.second_looks)
         final = self.estimate(EstimatorConfig())
-        if final is not None and final.inner_m is not None and final.outer_m is not None:
-            ring = final.ring_m[:-1]
-            half = np.hypot(*(final.inner_m[:-1] - final.outer_m[:-1]).T) / 2.0
+        band = None if final is None else final.half_width_m()
+        if final is not None and band is not None:
+            ring, half = final.ring_m[:-1], band[:-1]
             for x in self.second_looks:
                 stretch = np.asarray(x["stretch_m"])
                 nearest = np.argmin(np.sum((stretch[:, None] - ring[None]) ** 2, axis=2), axis=1)
