@@ -93,6 +93,7 @@ class ContourConfig(Frozen):
     second_look_length_m: Positive = 1.0  # the band is averaged over stretches this long
     second_look_lead_m: NonNegative = 0.8  # a second look joins the boundary this far before
     second_look_speed_fraction: Annotated[float, Field(gt=0, le=1)] = 0.5  # of cruise speed
+    second_look_offset_m: NonNegative = 0.06  # a second look rides this far outside the boundary
     second_look_max_fraction: NonNegative = 1.5  # of the loop's length: longest second look
     second_look_count: Annotated[int, Field(ge=0)] = 2  # at most this many second looks
     max_path_m: Positive = 300.0  # budget: status budget_exhausted past this path ...

@@ -23,6 +23,7 @@ dynamics, ``fakeautopilot.dynamics``): a real flight never does.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -30,10 +31,10 @@ import numpy as np
 from matplotlib.path import Path as PolygonPath
 from numpy.typing import ArrayLike, NDArray
 
-from companion.config import MissionFile
+from companion.config import MissionConfig, MissionFile
 from companion.evaluation import hausdorff_m, mean_distance_m, path_length_m, resample_polyline
 from companion.tracking.base import Tracker, make_tracker
-from companion.tracking.records import Measurement, TrackerState, TrackerStatus
+from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 from fakeautopilot.dynamics import Kinematics, MotionLimits, PositionCommand, advance
 from fakeautopilot.field import RadiationField
 
@@ -115,11 +116,16 @@ class SensorTiming:
         Chance that a reading is lost (never reaches the tracker).
     physics_step_s
         Integration step of the vehicle [s].
+    command_delay_s
+        How long after a reading the tracker's answer takes effect [s]: the
+        link's latency, which through MAVLink is the telemetry's and the
+        setpoint's way (0: at once, as in the paper's simulation).
     """
 
     jitter_fraction: float = 0.1
     drop_probability: float = 0.02
     physics_step_s: float = 0.02
+    command_delay_s: float = 0.0
 
 
 def simulate(
@@ -197,6 +203,15 @@ def _fly_steps(
     )
 
 
+def _command(target: PositionTarget, m: MissionConfig) -> PositionCommand:
+    """The fake airframe's command for the tracker's ``target``, at its speed or cruise."""
+    tx, ty = target.xy_m
+    speed_m_s = m.cruise_speed_m_s
+    if target.speed_m_s is not None:
+        speed_m_s = min(speed_m_s, target.speed_m_s)
+    return PositionCommand((ty, tx, -m.altitude_m), speed_limit_m_s=speed_m_s)
+
+
 def _fly_continuous(
     mission: MissionFile,
     tracker: Tracker,
@@ -223,19 +238,22 @@ def _fly_continuous(
     flown_m = 0.0
     path: list[tuple[float, float, float]] = []
     turns: list[tuple[float, float]] = []
+    flying = status.target  # the answer the vehicle flies by (later, with a delay)
+    pending: deque[tuple[float, PositionTarget]] = deque()  # answers not yet in effect
     while status.target is not None and t < m.time_budget_s:
-        tx, ty = status.target.xy_m
-        speed_m_s = m.cruise_speed_m_s
-        if status.target.speed_m_s is not None:
-            speed_m_s = min(speed_m_s, status.target.speed_m_s)
-        command = PositionCommand((ty, tx, -m.altitude_m), speed_limit_m_s=speed_m_s)
         interval_s = period_s * (1.0 + timing_rng.uniform(-1.0, 1.0) * timing.jitter_fraction)
         before = state.position_ned_m
-        state = advance(state, command, limits, interval_s, timing.physics_step_s)
+        end_s = t + interval_s
+        while t < end_s - 1e-9:  # fly to the reading, switching targets as they take effect
+            while pending and pending[0][0] <= t + 1e-9:
+                flying = pending.popleft()[1]
+            until_s = min(end_s, pending[0][0]) if pending else end_s
+            assert flying is not None
+            state = advance(state, _command(flying, m), limits, until_s - t, timing.physics_step_s)
+            t = until_s
         flown_m += math.hypot(
             state.position_ned_m[0] - before[0], state.position_ned_m[1] - before[1]
         )
-        t += interval_s
         if path and timing_rng.uniform() < timing.drop_probability:
             continue  # the reading was lost: the vehicle flew on, the tracker saw nothing
         north, east, _ = state.position_ned_m
@@ -243,6 +261,11 @@ def _fly_continuous(
         path.append((east, north, value))
         status = tracker.step(Measurement(t, (east, north), value))
         turns.append((t, status.delta_theta_rad))
+        if status.target is not None:
+            if timing.command_delay_s > 0:
+                pending.append((t + timing.command_delay_s, status.target))
+            else:
+                flying = status.target
     if status.target is not None:
         status = TrackerStatus(
             state=TrackerState.BUDGET_EXHAUSTED,

@@ -919,7 +919,10 @@ class ContourTracker:
         else:
             tangent_rad = self._tangent(local, unit)
             # psi_d = angle(tau) - atan(d / L_c): inside, turn outward (right); outside, inward
-            desired_rad = tangent_rad - math.atan(cross_track_m / self.cfg.approach_length_m)
+            offset_m = self.cfg.second_look_offset_m if self.phase == "second_look" else 0.0
+            desired_rad = tangent_rad - math.atan(
+                (cross_track_m + offset_m) / self.cfg.approach_length_m
+            )
         self._turn_towards(desired_rad, dt)
         self._target = self._ahead(m)
         if self.phase == "follow":

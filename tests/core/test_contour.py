@@ -8,7 +8,7 @@ import pytest
 from companion.config import ContourConfig, EstimatorConfig, MissionFile, load_mission
 from companion.estimation import ring_crossings
 from companion.evaluation import hausdorff_m, resample_polyline
-from companion.simulation import band_coverage, random_starts, simulate
+from companion.simulation import SensorTiming, band_coverage, random_starts, simulate
 from companion.tracking import ContourTracker, Measurement, TrackerState, make_tracker
 from companion.tracking.contour import (
     LocalBoundary,
@@ -17,6 +17,7 @@ from companion.tracking.contour import (
     level_set_near_path,
     stretch_gap_m,
 )
+from companion.tracking.records import PositionTarget, TrackerStatus
 from fakeautopilot.field import RadiationField
 
 CENTRE = np.array([1.0, -1.0])
@@ -158,6 +159,37 @@ def test_a_second_look_flies_back_into_the_neck_the_loop_cut_across():
     looked = np.array([r.xy_m for r in tracker.readings[tracker.loop_end + 1 :]])
     steps = np.hypot(*np.diff(looked, axis=0).T)
     assert np.median(steps) < 0.6 * neck.mission.cruise_speed_m_s / neck.sensor.rate_hz
+
+
+@pytest.mark.parametrize(("offset_m", "finds_the_lobe"), [(0.06, True), (0.0, False)])
+def test_a_second_look_behind_a_link_delay_rides_outside_the_neck_and_finds_the_lobe(
+    offset_m, finds_the_lobe
+):
+    # the neck scene's start 0, flown as through MAVLink: each answer of the tracker
+    # takes effect 0.1 s after its reading (through the fake PX4 at 5x, this start's
+    # look came back without the far lobe in 3 flights of 4). The loop cuts across
+    # the neck; the look flies back to it, but the neck is 0.2 m wide, and on the
+    # delay the vehicle weaves past its middle line, where the gradient turns round:
+    # it follows the neck's other edge back. Riding 6 cm outside it keeps to one edge
+    scene = load_mission("missions/scene-neck.yaml")
+    the_field = RadiationField.from_config(scene.sim.field)
+    start = random_starts(the_field, 10, np.random.default_rng(2021), level_range=(0.3, 0.45))[0]
+    contour = scene.mission.tracker.contour.model_copy(update={"second_look_offset_m": offset_m})
+    tracker = scene.mission.tracker.model_copy(update={"contour": contour})
+    update = {"start_m": start, "tracker": tracker}
+    neck = scene.model_copy(update={"mission": scene.mission.model_copy(update=update)})
+    result = simulate(
+        neck,
+        field_model=the_field,
+        rng=np.random.default_rng(2017 * 100 + 0),  # the flight of benchmarks/compare.py
+        timing=SensorTiming(command_delay_s=0.1),
+    )
+    look = result.extra["second_look"]
+    assert look["looks"] == 1 and look["hausdorff_first_pass_m"] > 2.0
+    if finds_the_lobe:
+        assert result.metrics["hausdorff_m"] < 0.15
+    else:
+        assert result.metrics["hausdorff_m"] > 2.0
 
 
 @pytest.mark.parametrize("seed", [5, 8])
@@ -511,3 +543,50 @@ def test_the_stretch_gap_wraps_round_a_closed_loop():
         np.array([[1.05, 0.01]]), np.array([2 * np.pi - 0.01]), path, angle, 2 * np.pi
     )
     assert gap[0] < 0.05
+
+
+class TurnNorth:
+    """A continuous tracker that heads east, then after its fifth reading north."""
+
+    mode = "continuous"
+    beta = 1.0
+    reference_m = None
+
+    def __init__(self):
+        self.state = TrackerState.TRACKING
+        self.readings = []
+
+    def _status(self, target):
+        return TrackerStatus(self.state, target, self.beta, None, 0.0, 0.0, len(self.readings))
+
+    def start(self):
+        return self._status(PositionTarget((10.0, 0.0), False))
+
+    def step(self, m):
+        self.readings.append(m)
+        if len(self.readings) >= 15:
+            self.state = TrackerState.CLOSED
+            return self._status(None)
+        return self._status(
+            PositionTarget((10.0, 0.0) if len(self.readings) < 5 else (0.0, 10.0), False)
+        )
+
+    def boundary_points(self):
+        return np.empty((0, 2))
+
+    def estimate(self, cfg):
+        return None
+
+
+def test_a_command_delay_holds_the_old_target_for_that_long():
+    m = MissionFile.model_validate({"mission": {"start_m": [0.0, 0.0]}})
+    still = SensorTiming(jitter_fraction=0.0, drop_probability=0.0)
+    prompt, late = TurnNorth(), TurnNorth()
+    simulate(m, field_model=CircularField(), tracker=prompt, timing=still, score=False)
+    delayed = SensorTiming(jitter_fraction=0.0, drop_probability=0.0, command_delay_s=0.4)
+    simulate(m, field_model=CircularField(), tracker=late, timing=delayed, score=False)
+    x = lambda t: [r.xy_m[0] for r in t.readings]  # noqa: E731
+    # the same flight until the turn's answer (after the fifth reading, at 1.0 s) ...
+    assert x(prompt)[:5] == pytest.approx(x(late)[:5])
+    # ... then the delayed vehicle flies east 0.4 s longer: about 0.4 m further east
+    assert x(late)[-1] - x(prompt)[-1] == pytest.approx(0.4, abs=0.1)
