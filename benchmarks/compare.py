@@ -21,7 +21,9 @@ compute counted at 1x. A MAVLink
 flight takes seconds of wall time where an offline one takes milliseconds:
 ``--methods``, ``--scenes`` and ``--spacings`` pick a subset. ``--cruise-speed``
 and ``--steering`` fly every mission at one speed, or the contour follower with
-one guidance law, instead of each mission file's.
+one guidance law, instead of each mission file's. ``--command-delay`` delays
+each of a continuous tracker's answers offline, as the link does through
+MAVLink (about 0.1 s against the fake PX4: ``compare_delayed.md``).
 """
 
 from __future__ import annotations
@@ -43,7 +45,13 @@ import numpy as np
 
 from companion.config import MissionFile, Steering, load_mission
 from companion.evaluation import path_length_m
-from companion.simulation import SimulationResult, random_starts, score_against_truth, simulate
+from companion.simulation import (
+    SensorTiming,
+    SimulationResult,
+    random_starts,
+    score_against_truth,
+    simulate,
+)
 from fakeautopilot.field import RadiationField
 
 RESULTS = Path("docs/results")
@@ -78,9 +86,15 @@ SCENES = (
 Flight = Callable[[MissionFile, RadiationField, int], SimulationResult]
 
 
-def fly_offline(mission: MissionFile, the_field: RadiationField, seed: int) -> SimulationResult:
-    """The offline flight: :func:`simulate`, unscored."""
-    return simulate(mission, field_model=the_field, rng=np.random.default_rng(seed), score=False)
+def fly_offline(
+    mission: MissionFile, the_field: RadiationField, seed: int, *, command_delay_s: float = 0.0
+) -> SimulationResult:
+    """The offline flight: :func:`simulate`, unscored; each of the tracker's answers taking
+    effect ``command_delay_s`` after its reading."""
+    timing = SensorTiming(command_delay_s=command_delay_s)
+    return simulate(
+        mission, field_model=the_field, rng=np.random.default_rng(seed), score=False, timing=timing
+    )
 
 
 def fly_mavlink(
@@ -465,7 +479,15 @@ def main(argv: list[str] | None = None) -> int:
         choices=get_args(Steering),
         help="the contour follower's guidance law (default: each mission file's)",
     )
+    parser.add_argument(
+        "--command-delay",
+        type=float,
+        default=0.0,
+        help="offline: each tracker answer takes effect this long after its reading [s]",
+    )
     args = parser.parse_args(argv)
+    if args.command_delay < 0 or (args.command_delay > 0 and args.mavlink):
+        parser.error("--command-delay must be >= 0, and is for offline flights only")
     if args.cruise_speed is not None and args.cruise_speed <= 0:
         parser.error("--cruise-speed must be positive")
     methods = tuple(m.strip() for m in args.methods.split(","))
@@ -478,7 +500,10 @@ def main(argv: list[str] | None = None) -> int:
     def through_mavlink(mission: MissionFile, the_field: RadiationField, seed: int):
         return fly_mavlink(mission, the_field, seed, speedup=args.speedup)
 
-    flight: Flight = through_mavlink if args.mavlink else fly_offline
+    def offline(mission: MissionFile, the_field: RadiationField, seed: int):
+        return fly_offline(mission, the_field, seed, command_delay_s=args.command_delay)
+
+    flight: Flight = through_mavlink if args.mavlink else offline
     table = run(
         args.runs,
         args.seed,
@@ -505,6 +530,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_figures:
         RESULTS.mkdir(parents=True, exist_ok=True)
         stem = "compare_mavlink" if args.mavlink else "compare"
+        if args.command_delay > 0:
+            stem = "compare_delayed"
         how = (
             f"through MAVLink: whole missions against the fake PX4 on loopback at "
             f"{args.speedup:g}x, scored on the tracking alone (path and time from the "
@@ -513,6 +540,11 @@ def main(argv: list[str] | None = None) -> int:
             else "offline: the paper's trackers point to point, the contour follower and the "
             "lawnmower as a point mass at the sensor rate (5 Hz, jittered, 2 % of readings "
             "dropped)"
+            + (
+                f", each tracker answer taking effect {args.command_delay:g} s after its reading"
+                if args.command_delay > 0
+                else ""
+            )
         )
         command = "python benchmarks/compare.py " + shlex.join(
             argv if argv is not None else sys.argv[1:]
