@@ -454,6 +454,7 @@ class LogFieldModel:
         *,
         margin_m: float,
         spacing_m: float = GRID_SPACING_M,
+        closed_at_edge: bool = False,
     ) -> FloatArray | None:
         """The closed line ``{mu = level}`` round the flown path: the one enclosing most area.
 
@@ -469,7 +470,12 @@ class LogFieldModel:
         xs = np.arange(low[0], high[0] + spacing_m, spacing_m)
         ys = np.arange(low[1], high[1] + spacing_m, spacing_m)
         grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
-        return largest_closed_ring(xs, ys, self.mean(grid).reshape(len(ys), len(xs)), level)
+        values = self.mean(grid).reshape(len(ys), len(xs))
+        if closed_at_edge:  # a border under the level: a line that runs off the grid follows it
+            values = np.pad(values, 1, constant_values=level - 1.0)
+            xs = np.r_[xs[0] - spacing_m, xs, xs[-1] + spacing_m]
+            ys = np.r_[ys[0] - spacing_m, ys, ys[-1] + spacing_m]
+        return largest_closed_ring(xs, ys, values, level)
 
     def level_points(
         self, seeds_m: FloatArray, level: float, *, max_shift_m: float, iterations: int = 8
@@ -499,7 +505,7 @@ class LogFieldModel:
 
 
 def level_set_near_path(
-    model: LogFieldModel, level: float, *, margin_m: float
+    model: LogFieldModel, level: float, *, margin_m: float, closed_at_edge: bool = False
 ) -> FloatArray | None:
     """:meth:`LogFieldModel.level_set` round the model's readings, with room to close.
 
@@ -513,6 +519,10 @@ def level_set_near_path(
     line = model.level_set(level, model.xy, margin_m=margin_m)
     if line is None:
         line = model.level_set(level, model.xy, margin_m=LEVEL_SET_WIDER * margin_m)
+    if line is None and closed_at_edge:
+        line = model.level_set(
+            level, model.xy, margin_m=LEVEL_SET_WIDER * margin_m, closed_at_edge=True
+        )
     return line
 
 
@@ -567,7 +577,7 @@ class ContourTracker:
         self._look_ring: tuple[FloatArray, FloatArray, float, int, float, float] | None = None
         self._look_start_path_m = 0.0
         self._fits: dict[tuple[int, EstimatorConfig], BandedFit | None] = {}  # (stop, cfg) -> fit
-        self._level_sets: dict[tuple[int, EstimatorConfig], BoundaryEstimate | None] = {}
+        self._level_sets: dict[tuple[int, EstimatorConfig, bool], BoundaryEstimate | None] = {}
         self._models: dict[tuple[int, int], LogFieldModel] = {}  # (start, stop) -> field model
         self.estimate_from = "fit"  # or "level set": see estimate()
         self.estimate_note = ""  # what the crew should know of how the estimate was made
@@ -687,14 +697,18 @@ class ContourTracker:
         self.estimate_note = f"{why}: the estimate is the field model's level set near the path"
         return level_set
 
-    def _level_set(self, cfg: EstimatorConfig) -> BoundaryEstimate | None:
+    def _level_set(
+        self, cfg: EstimatorConfig, *, closed_at_edge: bool = False
+    ) -> BoundaryEstimate | None:
         """:meth:`_level_set_estimate` of the readings so far, kept."""
-        key = (len(self.readings), cfg)
+        key = (len(self.readings), cfg, closed_at_edge)
         if key not in self._level_sets:
-            self._level_sets[key] = self._level_set_estimate(cfg)
+            self._level_sets[key] = self._level_set_estimate(cfg, closed_at_edge=closed_at_edge)
         return self._level_sets[key]
 
-    def _level_set_estimate(self, cfg: EstimatorConfig) -> BoundaryEstimate | None:
+    def _level_set_estimate(
+        self, cfg: EstimatorConfig, *, closed_at_edge: bool = False
+    ) -> BoundaryEstimate | None:
         """The level set ``{mu = ln beta}`` of the loop's field model, with a band.
 
         The band's half-width at each point is ``band_sigmas`` standard
@@ -703,7 +717,9 @@ class ContourTracker:
         """
         assert self.beta is not None
         model = self._field_model(self.loop_start, len(self.readings))
-        line = level_set_near_path(model, math.log(self.beta), margin_m=self.cfg.max_shift_m)
+        line = level_set_near_path(
+            model, math.log(self.beta), margin_m=self.cfg.max_shift_m, closed_at_edge=closed_at_edge
+        )
         if line is None:
             return None
         ring = resample_ring(line, cfg.resample_points)
@@ -1085,6 +1101,11 @@ class ContourTracker:
         # estimate a look leads to: where the loop cut something off, it runs where
         # no reading was, and its band there widens with the model's variance
         level_set = self._level_set(EstimatorConfig())
+        if level_set is None:
+            # the model stays over beta to the grid's edge: the loop left part of the
+            # region unflown. Closed along that edge, the line runs where no reading
+            # was, and its band there is the widest (the crew still gets the fit)
+            level_set = self._level_set(EstimatorConfig(), closed_at_edge=True)
         if level_set is not None and ring_crossings(level_set.ring_m) == 0:
             estimate = level_set
         band = None if estimate is None else estimate.half_width_m()

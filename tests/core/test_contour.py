@@ -491,6 +491,53 @@ def test_the_level_set_is_none_where_no_line_closes_round_the_path():
     assert model.level_set(math.log(10.0), xy, margin_m=0.6) is None
 
 
+def test_a_level_set_that_runs_off_the_grid_closes_along_its_edge_when_asked():
+    # readings along x = 0 of a field that rises eastward: the line {z = beta}
+    # (x = 0) runs off the grid both ways and never closes; closed along the grid's
+    # edge it is the east half of the grid, its west side on the line
+    along = np.linspace(-1.0, 1.0, 20)
+    xy = np.vstack([np.c_[np.zeros(20), along], np.c_[np.full(20, -0.5), along]])
+    z = 100.0 * np.exp(xy[:, 0])
+    model = LogFieldModel(xy, z, length_m=0.5)
+    level = math.log(100.0)
+    assert level_set_near_path(model, level, margin_m=0.3) is None
+    ring = level_set_near_path(model, level, margin_m=0.3, closed_at_edge=True)
+    assert ring is not None and ring_crossings(ring) == 0
+    west = ring[:, 0] < ring[:, 0].min() + 0.05
+    assert np.abs(ring[west, 0]).max() < 0.05  # along x = 0 between the readings
+    assert ring[:, 0].max() > 0.5  # and east to the grid's edge
+
+
+def test_a_loop_that_left_a_lobe_unflown_looks_there_though_its_level_set_runs_off_the_grid():
+    # the lobes scene's start 6, flown through the fake PX4 at 5x: the loop cut
+    # across the lower-left lobe, the fit crosses itself, and the field model stays
+    # over beta to the grid's edge towards the lobe, so no level set closed and,
+    # planned on the fit's band (2.4x the median), no look flew (2.5 m off). Closed
+    # along the grid's edge, the level set runs where no reading was, and the look
+    # flies to the lobe
+    scene = load_mission("missions/scene-lobes.yaml")
+    rows = np.loadtxt("tests/core/data/lobes_start6_mavlink.csv", delimiter=",")
+    start = (-0.7242730026282442, 1.2920583037851134)
+    mission = scene.model_copy(
+        update={"mission": scene.mission.model_copy(update={"start_m": start})}
+    )
+    tracker = make_tracker(mission)
+    assert isinstance(tracker, ContourTracker)
+    tracker.start()
+    for t, x, y, value in rows:
+        tracker.step(Measurement(float(t), (float(x), float(y)), float(value)))
+        if tracker.phase in ("transit", "done"):
+            break
+    assert tracker.phase == "transit", tracker.second_look.get("skipped")
+    (look,) = tracker.second_looks
+    assert look["stretch_band_before_m"] > 10 * tracker.second_look["first_pass_band_median_m"]
+    # the lobe's lower left, where the loop never flew ...
+    assert look["centre_m"][0] < -1.0 and look["centre_m"][1] < -0.3
+    # ... and the crew's estimate at closure is still the fit, with its warning
+    assert tracker.first_estimate is not None
+    assert tracker.estimate_from == "fit" and "re-fly" in tracker.estimate_note
+
+
 def test_a_fit_that_crosses_itself_gives_way_to_the_field_models_level_set():
     # the lobes scene, a start where the vehicle goes round all three lobes but
     # weaves wide in the bays: the fit through the placed points, in flight
