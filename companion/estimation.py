@@ -280,19 +280,31 @@ def signed_area(ring_m: ArrayLike) -> float:
 
 
 def largest_closed_ring(
-    xs: FloatArray, ys: FloatArray, values: ArrayLike, level: float
+    xs: FloatArray,
+    ys: FloatArray,
+    values: ArrayLike,
+    level: float,
+    *,
+    near_m: tuple[float, float] | None = None,
+    within_m: float = 0.5,
 ) -> FloatArray | None:
     """The closed line ``{values = level}`` on a grid that encloses most area, counter-clockwise.
 
     ``values`` is (len(ys), len(xs)), masked where unknown. Lines that leave
-    the grid (or a masked cell) do not close and do not count. Returns the
-    ring (K, 2), first point repeated last, or None when no line closes.
+    the grid (or a masked cell) do not close and do not count. With
+    ``near_m``, only the lines passing within ``within_m`` of it count, if
+    any does: two regions side by side can both close, and the one wanted is
+    the one a loop started on. Returns the ring (K, 2), first point repeated
+    last, or None when no line closes.
     """
     rings = []
     for raw in contourpy.contour_generator(xs, ys, values).lines(level):
         line = np.asarray(raw, dtype=np.float64)
         if len(line) >= 4 and np.allclose(line[0], line[-1]):
             rings.append(line)
+    if near_m is not None:
+        near = [r for r in rings if np.min(np.hypot(*(r - np.asarray(near_m)).T)) <= within_m]
+        rings = near or rings
     if not rings:
         return None
     best = max(rings, key=lambda r: abs(signed_area(r)))

@@ -455,6 +455,7 @@ class LogFieldModel:
         margin_m: float,
         spacing_m: float = GRID_SPACING_M,
         closed_at_edge: bool = False,
+        near_m: tuple[float, float] | None = None,
     ) -> FloatArray | None:
         """The closed line ``{mu = level}`` round the flown path: the one enclosing most area.
 
@@ -475,7 +476,7 @@ class LogFieldModel:
             values = np.pad(values, 1, constant_values=level - 1.0)
             xs = np.r_[xs[0] - spacing_m, xs, xs[-1] + spacing_m]
             ys = np.r_[ys[0] - spacing_m, ys, ys[-1] + spacing_m]
-        return largest_closed_ring(xs, ys, values, level)
+        return largest_closed_ring(xs, ys, values, level, near_m=near_m)
 
     def level_points(
         self, seeds_m: FloatArray, level: float, *, max_shift_m: float, iterations: int = 8
@@ -505,7 +506,12 @@ class LogFieldModel:
 
 
 def level_set_near_path(
-    model: LogFieldModel, level: float, *, margin_m: float, closed_at_edge: bool = False
+    model: LogFieldModel,
+    level: float,
+    *,
+    margin_m: float,
+    closed_at_edge: bool = False,
+    near_m: tuple[float, float] | None = None,
 ) -> FloatArray | None:
     """:meth:`LogFieldModel.level_set` round the model's readings, with room to close.
 
@@ -514,14 +520,18 @@ def level_set_near_path(
     inside a lobe, not along its edge), the model's mean stays over the
     level to the grid's edge and the line does not close there: then it is
     traced again over ``LEVEL_SET_WIDER`` times the margin, where the
-    model's trend brings it down.
+    model's trend brings it down; with ``closed_at_edge``, then once more
+    closed along that grid's edge. With ``near_m``, of two lines that close
+    (two regions side by side, the path round both), the one that passes
+    near it.
     """
-    line = model.level_set(level, model.xy, margin_m=margin_m)
+    wider_m = LEVEL_SET_WIDER * margin_m
+    line = model.level_set(level, model.xy, margin_m=margin_m, near_m=near_m)
     if line is None:
-        line = model.level_set(level, model.xy, margin_m=LEVEL_SET_WIDER * margin_m)
+        line = model.level_set(level, model.xy, margin_m=wider_m, near_m=near_m)
     if line is None and closed_at_edge:
         line = model.level_set(
-            level, model.xy, margin_m=LEVEL_SET_WIDER * margin_m, closed_at_edge=True
+            level, model.xy, margin_m=wider_m, closed_at_edge=True, near_m=near_m
         )
     return line
 
@@ -718,7 +728,11 @@ class ContourTracker:
         assert self.beta is not None
         model = self._field_model(self.loop_start, len(self.readings))
         line = level_set_near_path(
-            model, math.log(self.beta), margin_m=self.cfg.max_shift_m, closed_at_edge=closed_at_edge
+            model,
+            math.log(self.beta),
+            margin_m=self.cfg.max_shift_m,
+            closed_at_edge=closed_at_edge,
+            near_m=self.first_boundary_m,  # the region the loop started on
         )
         if line is None:
             return None

@@ -508,6 +508,33 @@ def test_a_level_set_that_runs_off_the_grid_closes_along_its_edge_when_asked():
     assert ring[:, 0].max() > 0.5  # and east to the grid's edge
 
 
+def test_of_two_regions_that_close_the_level_set_is_the_one_the_loop_started_on():
+    # a loop that jumped to a neighbouring region's boundary and came back (paper
+    # scene 1 through MAVLink, 3.2 m once): the model's level set closes round both,
+    # and the larger is not the one the crew surveyed
+    small, big = np.array([0.0, 0.0]), np.array([0.0, 3.0])
+
+    def z(xy):
+        return 1000.0 * (
+            np.exp(-np.sum((xy - small) ** 2, axis=1) / (2 * 0.5**2))
+            + np.exp(-np.sum((xy - big) ** 2, axis=1) / (2 * 0.75**2))
+        )
+
+    angle = np.linspace(0.0, 2 * math.pi, 40, endpoint=False)
+    unit = np.c_[np.cos(angle), np.sin(angle)]
+    # each boundary woven across: readings 0.2 m inside and outside it
+    xy = np.vstack(
+        [c + r * unit for c, a in ((small, 0.8), (big, 1.2)) for r in (a - 0.2, a + 0.2)]
+    )
+    model = LogFieldModel(xy, z(xy), length_m=0.5)
+    level = math.log(float(z(np.array([[0.8, 0.0]]))[0]))
+    larger = level_set_near_path(model, level, margin_m=0.5)
+    started = level_set_near_path(model, level, margin_m=0.5, near_m=(0.8, 0.0))
+    assert larger is not None and started is not None
+    assert np.hypot(*(larger - big).T).mean() == pytest.approx(1.2, abs=0.15)
+    assert np.hypot(*(started - small).T).mean() == pytest.approx(0.8, abs=0.1)
+
+
 def test_a_loop_that_left_a_lobe_unflown_looks_there_though_its_level_set_runs_off_the_grid():
     # the lobes scene's start 6, flown through the fake PX4 at 5x: the loop cut
     # across the lower-left lobe, the fit crosses itself, and the field model stays
