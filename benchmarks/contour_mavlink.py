@@ -100,6 +100,10 @@ def score(
         "other_time_s": outcome.flight_time_s - flown_s,
         "flight_time_s": outcome.flight_time_s,
         "second_looks": float(look.get("looks", 0)),
+        # of them, planned on the level set closed along the grid's edge
+        "second_looks_at_edge": float(
+            sum("edge" in x.get("planned_on", "") for x in look.get("stretches", []))
+        ),
         "level_set": float(outcome.counters.get("estimate_from") == "level set"),
     }
 

@@ -1115,13 +1115,17 @@ class ContourTracker:
         # estimate a look leads to: where the loop cut something off, it runs where
         # no reading was, and its band there widens with the model's variance
         level_set = self._level_set(EstimatorConfig())
+        planned_on = "level set"
         if level_set is None:
             # the model stays over beta to the grid's edge: the loop left part of the
             # region unflown. Closed along that edge, the line runs where no reading
             # was, and its band there is the widest (the crew still gets the fit)
             level_set = self._level_set(EstimatorConfig(), closed_at_edge=True)
+            planned_on = "level set closed along the grid's edge"
         if level_set is not None and ring_crossings(level_set.ring_m) == 0:
             estimate = level_set
+        else:
+            planned_on = "fit"
         band = None if estimate is None else estimate.half_width_m()
         if estimate is None or band is None:
             self._finish(TrackerState.CLOSED, "")
@@ -1137,10 +1141,14 @@ class ContourTracker:
             windowed[np.hypot(*(ring - seen).T) < window_m] = -1.0
         worst = int(np.argmax(windowed))
         median = float(np.median(half))
-        look: dict[str, Any] = {"stretch_band_before_m": float(windowed[worst])}
+        look: dict[str, Any] = {
+            "stretch_band_before_m": float(windowed[worst]),
+            "planned_on": planned_on,
+        }
         if not self.second_looks:
             self.second_look = {
                 "enabled": self.cfg.second_look,
+                "planned_on": planned_on,
                 "first_pass_band_mean_m": float(half.mean()),
                 "first_pass_band_max_m": float(half.max()),
                 "first_pass_band_median_m": median,

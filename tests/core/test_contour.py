@@ -557,6 +557,7 @@ def test_a_loop_that_left_a_lobe_unflown_looks_there_though_its_level_set_runs_o
             break
     assert tracker.phase == "transit", tracker.second_look.get("skipped")
     (look,) = tracker.second_looks
+    assert look["planned_on"] == "level set closed along the grid's edge"
     assert look["stretch_band_before_m"] > 10 * tracker.second_look["first_pass_band_median_m"]
     # the lobe's lower left, where the loop never flew ...
     assert look["centre_m"][0] < -1.0 and look["centre_m"][1] < -0.3
