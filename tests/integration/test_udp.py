@@ -48,8 +48,10 @@ WORSE_AT_MOST = 1.2
 def test_px4_over_udp_via_companion_demo(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    # Likewise PX4's 1 s offboard-loss timeout (50 ms of wall time at 20x).
-    slack = {"sim": {"vehicle": {"offboard_loss_timeout_s": 5.0}}}
+    # Likewise PX4's 1 s offboard-loss timeout (50 ms of wall time at 20x). 5 s
+    # (250 ms of wall time) was once not enough at the end of a whole CI run: the
+    # fake left OFFBOARD for AUTO.LOITER mid-loop. 20 s is 1 s of wall time.
+    slack = {"sim": {"vehicle": {"offboard_loss_timeout_s": 20.0}}}
     path = write_mission(tmp_path, merge(UDP_MISSION, slack))
     out = tmp_path / "out"
     argv = ["demo", str(path), "--out", str(out), "--flavour", "px4", "--speedup", "20"]
