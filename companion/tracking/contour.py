@@ -465,6 +465,9 @@ class LogFieldModel:
         gap (a stretch it never flew), the line follows the model's own trend
         across it, as the fit would. Returns the ring (K, 2) [m], first point
         repeated last, or None when no line closes within the grid.
+        ``closed_at_edge`` puts a border under the level round the grid, so a
+        line that runs off it closes along its edge; ``near_m`` keeps to the
+        lines passing near that point, if any (:func:`largest_closed_ring`).
         """
         low, high = path_m.min(axis=0) - margin_m, path_m.max(axis=0) + margin_m
         spacing_m = max(spacing_m, float(np.max(high - low)) / GRID_CELLS)
