@@ -36,6 +36,7 @@ from companion.mavlink.connection import MavLink
 from companion.mission.record import FlightRecord
 from companion.mission.runner import MissionOutcome, MissionRunner
 from companion.simulation import random_starts
+from companion.tracking.contour import PLANNED_AT_EDGE
 from fakeautopilot.config import load_sim_mission
 from fakeautopilot.field import RadiationField
 from fakeautopilot.modes import Flavour
@@ -102,7 +103,7 @@ def score(
         "second_looks": float(look.get("looks", 0)),
         # of them, planned on the level set closed along the grid's edge
         "second_looks_at_edge": float(
-            sum("edge" in x.get("planned_on", "") for x in look.get("stretches", []))
+            sum(x.get("planned_on") == PLANNED_AT_EDGE for x in look.get("stretches", []))
         ),
         "level_set": float(outcome.counters.get("estimate_from") == "level set"),
     }

@@ -120,6 +120,7 @@ MAX_STRETCH_GAP_M = 1.0  # a placed point nearer a stretch of path this far from
 SECOND_LOOK_JOIN_M = 0.25  # a second look's transit ends this near its entry ...
 SECOND_LOOK_TAIL_M = 0.6  # ... and the look this far past its stretch ...
 SECOND_LOOK_REJOIN_M = 0.3  # ... once the vehicle is this near the estimate there
+PLANNED_AT_EDGE = "level set closed along the grid's edge"  # a planned_on: _plan_second_look
 
 
 def _wrap_pi(angle: float) -> float:
@@ -513,7 +514,6 @@ def level_set_near_path(
     level: float,
     *,
     margin_m: float,
-    closed_at_edge: bool = False,
     near_m: tuple[float, float] | None = None,
 ) -> FloatArray | None:
     """:meth:`LogFieldModel.level_set` round the model's readings, with room to close.
@@ -523,19 +523,13 @@ def level_set_near_path(
     inside a lobe, not along its edge), the model's mean stays over the
     level to the grid's edge and the line does not close there: then it is
     traced again over ``LEVEL_SET_WIDER`` times the margin, where the
-    model's trend brings it down; with ``closed_at_edge``, then once more
-    closed along that grid's edge. With ``near_m``, of two lines that close
+    model's trend brings it down. With ``near_m``, of two lines that close
     (two regions side by side, the path round both), the one that passes
     near it.
     """
-    wider_m = LEVEL_SET_WIDER * margin_m
     line = model.level_set(level, model.xy, margin_m=margin_m, near_m=near_m)
     if line is None:
-        line = model.level_set(level, model.xy, margin_m=wider_m, near_m=near_m)
-    if line is None and closed_at_edge:
-        line = model.level_set(
-            level, model.xy, margin_m=wider_m, closed_at_edge=True, near_m=near_m
-        )
+        line = model.level_set(level, model.xy, margin_m=LEVEL_SET_WIDER * margin_m, near_m=near_m)
     return line
 
 
@@ -730,13 +724,14 @@ class ContourTracker:
         """
         assert self.beta is not None
         model = self._field_model(self.loop_start, len(self.readings))
-        line = level_set_near_path(
-            model,
-            math.log(self.beta),
-            margin_m=self.cfg.max_shift_m,
-            closed_at_edge=closed_at_edge,
-            near_m=self.first_boundary_m,  # the region the loop started on
-        )
+        level, near_m = math.log(self.beta), self.first_boundary_m  # the loop's own region
+        if closed_at_edge:  # asked once the plain traces closed no line: only the last grid
+            wider_m = LEVEL_SET_WIDER * self.cfg.max_shift_m
+            line = model.level_set(
+                level, model.xy, margin_m=wider_m, closed_at_edge=True, near_m=near_m
+            )
+        else:
+            line = level_set_near_path(model, level, margin_m=self.cfg.max_shift_m, near_m=near_m)
         if line is None:
             return None
         ring = resample_ring(line, cfg.resample_points)
@@ -1124,7 +1119,7 @@ class ContourTracker:
             # region unflown. Closed along that edge, the line runs where no reading
             # was, and its band there is the widest (the crew still gets the fit)
             level_set = self._level_set(EstimatorConfig(), closed_at_edge=True)
-            planned_on = "level set closed along the grid's edge"
+            planned_on = PLANNED_AT_EDGE
         if level_set is not None and ring_crossings(level_set.ring_m) == 0:
             estimate = level_set
         else:

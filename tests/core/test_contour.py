@@ -11,6 +11,7 @@ from companion.evaluation import hausdorff_m, resample_polyline
 from companion.simulation import SensorTiming, band_coverage, random_starts, simulate
 from companion.tracking import ContourTracker, Measurement, TrackerState, make_tracker
 from companion.tracking.contour import (
+    PLANNED_AT_EDGE,
     LocalBoundary,
     LogFieldModel,
     fit_local_plane,
@@ -501,7 +502,7 @@ def test_a_level_set_that_runs_off_the_grid_closes_along_its_edge_when_asked():
     model = LogFieldModel(xy, z, length_m=0.5)
     level = math.log(100.0)
     assert level_set_near_path(model, level, margin_m=0.3) is None
-    ring = level_set_near_path(model, level, margin_m=0.3, closed_at_edge=True)
+    ring = model.level_set(level, xy, margin_m=0.6, closed_at_edge=True)
     assert ring is not None and ring_crossings(ring) == 0
     west = ring[:, 0] < ring[:, 0].min() + 0.05
     assert np.abs(ring[west, 0]).max() < 0.05  # along x = 0 between the readings
@@ -557,7 +558,7 @@ def test_a_loop_that_left_a_lobe_unflown_looks_there_though_its_level_set_runs_o
             break
     assert tracker.phase == "transit", tracker.second_look.get("skipped")
     (look,) = tracker.second_looks
-    assert look["planned_on"] == "level set closed along the grid's edge"
+    assert look["planned_on"] == PLANNED_AT_EDGE
     assert look["stretch_band_before_m"] > 10 * tracker.second_look["first_pass_band_median_m"]
     # the lobe's lower left, where the loop never flew ...
     assert look["centre_m"][0] < -1.0 and look["centre_m"][1] < -0.3
