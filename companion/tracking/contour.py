@@ -44,12 +44,17 @@ after having been ``closure_away_m`` from it (see :meth:`ContourTracker._check_c
 for which readings, and why the turn of the heading is reported but not relied on). A budget on
 path and time ends any flight that does not close.
 
-The estimate places every reading on the level set by one Newton step along
-its local gradient, ``q = p - (a - beta) g / abs(g)^2``, and fits a closed
-Fourier curve to the placed points (:func:`companion.estimation.fit_periodic_model`),
-with a pointwise band from the local scatter of the points about it. A fit
-that crosses itself gives way to the level set of the field model the points
-were placed with (:meth:`ContourTracker.estimate`).
+The estimate (:meth:`ContourTracker.estimate`) places seeds along the path
+on the level set ``ln beta`` of a field model of every reading, and fits a
+closed Fourier curve to the placed points, with a pointwise uncertainty band;
+the pieces are in :mod:`companion.tracking.contour_estimate`. A fit that
+crosses itself gives way to the field model's level set.
+
+Once closed, where the budget allows, the vehicle flies a second look
+(:meth:`ContourTracker._plan_second_look`): back to the stretch of boundary
+whose band is widest, if it is over ``second_look_min_band_ratio`` times the
+median (where the loop cut across a neck or a bay), at a fraction of cruise
+speed, and the estimate is made again with those readings too.
 
 >>> import math
 >>> from companion.config import ContourConfig
@@ -67,17 +72,20 @@ from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from companion.config import ContourConfig, EstimatorConfig
-from companion.estimation import (
-    PeriodicFit,
-    fit_periodic_model,
-    largest_closed_ring,
-    resample_ring,
-    ring_crossings,
-)
+from companion.estimation import resample_ring, ring_crossings
 from companion.tracking.base import BoundaryEstimate
+from companion.tracking.contour_estimate import (
+    LEVEL_SET_WIDER,
+    MIN_GRADIENT_PER_M,
+    BandedFit,
+    LogFieldModel,
+    fit_with_band,
+    level_set_near_path,
+    nearest_parameter,
+    stretch_gap_m,
+)
 from companion.tracking.records import (
     NO_LEVEL_AT_START,
     Measurement,
@@ -87,24 +95,18 @@ from companion.tracking.records import (
 )
 
 __all__ = [
-    "BandedFit",
+    "PLANNED_AT_EDGE",
     "ContourTracker",
     "LocalBoundary",
-    "LogFieldModel",
     "fit_local_plane",
-    "fit_with_band",
-    "level_set_near_path",
-    "stretch_gap_m",
 ]
 
 FloatArray = NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
 PRIOR_LENGTH_M = 0.1  # the gradient prior weighs as much as the window's readings at 0.1 m
-MIN_GRADIENT_PER_M = 0.2  # abs(grad ln z) is floored at this in d = (u - ln beta) / abs(g) [1/m]
 PROBE_LEAD_RAD = 2.0  # the probe target leads the vehicle round the circle by this angle
 PROBE_SPREAD_M = 0.06  # the probe ends once the readings spread this far in both directions
 SEED_SPACING_M = 0.05  # the level set is sought from a seed this often along the path
-REPARAMETRISATIONS = 5  # times each point's parameter moves to its nearest place on the fit
 ANCHOR_READINGS = 1  # the closure anchors begin this many readings into the loop ...
 ANCHOR_FRACTION = 0.25  # ... and run to this fraction of the loop's path so far
 TRAVEL_READINGS = 3  # the direction of travel is taken over this many readings
@@ -112,10 +114,6 @@ CLOSURE_ALIGN_RAD = 1.2  # closing, the heading is within this of the loop's fir
 TANGENT_RIDGE = 0.05  # the boundary points' quadratic: ridge on its curvature term [m^2]
 TANGENT_MIN_SPAN = 0.3  # ... fitted once the points span this fraction of the window
 TANGENT_READINGS = 40  # ... of at most this many latest readings
-SIGNAL_VAR_FACTORS = np.logspace(0.0, 2.0, 9)  # the process's variance: this x the residuals'
-GRID_SPACING_M = 0.03  # the field model's level set is traced on a grid this fine ...
-GRID_CELLS = 400  # ... or this many cells across its box, if coarser
-LEVEL_SET_WIDER = 2.0  # a level set that runs off its grid is traced again on one this much wider
 MAX_STRETCH_GAP_M = 1.0  # a placed point nearer a stretch of path this far from its own is dropped
 SECOND_LOOK_JOIN_M = 0.25  # a second look's transit ends this near its entry ...
 SECOND_LOOK_TAIL_M = 0.6  # ... and the look this far past its stretch ...
@@ -184,37 +182,6 @@ def fit_local_plane(
     return float(solution[0]), np.asarray(solution[1:], dtype=np.float64)
 
 
-def stretch_gap_m(
-    points_m: FloatArray,
-    points_flown_m: FloatArray,
-    path_m: FloatArray,
-    path_flown_m: FloatArray,
-    loop_length_m: float = math.inf,
-) -> FloatArray:
-    """Path between each point's seed and the stretch of path nearest the point [m].
-
-    Parameters
-    ----------
-    points_m, points_flown_m
-        Placed points (K, 2) [m] and the path flown to each one's seed (K,) [m].
-    path_m, path_flown_m
-        The flown path, sampled (N, 2) [m], and the path flown to each sample (N,) [m].
-    loop_length_m
-        The closed loop's length [m]: a gap of about one loop is none (the
-        loop's end is back at its start); ``inf`` before closure.
-
-    >>> path = np.c_[np.linspace(0.0, 4.0, 41), np.zeros(41)]
-    >>> flown = np.linspace(0.0, 4.0, 41)
-    >>> stretch_gap_m(np.array([[0.5, 0.1], [3.5, 0.1]]), np.array([0.5, 0.5]), path, flown)
-    array([0., 3.])
-    """
-    nearest = cKDTree(path_m).query(points_m)[1]
-    gap = np.abs(path_flown_m[nearest] - points_flown_m)
-    if math.isfinite(loop_length_m):
-        gap = np.minimum(gap, np.abs(gap - loop_length_m))
-    return np.asarray(gap, dtype=np.float64)
-
-
 @dataclass(frozen=True)
 class LocalBoundary:
     """The boundary just behind the vehicle: ``y = a + b x + c x^2`` in a local frame.
@@ -247,290 +214,6 @@ class LocalBoundary:
         """The boundary's offset to the left at ``x`` along the frame [m]."""
         a, b, c = self.coefficients
         return a + b * x + c * x * x
-
-
-@dataclass(frozen=True)
-class BandedFit:
-    """A closed fit with its uncertainty band.
-
-    Attributes
-    ----------
-    fit : PeriodicFit
-    s : ndarray (M,)
-        Parameters of the ring's points (the last repeats the first).
-    ring_m, inner_m, outer_m : ndarray (M, 2)
-        The estimate and the band's rings [m].
-    half_width_m : ndarray (M,)
-        The band's half-width at each ring point [m].
-    """
-
-    fit: PeriodicFit
-    s: FloatArray
-    ring_m: FloatArray
-    inner_m: FloatArray
-    outer_m: FloatArray
-    half_width_m: FloatArray
-
-
-def _nearest_parameter(
-    fit: PeriodicFit,
-    points_m: FloatArray,
-    samples: int = 2000,
-    *,
-    around: FloatArray | None = None,
-    reach: float = 0.08,
-) -> FloatArray:
-    """Parameter of each point's nearest place on ``fit``; within ``reach`` of ``around``.
-
-    The window keeps a point by a thin neck on its own side of it.
-    """
-    grid = np.arange(samples) / samples
-    curve = fit(grid)
-    d2 = np.sum((points_m[:, None, :] - curve[None, :, :]) ** 2, axis=2)
-    if around is not None:
-        gap = np.abs((grid[None, :] - around[:, None] + 0.5) % 1.0 - 0.5)
-        d2 = np.where(gap <= reach, d2, np.inf)
-    return np.asarray(grid[np.argmin(d2, axis=1)], dtype=np.float64)
-
-
-def fit_with_band(
-    points_m: FloatArray,
-    *,
-    point_std_m: FloatArray,
-    band_sigmas: float,
-    max_harmonics: int = 24,
-    samples: int = 400,
-    s: FloatArray | None = None,
-) -> BandedFit:
-    """Closed fit of placed boundary points, its parameter corrected once, with a band.
-
-    The first fit uses the chord parameter (or ``s``); every point's parameter is
-    then moved to its nearest place on that curve, and the curve refitted (twice). The
-    band's half-width at ``s`` is
-
-        h(s) = k * sqrt(sigma_gp(s)^2 + sigma_n(s)^2 * b(s)^T C b(s))
-
-    with ``sigma_gp(s)`` the points' own standard deviation across the level set
-    (``point_std_m``, from the field model) and ``sigma_n(s)`` the RMS of their
-    normal residuals about the curve, both smoothed along the curve by a
-    periodic Gaussian kernel of 0.5 m in arc length; ``b(s)^T C b(s)`` is the
-    fit's leverage (:meth:`PeriodicFit.leverage`) and ``k`` = ``band_sigmas``.
-    """
-    fit = fit_periodic_model(points_m, max_harmonics=max_harmonics, s=s)
-    for _ in range(REPARAMETRISATIONS):
-        s_points = _nearest_parameter(fit, points_m, around=fit.s)
-        fit = fit_periodic_model(points_m, max_harmonics=max_harmonics, s=s_points)
-    grid = np.arange(samples) / samples
-    curve = fit(grid)
-    tangent = fit.derivative(grid)
-    length_m = float(np.sum(np.hypot(*tangent.T)) / samples)
-    area = 0.5 * float(np.sum(curve[:, 0] * tangent[:, 1] - curve[:, 1] * tangent[:, 0]))
-    # outward normal: the tangent turned by -90 deg on a counter-clockwise curve
-    unit = tangent / np.maximum(np.hypot(*tangent.T), 1e-12)[:, None]
-    outward = np.c_[unit[:, 1], -unit[:, 0]] * (1.0 if area > 0 else -1.0)
-    point_normal = fit.derivative(fit.s)
-    point_normal /= np.maximum(np.hypot(*point_normal.T), 1e-12)[:, None]
-    residual_n = np.abs(
-        fit.residuals_m[:, 0] * point_normal[:, 1] - fit.residuals_m[:, 1] * point_normal[:, 0]
-    )
-    bandwidth = 0.5 / max(length_m, 1e-9)  # [unit s]
-    gap = (grid[:, None] - fit.s[None, :] + 0.5) % 1.0 - 0.5
-    kernel = np.exp(-0.5 * (gap / bandwidth) ** 2)
-    total = np.maximum(kernel.sum(axis=1), 1e-12)
-    local_var = (kernel @ residual_n**2) / total
-    gp_var = (kernel @ np.asarray(point_std_m) ** 2) / total
-    leverage = np.maximum(fit.leverage(grid), 0.0)
-    half = band_sigmas * np.sqrt(gp_var + local_var * leverage)
-    ring = np.vstack([curve, curve[:1]])
-    inner = curve - half[:, None] * outward
-    outer = curve + half[:, None] * outward
-    return BandedFit(
-        fit=fit,
-        s=np.append(grid, 1.0),
-        ring_m=ring,
-        inner_m=np.vstack([inner, inner[:1]]),
-        outer_m=np.vstack([outer, outer[:1]]),
-        half_width_m=np.append(half, half[:1]),
-    )
-
-
-class LogFieldModel:
-    """``u(x) = ln z(x)`` near the flown path: a quadratic trend plus a Gaussian process.
-
-    ==========  ===============================================  ==========
-    symbol      meaning                                          code
-    ==========  ===============================================  ==========
-    u_i         ln max(z_i, 1), the log reading                  ``u``
-    m(x)        quadratic trend, weighted least squares          ``trend``
-    k(x, x')    s_f^2 exp(-abs(x - x')^2 / (2 l^2))              ``length_m``
-    s_n,i^2     1 / max(z_i, 1): a count's variance, in ln z     ``noise_var``
-    mu, var     posterior mean (+ trend) and variance at x       ``predict``
-    ==========  ===============================================  ==========
-
-    The variance adds the trend's own, ``a(x)^T Cov(trend) a(x)``: fitted to
-    readings on a thin ribbon, the trend's offset and curvature trade off, and
-    that moves a whole stretch of the level set at once.
-
-    A single Gaussian's ``ln z`` is exactly quadratic, so the trend carries most
-    of the field and the process only the mixture's departures from it.
-
-    The process's variance ``s_f^2`` is the one of ``SIGNAL_VAR_FACTORS`` times
-    the residuals' own variance (less the noise's) with the highest marginal
-    likelihood. Fitted to a mixture along a ribbon, the quadratic trend
-    underestimates the gradient across the ribbon (by 15-40 % on the paper's
-    scene 2, noise-free), and that gradient sets how far each reading is moved
-    onto the level set. The residuals' variance alone held the process too
-    close to the trend; the likelihood picks a variance 3-10 times larger,
-    which lets the weave's readings either side of the boundary correct it.
-    """
-
-    def __init__(self, xy_m: FloatArray, z: FloatArray, *, length_m: float) -> None:
-        counts = np.maximum(z, 1.0)
-        self.u = np.log(counts)
-        self.noise_var = 1.0 / counts
-        self.centre = xy_m.mean(axis=0)
-        self.xy = xy_m
-        self.length_m = length_m
-        design = self._design(xy_m)
-        w = 1.0 / self.noise_var
-        weighted = design * np.sqrt(w)[:, None]
-        self.trend = np.linalg.lstsq(weighted, self.u * np.sqrt(w), rcond=None)[0]
-        residual = self.u - design @ self.trend
-        # Cov(trend) = (A^T W A)^-1 chi^2, chi^2 the weighted residual per degree of freedom
-        chi2 = float(np.sum(w * residual**2)) / max(len(self.u) - design.shape[1], 1)
-        self.trend_cov = np.linalg.pinv(weighted.T @ weighted) * chi2
-        scale = max(float(np.var(residual)) - float(np.mean(self.noise_var)), 1e-4)
-        self.signal_var = 1.0
-        shape = self._kernel(xy_m, xy_m)  # the kernel at unit variance
-        best: tuple[float, float, FloatArray] | None = None
-        for factor in SIGNAL_VAR_FACTORS:
-            signal_var = float(factor) * scale
-            chol = np.linalg.cholesky(signal_var * shape + np.diag(self.noise_var))
-            white = np.linalg.solve(chol, residual)
-            # ln p(r | s_f^2) = -r^T K^-1 r / 2 - ln det K / 2 + const
-            log_likelihood = -0.5 * float(white @ white) - float(np.sum(np.log(np.diag(chol))))
-            if best is None or log_likelihood > best[0]:
-                best = (log_likelihood, signal_var, np.asarray(chol, dtype=np.float64))
-        assert best is not None
-        _, self.signal_var, self._chol = best
-        self._alpha = np.linalg.solve(self._chol.T, np.linalg.solve(self._chol, residual))
-
-    def _design(self, xy_m: FloatArray) -> FloatArray:
-        dx, dy = (xy_m - self.centre).T
-        return np.c_[np.ones_like(dx), dx, dy, dx * dx, dx * dy, dy * dy]
-
-    def _kernel(self, a: FloatArray, b: FloatArray) -> FloatArray:
-        d2 = np.sum((a[:, None, :] - b[None, :, :]) ** 2, axis=2)
-        return np.asarray(self.signal_var * np.exp(-0.5 * d2 / self.length_m**2))
-
-    def predict(self, q_m: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Mean ``mu`` (M,), gradient (M, 2) [1/m] and variance (M,) of ``u`` at ``q_m``."""
-        k = self._kernel(q_m, self.xy)  # (M, N)
-        dx, dy = (q_m - self.centre).T
-        c = self.trend
-        mean = self._design(q_m) @ c + k @ self._alpha
-        trend_grad = np.c_[c[1] + 2 * c[3] * dx + c[4] * dy, c[2] + c[4] * dx + 2 * c[5] * dy]
-        diff = self.xy[None, :, :] - q_m[:, None, :]  # d k / d q = k (x_i - q) / l^2
-        gp_grad = np.einsum("mn,mnj,n->mj", k, diff, self._alpha) / self.length_m**2
-        v = np.linalg.solve(self._chol, k.T)
-        design = self._design(q_m)
-        trend_var = np.einsum("ij,jk,ik->i", design, self.trend_cov, design)
-        var = np.maximum(self.signal_var - np.sum(v * v, axis=0), 1e-12) + trend_var
-        return mean, trend_grad + gp_grad, var
-
-    def mean(self, q_m: FloatArray, chunk: int = 4096) -> FloatArray:
-        """Mean ``mu`` (M,) of ``u`` at ``q_m``, without :meth:`predict`'s gradient and variance."""
-        out = np.empty(len(q_m))
-        for start in range(0, len(q_m), chunk):
-            q = q_m[start : start + chunk]
-            out[start : start + chunk] = (
-                self._design(q) @ self.trend + self._kernel(q, self.xy) @ self._alpha
-            )
-        return out
-
-    def level_set(
-        self,
-        level: float,
-        path_m: FloatArray,
-        *,
-        margin_m: float,
-        spacing_m: float = GRID_SPACING_M,
-        closed_at_edge: bool = False,
-        near_m: tuple[float, float] | None = None,
-    ) -> FloatArray | None:
-        """The closed line ``{mu = level}`` round the flown path: the one enclosing most area.
-
-        ``mu`` is traced on a grid of ``spacing_m`` over the path's bounding
-        box, widened by ``margin_m`` (coarser on a box over ``GRID_CELLS``
-        cells across, so a big survey costs no more). Where the path left a
-        gap (a stretch it never flew), the line follows the model's own trend
-        across it, as the fit would. Returns the ring (K, 2) [m], first point
-        repeated last, or None when no line closes within the grid.
-        ``closed_at_edge`` puts a border under the level round the grid, so a
-        line that runs off it closes along its edge; ``near_m`` keeps to the
-        lines passing near that point, if any (:func:`largest_closed_ring`).
-        """
-        low, high = path_m.min(axis=0) - margin_m, path_m.max(axis=0) + margin_m
-        spacing_m = max(spacing_m, float(np.max(high - low)) / GRID_CELLS)
-        xs = np.arange(low[0], high[0] + spacing_m, spacing_m)
-        ys = np.arange(low[1], high[1] + spacing_m, spacing_m)
-        grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
-        values = self.mean(grid).reshape(len(ys), len(xs))
-        if closed_at_edge:  # a border under the level: a line that runs off the grid follows it
-            values = np.pad(values, 1, constant_values=level - 1.0)
-            xs = np.r_[xs[0] - spacing_m, xs, xs[-1] + spacing_m]
-            ys = np.r_[ys[0] - spacing_m, ys, ys[-1] + spacing_m]
-        return largest_closed_ring(xs, ys, values, level, near_m=near_m)
-
-    def level_points(
-        self, seeds_m: FloatArray, level: float, *, max_shift_m: float, iterations: int = 8
-    ) -> tuple[FloatArray, FloatArray, NDArray[np.intp]]:
-        """Newton steps from each seed onto ``{mu = level}``.
-
-        ``q <- q - (mu(q) - level) grad mu / abs(grad mu)^2``, each step at most
-        0.25 m. Returns the points (K, 2) [m] that converged within ``max_shift_m``
-        of their seed, each one's standard deviation across the level set,
-        ``sqrt(var(q)) / abs(grad mu(q))`` [m], and the indices of their seeds.
-        """
-        q = seeds_m.copy()
-        for _ in range(iterations):
-            mean, grad, _ = self.predict(q)
-            g2 = np.maximum(np.sum(grad**2, axis=1), 1e-12)
-            step = -((mean - level) / g2)[:, None] * grad
-            norm = np.hypot(*step.T)
-            q += step * np.minimum(1.0, 0.25 / np.maximum(norm, 1e-12))[:, None]
-        mean, grad, var = self.predict(q)
-        g = np.hypot(*grad.T)
-        ok = (
-            (np.hypot(*(q - seeds_m).T) <= max_shift_m)
-            & (g >= MIN_GRADIENT_PER_M)
-            & (np.abs(mean - level) < 0.02)
-        )
-        return q[ok], np.sqrt(var[ok]) / g[ok], np.flatnonzero(ok)
-
-
-def level_set_near_path(
-    model: LogFieldModel,
-    level: float,
-    *,
-    margin_m: float,
-    near_m: tuple[float, float] | None = None,
-) -> FloatArray | None:
-    """:meth:`LogFieldModel.level_set` round the model's readings, with room to close.
-
-    Within ``margin_m`` of the path the line closes wherever the path went
-    round the region outside it. Where it did not (a second look flown
-    inside a lobe, not along its edge), the model's mean stays over the
-    level to the grid's edge and the line does not close there: then it is
-    traced again over ``LEVEL_SET_WIDER`` times the margin, where the
-    model's trend brings it down. With ``near_m``, of two lines that close
-    (two regions side by side, the path round both), the one that passes
-    near it.
-    """
-    line = model.level_set(level, model.xy, margin_m=margin_m, near_m=near_m)
-    if line is None:
-        line = model.level_set(level, model.xy, margin_m=LEVEL_SET_WIDER * margin_m, near_m=near_m)
-    return line
 
 
 class ContourTracker:
@@ -775,7 +458,7 @@ class ContourTracker:
         loop = flown <= end + 1e-9
         s = (flown - anchor) / max(float(end - anchor), 1e-9)
         if not loop.all() and self.first_pass is not None:
-            s[~loop] = _nearest_parameter(self.first_pass.fit, points[~loop])
+            s[~loop] = nearest_parameter(self.first_pass.fit, points[~loop])
         return fit_with_band(
             points,
             point_std_m=std,

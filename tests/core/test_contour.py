@@ -10,14 +10,8 @@ from companion.estimation import ring_crossings
 from companion.evaluation import hausdorff_m, resample_polyline
 from companion.simulation import SensorTiming, band_coverage, random_starts, simulate
 from companion.tracking import ContourTracker, Measurement, TrackerState, make_tracker
-from companion.tracking.contour import (
-    PLANNED_AT_EDGE,
-    LocalBoundary,
-    LogFieldModel,
-    fit_local_plane,
-    level_set_near_path,
-    stretch_gap_m,
-)
+from companion.tracking.contour import PLANNED_AT_EDGE, LocalBoundary, fit_local_plane
+from companion.tracking.contour_estimate import LogFieldModel, level_set_near_path, stretch_gap_m
 from companion.tracking.records import PositionTarget, TrackerStatus
 from fakeautopilot.field import RadiationField
 
