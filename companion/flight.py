@@ -41,6 +41,12 @@ FloatArray = NDArray[np.float64]
 # rest at a target (the runner measures only once it has) [s]; measured on the
 # fake autopilot, whose position gain is PX4's and ArduPilot's order (1.5 /s).
 _SETTLE_ALLOWANCE_S = 1.0
+# Continuous mode: through MAVLink each of the tracker's answers takes effect
+# about this long after its reading (docs/algorithm.md, "The link's delay") [s].
+_LINK_DELAY_S = 0.1
+# The contour follower's tracking time over perimeter / cruise through MAVLink,
+# rounded up from its 5x runs (1.6-2.3x, second looks and all).
+_CONTOUR_TIME_RATIO = 2.0
 _CHILD_START_TIMEOUT_S = 60.0  # the fake autopilot's start-up [s, wall]
 
 
@@ -224,20 +230,40 @@ def check(mission: MissionFile) -> str:
         )
     else:
         lines.append(f"geofence: polygon of {len(m.geofence.vertices_m)} vertices")
-    transit = math.hypot(*m.start_m) / m.cruise_speed_m_s
-    climb = m.altitude_m / 1.0
-    lines.append(f"take-off and climb: about {climb:.0f} s; transit to the start: {transit:.0f} s")
+    vehicle = mission.sim.vehicle  # PX4's defaults unless the file's sim section says otherwise
+    climb_s = m.altitude_m / vehicle.max_speed_up_m_s
+    transit_s = math.hypot(*m.start_m) / m.cruise_speed_m_s
+    back_s = _return_estimate(mission)
+    lines.append(
+        f"take-off: about {climb_s:.0f} s to {m.altitude_m:g} m "
+        "(the budget's clock starts after it)"
+    )
+    lines.append(f"transit to the start: about {transit_s:.0f} s")
     loop = _loop_estimate(mission)
     if loop is None:
-        lines.append("loop: its length is unknown until flown (no simulated field to measure it)")
+        line = "loop: its length is unknown until flown (the file has no sim.field to fly it on)"
+        if m.tracker.method == "contour":
+            line += (
+                f"; plan on about {_CONTOUR_TIME_RATIO / m.cruise_speed_m_s:.1f} s per metre of "
+                f"boundary at {m.cruise_speed_m_s:g} m/s (the contour follower through MAVLink: "
+                "docs/results/contour_mavlink.md)"
+            )
+        lines.append(line)
     else:
         perimeter, loop_s = loop
-        total = climb + 2 * transit + loop_s
-        verdict = "fits in" if total <= m.time_budget_s else "EXCEEDS"
         lines.append(
             f"loop: simulated boundary {perimeter:.1f} m long, about {loop_s:.0f} s to fly "
-            f"({m.tracker.method})"
+            f"({m.tracker.method}, {loop_s / (perimeter / m.cruise_speed_m_s):.1f}x "
+            "perimeter / cruise)"
         )
+    default = "" if "vehicle" in mission.sim.model_fields_set else " (PX4's default)"
+    lines.append(
+        f"return and landing ({m.return_action}): about {back_s:.0f} s, descending at "
+        f"{vehicle.land_speed_m_s:g} m/s{default}"
+    )
+    if loop is not None:
+        total = transit_s + loop_s + back_s
+        verdict = "fits in" if total <= m.time_budget_s else "EXCEEDS"
         lines.append(
             f"estimated flight: {total:.0f} s, {verdict} the budget of {m.time_budget_s:g} s"
         )
@@ -260,9 +286,12 @@ def check(mission: MissionFile) -> str:
 
 def _loop_estimate(mission: MissionFile) -> tuple[float, float] | None:
     from companion.evaluation import path_length_m
+    from companion.simulation import SensorTiming, simulate
     from fakeautopilot.field import RadiationField
 
     m = mission.mission
+    if "field" not in mission.sim.model_fields_set:
+        return None  # the default field is not this site's
     the_field = RadiationField.from_config(mission.sim.field)
     beta = (
         float(the_field.expected(np.asarray(m.start_m)))
@@ -274,18 +303,36 @@ def _loop_estimate(mission: MissionFile) -> tuple[float, float] | None:
     except ValueError:
         return None
     perimeter = path_length_m(truth)
-    loop_s = 1.3 * perimeter / m.cruise_speed_m_s
     if make_tracker(mission).mode == "step":
         # every target costs its leg, coming to rest there and the dwell: count
         # them by flying the mission offline (the legs are short: settling rules)
-        from companion.simulation import simulate
-
         flown = simulate(mission, score=False)
         legs = [(x, y) for x, y, _ in flown.path]
         loop_s = path_length_m(legs) / m.cruise_speed_m_s + len(legs) * (
             _SETTLE_ALLOWANCE_S + m.sample_dwell_s
         )
+    else:
+        # fly it offline with the link's delay, second looks and all
+        flown = simulate(mission, score=False, timing=SensorTiming(command_delay_s=_LINK_DELAY_S))
+        loop_s = flown.flight_time_s
     return perimeter, loop_s
+
+
+def _return_estimate(mission: MissionFile) -> float:
+    """Seconds from the loop's end (near the start) to disarmed on the ground.
+
+    ``rtl``: climb to the return altitude if below it, fly home at cruise, descend
+    at the landing speed; ``land``: descend where the loop ended. Then the
+    autopilot's wait before it disarms on the ground.
+    """
+    m, vehicle = mission.mission, mission.sim.vehicle
+    height_m = m.altitude_m
+    seconds = vehicle.disarm_landed_s
+    if m.return_action == "rtl":
+        seconds += max(vehicle.return_alt_m - height_m, 0.0) / vehicle.max_speed_up_m_s
+        height_m = max(height_m, vehicle.return_alt_m)
+        seconds += math.hypot(*m.start_m) / m.cruise_speed_m_s
+    return seconds + height_m / vehicle.land_speed_m_s
 
 
 def outcome_exit_code(outcome: MissionOutcome) -> int:
