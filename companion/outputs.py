@@ -209,8 +209,23 @@ def plot_mission(
     if truth_m is not None:
         ax.plot(truth_m[:, 0], truth_m[:, 1], color="#1f4e9c", lw=2.0, label="ground truth")
     pts = np.asarray([(x, y) for x, y, _ in path]).reshape(-1, 2)
+    looks = summary.get("second_look", {}).get("stretches", [])
+    looks_from = min([x["first_reading"] for x in looks if "first_reading" in x] or [len(pts)])
     if len(pts):
-        ax.plot(pts[:, 0], pts[:, 1], color="#c44", lw=0.5, alpha=0.5)
+        loop = pts[: looks_from + 1]
+        ax.plot(loop[:, 0], loop[:, 1], color="#c44", lw=0.5, alpha=0.5)
+    if looks_from < len(pts):  # the second looks: the way there and the stretch re-flown
+        after = pts[looks_from:]
+        ax.plot(
+            after[:, 0], after[:, 1], color="#e07b00", lw=1.1, ls="--", zorder=3.5,
+            label="second looks",
+        )  # fmt: skip
+        for n, look in enumerate(looks, start=1):
+            ax.annotate(
+                f"look {n}", look["centre_m"], fontsize=7, color="#e07b00", weight="bold",
+                xytext=(6, 6), textcoords="offset points", zorder=4,
+            )  # fmt: skip
+    if len(pts):
         sc = ax.scatter(
             pts[:, 0], pts[:, 1], c=[v for _, _, v in path], s=10, cmap="inferno", zorder=3
         )

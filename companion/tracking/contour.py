@@ -866,6 +866,7 @@ class ContourTracker:
             stretch_m=ring[inside[worst]].tolist(),
             centre_m=ring[worst].tolist(),
             transit_m=transit_m,
+            first_reading=len(self.readings),  # its transit's first, as the flight's path counts
         )
         self.second_looks.append(look)
         self._look_ring = (ring, s, perimeter_m, entry, span_m, cap_m)

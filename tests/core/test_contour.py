@@ -7,7 +7,7 @@ import pytest
 
 from companion.config import ContourConfig, EstimatorConfig, MissionFile, load_mission
 from companion.estimation import ring_crossings
-from companion.evaluation import hausdorff_m, resample_polyline
+from companion.evaluation import hausdorff_m, path_length_m, resample_polyline
 from companion.simulation import SensorTiming, band_coverage, random_starts, simulate
 from companion.tracking import ContourTracker, Measurement, TrackerState, make_tracker
 from companion.tracking.contour import PLANNED_AT_EDGE, LocalBoundary, fit_local_plane
@@ -69,7 +69,10 @@ def test_the_contour_follower_is_the_default_and_a_continuous_tracker():
 def test_loop_closure_fires_after_one_lap_and_recovers_the_circle():
     # one second look whatever the band (ratio 0), to see it flown and ended too
     looked = mission(second_look_min_band_ratio=0.0, second_look_count=1)
-    result = simulate(looked, field_model=CircularField(0.03), rng=np.random.default_rng(3))
+    tracker = make_tracker(looked)
+    result = simulate(
+        looked, field_model=CircularField(0.03), rng=np.random.default_rng(3), tracker=tracker
+    )
     assert result.status.state is TrackerState.CLOSED
     assert result.status.swept_fraction == 1.0
     perimeter = 2 * math.pi * RADIUS_M
@@ -80,6 +83,12 @@ def test_loop_closure_fires_after_one_lap_and_recovers_the_circle():
     assert span_m < stretch["flown_path_m"] - stretch["transit_m"] < 1.5 * span_m
     # one lap and a probe, plus the look
     assert perimeter < result.path_length_m - look["flown_path_m"] < 1.4 * perimeter
+    # the flight's readings from the look's first on (mission.png draws them apart)
+    # are its transit and its stretch: from the closing reading to the end
+    assert isinstance(tracker, ContourTracker) and tracker.loop_end is not None
+    assert stretch["first_reading"] == tracker.loop_end + 1
+    tail = [(x, y) for x, y, _ in result.path[stretch["first_reading"] - 1 :]]
+    assert path_length_m(tail) == pytest.approx(look["flown_path_m"], rel=1e-6)
     assert hausdorff_m(result.estimate_m, circle(radius_at(result.beta))) < 0.05
 
 
