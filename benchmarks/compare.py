@@ -23,7 +23,10 @@ flight takes seconds of wall time where an offline one takes milliseconds:
 and ``--steering`` fly every mission at one speed, or the contour follower with
 one guidance law, instead of each mission file's. ``--command-delay`` delays
 each of a continuous tracker's answers offline, as the link does through
-MAVLink (about 0.1 s against the fake PX4: ``compare_delayed.md``).
+MAVLink (about 0.1 s against the fake PX4: ``compare_delayed.md``). The
+lawnmower surveys the true region's bounding box ``--box-margin`` (0.5 m)
+wider on every side, and maps its readings by each mission's
+``lawnmower.interpolation`` (kriging) unless ``--interpolation`` says otherwise.
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from companion.config import MissionFile, Steering, load_mission
+from companion.config import Interpolation, MissionFile, Steering, load_mission
 from companion.evaluation import path_length_m
 from companion.simulation import (
     SensorTiming,
@@ -155,6 +158,7 @@ def configure(
     spacing_m: float | None = None,
     cruise_speed_m_s: float | None = None,
     steering: Steering | None = None,
+    interpolation: Interpolation | None = None,
 ) -> MissionFile:
     """``base`` with the method, the start, (lawnmower) the box and spacing, and a speed set;
     ``steering`` sets the contour follower's guidance law."""
@@ -165,7 +169,10 @@ def configure(
         tracker = tracker.model_copy(update={"contour": contour})
     if method == "lawnmower":
         assert box_m is not None and spacing_m is not None
-        mower = tracker.lawnmower.model_copy(update={"box_m": box_m, "line_spacing_m": spacing_m})
+        mower_update: dict[str, Any] = {"box_m": box_m, "line_spacing_m": spacing_m}
+        if interpolation is not None:
+            mower_update["interpolation"] = interpolation
+        mower = tracker.lawnmower.model_copy(update=mower_update)
         tracker = tracker.model_copy(update={"lawnmower": mower})
     update: dict[str, Any] = {"start_m": start, "tracker": tracker}
     if cruise_speed_m_s is not None:
@@ -174,12 +181,13 @@ def configure(
 
 
 def survey_box(
-    the_field: RadiationField, start: tuple[float, float]
+    the_field: RadiationField, start: tuple[float, float], margin_m: float = BOX_MARGIN_M
 ) -> tuple[tuple[float, float], tuple[float, float]]:
-    """The box a crew who knew roughly where the region is would survey."""
+    """The box a crew who knew roughly where the region is would survey: the true
+    region's bounding box, ``margin_m`` wider on every side."""
     beta = float(the_field.expected(np.asarray(start)))
     truth = the_field.truth_boundary(beta, near_m=start)
-    low, high = truth.min(axis=0) - BOX_MARGIN_M, truth.max(axis=0) + BOX_MARGIN_M
+    low, high = truth.min(axis=0) - margin_m, truth.max(axis=0) + margin_m
     return (float(low[0]), float(low[1])), (float(high[0]), float(high[1]))
 
 
@@ -235,6 +243,7 @@ class SceneFlights:
     examples: dict[str, SimulationResult]
     cruise_speed_m_s: float | None = None  # every mission at this speed; None: the file's
     steering: Steering | None = None  # the contour follower's guidance law; None: the file's
+    interpolation: Interpolation | None = None  # the lawnmower's map; None: the file's
 
     def fly(self, method: str, spacing: float | None = None) -> list[dict[str, float]]:
         rows = []
@@ -247,6 +256,7 @@ class SceneFlights:
                 spacing_m=spacing,
                 cruise_speed_m_s=self.cruise_speed_m_s,
                 steering=self.steering,
+                interpolation=self.interpolation,
             )
             result = self.flight(mission, self.the_field, self.seed * 100 + i)
             score_against_truth(result, self.the_field, start)
@@ -266,14 +276,21 @@ def run(
     spacings: tuple[float, ...] = SPACINGS_M,
     cruise_speed_m_s: float | None = None,
     steering: Steering | None = None,
+    box_margin_m: float = BOX_MARGIN_M,
+    interpolation: Interpolation | None = None,
 ) -> dict[str, Any]:
     """Fly everything asked for; return the table (and one example flight per scene and method).
 
     The lawnmower's match to the contour follower needs both in ``methods``.
     ``cruise_speed_m_s`` flies every mission at that speed instead of its file's,
-    and ``steering`` the contour follower with that guidance law.
+    ``steering`` the contour follower with that guidance law, and the lawnmower
+    surveys the true region's bounding box ``box_margin_m`` wider on every side.
     """
     table: dict[str, Any] = {"runs": runs, "seed": seed, "scenes": {}}
+    if box_margin_m != BOX_MARGIN_M:
+        table["box_margin_m"] = box_margin_m
+    if interpolation is not None:
+        table["interpolation"] = interpolation
     if cruise_speed_m_s is not None:
         table["cruise_speed_m_s"] = cruise_speed_m_s
     if steering is not None:
@@ -287,7 +304,7 @@ def run(
         starts = random_starts(
             the_field, runs, np.random.default_rng(seed + k), level_range=scene.level_range
         )
-        boxes = [survey_box(the_field, s) for s in starts]
+        boxes = [survey_box(the_field, s, box_margin_m) for s in starts]
         cells: dict[str, Any] = {}
         examples[scene.name] = {}
         flown = SceneFlights(
@@ -300,6 +317,7 @@ def run(
             examples[scene.name],
             cruise_speed_m_s,
             steering,
+            interpolation,
         )
         for method in methods:
             if method == "lawnmower":
@@ -480,6 +498,17 @@ def main(argv: list[str] | None = None) -> int:
         help="the contour follower's guidance law (default: each mission file's)",
     )
     parser.add_argument(
+        "--interpolation",
+        choices=get_args(Interpolation),
+        help="the lawnmower's map of its readings (default: each mission file's, kriging)",
+    )
+    parser.add_argument(
+        "--box-margin",
+        type=float,
+        default=BOX_MARGIN_M,
+        help="the lawnmower's box: the true region's bounding box this much wider [m]",
+    )
+    parser.add_argument(
         "--command-delay",
         type=float,
         default=0.0,
@@ -513,6 +542,8 @@ def main(argv: list[str] | None = None) -> int:
         spacings=spacings,
         cruise_speed_m_s=args.cruise_speed,
         steering=args.steering,
+        box_margin_m=args.box_margin,
+        interpolation=args.interpolation,
     )
     examples = table.pop("_examples")
     text = "## Every method\n\n" + render(table)

@@ -40,6 +40,7 @@ __all__ = [
     "EkfConfig",
     "EstimatorConfig",
     "FailsafeConfig",
+    "Interpolation",
     "LawnmowerConfig",
     "MissionConfig",
     "MissionFile",
@@ -55,6 +56,7 @@ Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
 TrackerMethod = Literal["deterministic", "adaptive", "adaptive_ekf", "contour", "lawnmower"]
 Steering = Literal["intercept", "pursuit"]  # the contour follower's guidance laws
+Interpolation = Literal["kriging", "linear", "cubic"]  # the lawnmower's map of its readings
 
 
 class Frozen(BaseModel):
@@ -107,7 +109,8 @@ class LawnmowerConfig(Frozen):
     line_spacing_m: Positive = 0.5  # distance between survey lines (along x)
     waypoint_tolerance_m: Positive = 0.15  # a line's end counts as reached this near
     grid_spacing_m: Positive = 0.05  # the interpolation grid of the readings
-    interpolation: Literal["linear", "cubic"] = "linear"  # scipy griddata method
+    interpolation: Interpolation = "kriging"  # a GP on ln z, or scipy griddata's
+    kriging_length_m: Positive = 0.9  # kriging: the GP's length scale
     max_path_m: Positive = 2000.0  # budget: status budget_exhausted past this path
     max_time_s: Positive = 3600.0  # ... or this time since the first reading
 

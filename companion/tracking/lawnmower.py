@@ -3,9 +3,13 @@
 What a crew flies when it does not trust a boundary follower: parallel lines
 along x across the box ``box_m``, ``line_spacing_m`` apart, alternating in
 direction, readings taken continuously all the way. The boundary is then the
-level set ``{z = beta}`` of the readings interpolated on a grid (scipy's
-``griddata``), traced by contourpy; of its closed rings the one enclosing the
-largest area is the answer (small rings are noise).
+level set ``{z = beta}`` of a map of the readings on a grid, traced by
+contourpy; of its closed rings the one enclosing the largest area is the
+answer (small rings are noise). The map is kriged by default, with the
+contour follower's own field model (a Gaussian process on ``ln z`` that
+smooths the counts' noise); scipy's ``griddata`` (``linear``, ``cubic``),
+through every reading, closes less often on noisy counts and stops
+improving near 0.1 m however dense the lines (docs/algorithm.md, "Measured").
 
 It is a continuous-mode :class:`~companion.tracking.base.Tracker`: the
 target is the current line's end, and every reading is kept.
@@ -25,9 +29,10 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import griddata
 
-from companion.config import EstimatorConfig, LawnmowerConfig
+from companion.config import EstimatorConfig, Interpolation, LawnmowerConfig
 from companion.estimation import largest_closed_ring
 from companion.tracking.base import BoundaryEstimate
+from companion.tracking.contour_estimate import LogFieldModel
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 
 __all__ = ["LawnmowerTracker", "contour_from_readings", "survey_waypoints"]
@@ -59,11 +64,17 @@ def contour_from_readings(
     box_m: tuple[tuple[float, float], tuple[float, float]],
     *,
     grid_spacing_m: float = 0.05,
-    method: Literal["linear", "cubic"] = "linear",
+    method: Interpolation = "kriging",
+    kriging_length_m: float = 0.9,
 ) -> FloatArray | None:
     """The largest closed ring (M, 2) [m] of ``{z = beta}`` in the interpolated readings.
 
-    Returns None when no closed ring exists (the region is not inside the box).
+    ``linear`` and ``cubic`` are scipy's ``griddata``, through every reading;
+    ``kriging`` is the contour follower's own field model
+    (:class:`~companion.tracking.contour_estimate.LogFieldModel`: a quadratic
+    trend plus a Gaussian process on ``ln z``, with a count's noise), which
+    smooths the readings' noise instead of passing through it. Returns None
+    when no closed ring exists (the region is not inside the box).
 
     >>> xy = np.stack(np.meshgrid(np.linspace(-2, 2, 21), np.linspace(-2, 2, 21)), -1)
     >>> xy = xy.reshape(-1, 2)
@@ -76,6 +87,10 @@ def contour_from_readings(
     xs = np.arange(x0, x1 + grid_spacing_m / 2, grid_spacing_m)
     ys = np.arange(y0, y1 + grid_spacing_m / 2, grid_spacing_m)
     xx, yy = np.meshgrid(xs, ys)
+    if method == "kriging":
+        model = LogFieldModel(points_m, values, length_m=kriging_length_m)
+        u = model.mean(np.c_[xx.ravel(), yy.ravel()]).reshape(xx.shape)
+        return largest_closed_ring(xs, ys, u, math.log(max(beta, 1.0)))
     z = griddata(points_m, values, (xx, yy), method=method)
     return largest_closed_ring(xs, ys, np.ma.masked_invalid(z), beta)
 
@@ -153,6 +168,7 @@ class LawnmowerTracker:
             self.cfg.box_m,
             grid_spacing_m=self.cfg.grid_spacing_m,
             method=self.cfg.interpolation,
+            kriging_length_m=self.cfg.kriging_length_m,
         )
         return None if ring is None else BoundaryEstimate(ring)
 

@@ -57,3 +57,24 @@ def test_no_closed_ring_in_the_box_gives_no_estimate():
     xy = np.stack(np.meshgrid(np.linspace(0, 1, 11), np.linspace(0, 1, 11)), -1).reshape(-1, 2)
     z = 10.0 * xy[:, 0]  # a ramp: its level set crosses the box, never closes
     assert contour_from_readings(xy, z, 5.0, ((0.0, 0.0), (1.0, 1.0))) is None
+
+
+def test_kriging_smooths_counting_noise_that_linear_interpolation_passes_through():
+    # readings on survey lines 0.5 m apart over a Gaussian, each a Poisson count:
+    # linear griddata runs through every count, so its level set frays; the
+    # kriged map (the default) follows the field and lands near the true circle
+    rng = np.random.default_rng(7)
+    xs = np.arange(-3.0, 3.01, 0.2)
+    lines = np.arange(-3.0, 3.01, 0.5)
+    xy = np.array([(x, y) for y in lines for x in xs])
+    expected = 400.0 * np.exp(-np.sum(xy**2, axis=1) / (2 * 1.2**2))
+    counts = rng.poisson(expected).astype(float)
+    radius = 1.2 * math.sqrt(2 * math.log(400.0 / 100.0))  # where the expectation is 100
+    t = np.linspace(0.0, 2 * math.pi, 200)
+    truth = radius * np.c_[np.cos(t), np.sin(t)]
+    box = ((-3.0, -3.0), (3.0, 3.0))
+    kriged = contour_from_readings(xy, counts, 100.0, box)
+    linear = contour_from_readings(xy, counts, 100.0, box, method="linear")
+    assert kriged is not None and linear is not None
+    assert hausdorff_m(kriged, truth) < 0.1
+    assert hausdorff_m(kriged, truth) < 0.5 * hausdorff_m(linear, truth)
