@@ -124,7 +124,11 @@ def _fly(args: argparse.Namespace) -> int:
 
 
 def _estimate_label(summary: dict[str, typing.Any], m: MissionConfig) -> str:
-    """What the estimate is, for a plot's title: the fit, or the field model's level set."""
+    """What the estimate is, for a plot's title: the fit, or the field model's level set;
+    for the lawnmower, the level set of its map."""
+    if m.tracker.method == "lawnmower":
+        how = m.tracker.lawnmower.interpolation
+        return f"level set of the {'kriged' if how == 'kriging' else how} map"
     looks = summary.get("second_look", {}).get("looks", 0)
     after = f" after {looks} second look{'s' if looks > 1 else ''}" if looks else ""
     if summary.get("estimate_from") == "level set":
@@ -161,8 +165,13 @@ def _simulate(args: argparse.Namespace) -> int:
 
     mission = _load(args.mission, args.method, args.seed)
     m = mission.mission
+    estimator = (
+        f"map {m.tracker.lawnmower.interpolation}"
+        if m.tracker.method == "lawnmower"
+        else f"estimator {m.estimator.method}"
+    )
     print(
-        f"simulate {args.mission}: method {m.tracker.method}, estimator {m.estimator.method}, "
+        f"simulate {args.mission}: method {m.tracker.method}, {estimator}, "
         f"field seed {mission.sim.field.seed}"
     )
     result = simulate(mission)
