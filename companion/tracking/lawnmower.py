@@ -32,12 +32,13 @@ from scipy.interpolate import griddata
 from companion.config import EstimatorConfig, Interpolation, LawnmowerConfig
 from companion.estimation import largest_closed_ring
 from companion.tracking.base import BoundaryEstimate
-from companion.tracking.contour_estimate import LogFieldModel
+from companion.tracking.contour_estimate import GRID_CELLS, LogFieldModel
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 
 __all__ = ["LawnmowerTracker", "contour_from_readings", "survey_waypoints"]
 
 FloatArray = NDArray[np.float64]
+KRIGING_MAX_READINGS = 1500  # a kriged map is fitted to at most this many (about 2 s)
 
 
 def survey_waypoints(
@@ -66,6 +67,7 @@ def contour_from_readings(
     grid_spacing_m: float = 0.05,
     method: Interpolation = "kriging",
     kriging_length_m: float = 0.9,
+    max_readings: int = KRIGING_MAX_READINGS,
 ) -> FloatArray | None:
     """The largest closed ring (M, 2) [m] of ``{z = beta}`` in the interpolated readings.
 
@@ -73,8 +75,11 @@ def contour_from_readings(
     ``kriging`` is the contour follower's own field model
     (:class:`~companion.tracking.contour_estimate.LogFieldModel`: a quadratic
     trend plus a Gaussian process on ``ln z``, with a count's noise), which
-    smooths the readings' noise instead of passing through it. Returns None
-    when no closed ring exists (the region is not inside the box).
+    smooths the readings' noise instead of passing through it; over
+    ``max_readings`` readings, it is fitted to means of consecutive runs of
+    them, in the order flown (on a survey of 2000 m, 10,000 readings at 5 Hz,
+    a run is 7 readings, 1.2 m of line; its map takes about 16 s). Returns None when no closed ring exists (the region is
+    not inside the box).
 
     >>> xy = np.stack(np.meshgrid(np.linspace(-2, 2, 21), np.linspace(-2, 2, 21)), -1)
     >>> xy = xy.reshape(-1, 2)
@@ -84,6 +89,14 @@ def contour_from_readings(
     True
     """
     (x0, y0), (x1, y1) = box_m
+    if method == "kriging":
+        # the process costs N^3 to fit and N per grid cell: a long survey is
+        # averaged in runs of consecutive readings, and a wide box is traced on
+        # no more cells across than the follower's level set (GRID_CELLS)
+        grid_spacing_m = max(grid_spacing_m, max(x1 - x0, y1 - y0) / GRID_CELLS)
+        runs = math.ceil(len(values) / max_readings)
+        if runs > 1:
+            points_m, values = _run_means(points_m, runs), _run_means(values, runs)
     xs = np.arange(x0, x1 + grid_spacing_m / 2, grid_spacing_m)
     ys = np.arange(y0, y1 + grid_spacing_m / 2, grid_spacing_m)
     xx, yy = np.meshgrid(xs, ys)
@@ -93,6 +106,18 @@ def contour_from_readings(
         return largest_closed_ring(xs, ys, u, math.log(max(beta, 1.0)))
     z = griddata(points_m, values, (xx, yy), method=method)
     return largest_closed_ring(xs, ys, np.ma.masked_invalid(z), beta)
+
+
+def _run_means(a: FloatArray, runs: int) -> FloatArray:
+    """Means of ``a``'s consecutive rows in runs of ``runs`` (the last may be shorter).
+
+    >>> _run_means(np.arange(5.0), 2).tolist()
+    [0.5, 2.5, 4.0]
+    """
+    starts = np.arange(0, len(a), runs)
+    sums = np.add.reduceat(np.asarray(a, dtype=np.float64), starts, axis=0)
+    counts = np.diff(np.append(starts, len(a)))
+    return np.asarray(sums / (counts if sums.ndim == 1 else counts[:, None]), dtype=np.float64)
 
 
 class LawnmowerTracker:

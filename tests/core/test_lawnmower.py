@@ -78,3 +78,18 @@ def test_kriging_smooths_counting_noise_that_linear_interpolation_passes_through
     assert kriged is not None and linear is not None
     assert hausdorff_m(kriged, truth) < 0.1
     assert hausdorff_m(kriged, truth) < 0.5 * hausdorff_m(linear, truth)
+
+
+def test_a_long_survey_is_kriged_from_means_of_its_readings_and_still_lands_on_the_circle():
+    # 1891 readings (0.1 m along lines 0.2 m apart) over the same Gaussian, kriged
+    # from at most 400: runs of 5 consecutive readings, each under half a metre
+    rng = np.random.default_rng(8)
+    xs = np.arange(-3.0, 3.01, 0.1)
+    lines = np.arange(-3.0, 3.01, 0.2)
+    xy = np.array([(x, y) for y in lines for x in xs])
+    counts = rng.poisson(400.0 * np.exp(-np.sum(xy**2, axis=1) / (2 * 1.2**2))).astype(float)
+    radius = 1.2 * math.sqrt(2 * math.log(400.0 / 100.0))
+    t = np.linspace(0.0, 2 * math.pi, 200)
+    truth = radius * np.c_[np.cos(t), np.sin(t)]
+    ring = contour_from_readings(xy, counts, 100.0, ((-3.0, -3.0), (3.0, 3.0)), max_readings=400)
+    assert ring is not None and hausdorff_m(ring, truth) < 0.05
