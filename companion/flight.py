@@ -233,7 +233,7 @@ def check(mission: MissionFile) -> str:
     vehicle = mission.sim.vehicle  # PX4's defaults unless the file's sim section says otherwise
     climb_s = m.altitude_m / vehicle.max_speed_up_m_s
     transit_s = math.hypot(*m.start_m) / m.cruise_speed_m_s
-    back_s = _return_estimate(mission)
+    back_s = _return_estimate(mission, transit_s)
     lines.append(
         f"take-off: about {climb_s:.0f} s to {m.altitude_m:g} m "
         "(the budget's clock starts after it)"
@@ -318,12 +318,12 @@ def _loop_estimate(mission: MissionFile) -> tuple[float, float] | None:
     return perimeter, loop_s
 
 
-def _return_estimate(mission: MissionFile) -> float:
+def _return_estimate(mission: MissionFile, transit_s: float) -> float:
     """Seconds from the loop's end (near the start) to disarmed on the ground.
 
-    ``rtl``: climb to the return altitude if below it, fly home at cruise, descend
-    at the landing speed; ``land``: descend where the loop ended. Then the
-    autopilot's wait before it disarms on the ground.
+    ``rtl``: climb to the return altitude if below it, fly home (the transit,
+    ``transit_s``, the other way), descend at the landing speed; ``land``:
+    descend where the loop ended. Then the autopilot's wait before it disarms.
     """
     m, vehicle = mission.mission, mission.sim.vehicle
     height_m = m.altitude_m
@@ -331,7 +331,7 @@ def _return_estimate(mission: MissionFile) -> float:
     if m.return_action == "rtl":
         seconds += max(vehicle.return_alt_m - height_m, 0.0) / vehicle.max_speed_up_m_s
         height_m = max(height_m, vehicle.return_alt_m)
-        seconds += math.hypot(*m.start_m) / m.cruise_speed_m_s
+        seconds += transit_s
     return seconds + height_m / vehicle.land_speed_m_s
 
 
