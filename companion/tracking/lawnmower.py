@@ -78,8 +78,8 @@ def contour_from_readings(
     smooths the readings' noise instead of passing through it; over
     ``max_readings`` readings, it is fitted to means of consecutive runs of
     them, in the order flown (on a survey of 2000 m, 10,000 readings at 5 Hz,
-    a run is 7 readings, 1.2 m of line; its map takes about 16 s). Returns None when no closed ring exists (the region is
-    not inside the box).
+    a run is 7 readings, 1.2 m of line; its map takes about 16 s). Returns
+    None when no closed ring exists (the region is not inside the box).
 
     >>> xy = np.stack(np.meshgrid(np.linspace(-2, 2, 21), np.linspace(-2, 2, 21)), -1)
     >>> xy = xy.reshape(-1, 2)
