@@ -40,7 +40,8 @@ def _parser() -> argparse.ArgumentParser:
         "simulate",
         help="fly the mission offline against the field emulator and score it",
         description="Run the tracker in-process against the mission's simulated field "
-        "with point-to-point motion, then estimate the boundary and score it.",
+        "(step trackers hop from sample to sample; continuous ones fly the fake autopilot's "
+        "point mass), then estimate the boundary and score it.",
     )
     sim.add_argument("mission", type=Path, help="mission file (YAML)")
     sim.add_argument("--out", type=Path, required=True, help="directory for the output files")

@@ -65,7 +65,7 @@ class SimulationResult:
     estimator: str
     status: TrackerStatus
     path: list[tuple[float, float, float]]  # every visited (x, y, reading), in order
-    explored_m: FloatArray  # tracking samples (N, 2)
+    explored_m: FloatArray  # the points the estimator fits (N, 2): Tracker.boundary_points()
     estimate_m: FloatArray | None  # closed ring, None if the loop never closed
     reference_m: tuple[float, float] | None
     beta: float | None
@@ -89,7 +89,9 @@ class SimulationResult:
             "beta": self.beta,
             "reference_m": list(self.reference_m) if self.reference_m else None,
             "samples": len(self.path),
-            "tracking_samples": len(self.explored_m),
+            # step trackers: their samples on the boundary; the contour follower:
+            # its loop's readings placed on the level set (more than it took)
+            "boundary_points": len(self.explored_m),
             "path_length_m": self.path_length_m,
             "flight_time_s": self.flight_time_s,
             **self.metrics,
