@@ -11,8 +11,16 @@ path length over the true perimeter (tracking only: from the start x0 to the
 loop's end), the tracking time over perimeter / cruise speed (from the
 ``acquire`` phase to ``estimate``, from the flight record, with the tracker's
 compute counted at 1x: at 20x a 1 s computation stalls the flight for 20 s), the rest of the
-flight (take-off, transit, estimate, return, landing), and how many flights
-ended with a boundary.
+flight (transit, estimate, return, landing), and how many flights ended with
+a boundary.
+
+The issue's time target, "flight time within 1.3x of (true perimeter / cruise
+speed) plus take-off, transit and landing", reads two ways, and both are
+printed: the tracking time over perimeter / cruise (the take-off, transit and
+landing left out of both), and the whole flight from the take-off over
+perimeter / cruise plus the take-off, transit, return and landing that
+``companion check`` prices (``companion.flight.overheads``), every compute
+counted at 1x.
 """
 
 from __future__ import annotations
@@ -31,6 +39,7 @@ from compare import SCENES, configure  # the sibling script: same scenes, same s
 
 from companion.config import MissionFile, Steering, load_mission
 from companion.evaluation import hausdorff_m, path_length_m
+from companion.flight import overheads
 from companion.mavlink.clock import ScaledClock
 from companion.mavlink.connection import MavLink
 from companion.mission.record import FlightRecord
@@ -78,12 +87,23 @@ def tracking_time_s(outcome: MissionOutcome, phases: dict[str, float], speedup: 
     return max(flown_s - stall_s, 0.0)
 
 
+def whole_flight_s(outcome: MissionOutcome, phases: dict[str, float], speedup: float) -> float:
+    """From the take-off to the end of the mission, as in real time.
+
+    ``flight_time_s`` runs from the end of the climb; the climb is added back.
+    Every compute, the tracker's and the estimate's, is counted at 1x.
+    """
+    climb_s = phases.get("transit", 0.0) - phases.get("takeoff", phases.get("transit", 0.0))
+    stall_s = outcome.counters.get("compute_s", 0.0) * (1.0 - 1.0 / speedup)
+    return max(climb_s + outcome.flight_time_s - stall_s, 0.0)
+
+
 def score(
     outcome: MissionOutcome,
+    mission: MissionFile,
     the_field: RadiationField,
     start: tuple[float, float],
     phases: dict[str, float],
-    cruise_m_s: float,
     speedup: float,
 ) -> dict[str, float] | None:
     if outcome.estimate is None or outcome.beta is None or "estimate" not in phases:
@@ -91,13 +111,17 @@ def score(
     truth = the_field.truth_boundary(outcome.beta, near_m=start)
     tracked = [(x, y) for x, y, _ in outcome.path]
     perimeter = path_length_m(truth)
+    loop_s = perimeter / mission.mission.cruise_speed_m_s
+    cost = overheads(mission)
     flown_s = phases["estimate"] - phases["acquire"]
     tracking_s = tracking_time_s(outcome, phases, speedup)
     look = outcome.counters.get("second_look", {})
     return {
         "hausdorff_m": hausdorff_m(outcome.estimate.ring_m, truth),
         "path_ratio": path_length_m(tracked) / perimeter,
-        "tracking_time_ratio": tracking_s / (perimeter / cruise_m_s),
+        "tracking_time_ratio": tracking_s / loop_s,
+        "whole_flight_ratio": whole_flight_s(outcome, phases, speedup)
+        / (loop_s + cost.climb_s + cost.transit_s + cost.back_s),
         "other_time_s": outcome.flight_time_s - flown_s,
         "flight_time_s": outcome.flight_time_s,
         "second_looks": float(look.get("looks", 0)),
@@ -127,10 +151,11 @@ def main(argv: list[str] | None = None) -> int:
     table: dict[str, Any] = {}
     print(
         "| scene | Hausdorff (m) | tracked path / perimeter | tracking time / (perimeter / "
-        "cruise) | take-off, transit, return, landing (s) | flight (s) | closed "
+        "cruise) | flight from take-off / (perimeter / cruise + take-off, transit, return, "
+        "landing) | transit, return, landing (s) | flight (s) | closed "
         "| starts with a second look |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for k, scene in enumerate(SCENES):
         if wanted is not None and scene.name not in wanted:
             continue  # k stays the scene's index: the same starts as a full run
@@ -151,8 +176,7 @@ def main(argv: list[str] | None = None) -> int:
             with tempfile.TemporaryDirectory() as tmp:
                 outcome = asyncio.run(fly(mission, Flavour(args.flavour), args.speedup, Path(tmp)))
                 phases = phase_times(Path(tmp) / "flight.jsonl")
-            cruise = mission.mission.cruise_speed_m_s
-            rows.append(score(outcome, the_field, start, phases, cruise, args.speedup))
+            rows.append(score(outcome, mission, the_field, start, phases, args.speedup))
         done = [r for r in rows if r is not None]
         cell: dict[str, Any] = (
             {
@@ -161,6 +185,7 @@ def main(argv: list[str] | None = None) -> int:
                     "hausdorff_m",
                     "path_ratio",
                     "tracking_time_ratio",
+                    "whole_flight_ratio",
                     "other_time_s",
                     "flight_time_s",
                     "second_looks",
@@ -176,13 +201,14 @@ def main(argv: list[str] | None = None) -> int:
             h, hs = cell["hausdorff_m"]
             print(
                 f"| {scene.name} | {h:.3f} +/- {hs:.3f} | {cell['path_ratio'][0]:.2f} "
-                f"| {cell['tracking_time_ratio'][0]:.2f} | {cell['other_time_s'][0]:.0f} "
+                f"| {cell['tracking_time_ratio'][0]:.2f} | {cell['whole_flight_ratio'][0]:.2f} "
+                f"| {cell['other_time_s'][0]:.0f} "
                 f"| {cell['flight_time_s'][0]:.0f} | {100 * cell['closed']:.0f} % "
                 f"| {sum(r['second_looks'] > 0 for r in done)} of {len(rows)} |",
                 flush=True,
             )
         else:
-            print(f"| {scene.name} | - | - | - | - | - | 0 % | - |", flush=True)
+            print(f"| {scene.name} | - | - | - | - | - | - | 0 % | - |", flush=True)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(table, indent=2) + "\n")

@@ -17,6 +17,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +34,7 @@ from companion.mission.runner import MissionOutcome, MissionRunner, write_flight
 from companion.tracking.base import make_tracker
 from companion.tracking.records import Measurement
 
-__all__ = ["check", "demo", "fly", "read_truth", "replay"]
+__all__ = ["Overheads", "check", "demo", "fly", "overheads", "read_truth", "replay"]
 
 FloatArray = NDArray[np.float64]
 
@@ -231,11 +232,10 @@ def check(mission: MissionFile) -> str:
     else:
         lines.append(f"geofence: polygon of {len(m.geofence.vertices_m)} vertices")
     vehicle = mission.sim.vehicle  # PX4's defaults unless the file's sim section says otherwise
-    climb_s = m.altitude_m / vehicle.max_speed_up_m_s
-    transit_s = math.hypot(*m.start_m) / m.cruise_speed_m_s
-    back_s = _return_estimate(mission, transit_s)
+    cost = overheads(mission)
+    transit_s, back_s = cost.transit_s, cost.back_s
     lines.append(
-        f"take-off: about {climb_s:.0f} s to {m.altitude_m:g} m "
+        f"take-off: about {cost.climb_s:.0f} s to {m.altitude_m:g} m "
         "(the budget's clock starts after it)"
     )
     lines.append(f"transit to the start: about {transit_s:.0f} s")
@@ -282,6 +282,26 @@ def check(mission: MissionFile) -> str:
                 "the budget"
             )
     return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class Overheads:
+    """What a mission's flight costs besides its loop [s], as ``check`` prices it."""
+
+    climb_s: float  # take-off to the mission's altitude
+    transit_s: float  # from over home to the start, at cruise
+    back_s: float  # from the loop's end to disarmed on the ground: return and landing
+
+
+def overheads(mission: MissionFile) -> Overheads:
+    """Take-off, transit, return and landing, from the file's speeds and its vehicle's.
+
+    The vehicle is the file's ``sim.vehicle``: PX4's defaults unless it says otherwise.
+    """
+    m = mission.mission
+    climb_s = m.altitude_m / mission.sim.vehicle.max_speed_up_m_s
+    transit_s = math.hypot(*m.start_m) / m.cruise_speed_m_s
+    return Overheads(climb_s, transit_s, _return_estimate(mission, transit_s))
 
 
 def _loop_estimate(mission: MissionFile) -> tuple[float, float] | None:
