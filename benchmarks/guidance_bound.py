@@ -1,6 +1,6 @@
 """The contour follower's path and time: how much is its guidance law, how much its field estimate.
 
-    python benchmarks/guidance_bound.py --runs 10 [--json FILE]
+    python benchmarks/guidance_bound.py --runs 10 [--command-delay S] [--json FILE]
 
 Every scene of ``benchmarks/compare.py`` (same starts), flown offline four ways:
 
@@ -20,6 +20,8 @@ what estimating it costs. Prints per scene and variant the mean Hausdorff
 distance, the tracked path over the true perimeter, the tracking time over
 (perimeter / cruise) and the RMS distance of the loop's readings from the
 boundary (the cross-track error, ``(ln E[z] - ln beta) / abs(grad ln E[z])``).
+With ``--command-delay 0.1`` each answer takes effect 0.1 s after its reading,
+as through MAVLink (``SensorTiming.command_delay_s``, docs/algorithm.md).
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ from compare import SCENES, configure  # the sibling script: same scenes, same s
 
 from companion.config import MissionFile, load_mission
 from companion.evaluation import path_length_m
-from companion.simulation import random_starts, score_against_truth, simulate
+from companion.simulation import SensorTiming, random_starts, score_against_truth, simulate
 from companion.tracking.base import make_tracker
 from companion.tracking.contour import ContourTracker
 from companion.tracking.records import Measurement
@@ -85,9 +87,9 @@ def scene_setup(k: int) -> tuple[MissionFile, RadiationField, list[tuple[float, 
     return base, the_field, starts
 
 
-def fly(args: tuple[str, int, str]) -> dict[str, float]:
-    """One start of one scene, one variant: its scores."""
-    scene_name, i, variant = args
+def fly(args: tuple[str, int, str, float]) -> dict[str, float]:
+    """One start of one scene, one variant, one command delay [s]: its scores."""
+    scene_name, i, variant, delay_s = args
     base, the_field, starts = scene_setup([s.name for s in SCENES].index(scene_name))
     mission: MissionFile = configure(base, "contour", starts[i])
     m = mission.mission
@@ -113,6 +115,7 @@ def fly(args: tuple[str, int, str]) -> dict[str, float]:
         rng=np.random.default_rng(2017 * 100 + i),  # as compare.py
         score=False,
         tracker=tracker,
+        timing=SensorTiming(command_delay_s=delay_s),
     )
     score_against_truth(result, the_field, starts[i])
     perimeter = result.metrics.get("true_perimeter_m", math.nan)
@@ -133,14 +136,18 @@ def fly(args: tuple[str, int, str]) -> dict[str, float]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=10, help="starts per scene (at most 10)")
+    parser.add_argument(
+        "--command-delay", type=float, default=0.0, help="seconds from a reading to its answer"
+    )
     parser.add_argument("--json", type=Path)
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args(argv)
-    jobs = [(s.name, i, v) for s in SCENES for v in VARIANTS for i in range(min(args.runs, 10))]
+    runs = range(min(args.runs, 10))
+    jobs = [(s.name, i, v, args.command_delay) for s in SCENES for v in VARIANTS for i in runs]
     with Pool(args.workers) as pool:
         rows = pool.map(fly, jobs)
     table: dict[str, dict[str, dict[str, float]]] = {}
-    for (scene, _, variant), row in zip(jobs, rows, strict=True):
+    for (scene, _, variant, _), row in zip(jobs, rows, strict=True):
         cell = table.setdefault(scene, {}).setdefault(variant, {})
         for key, value in row.items():
             cell.setdefault(key, []).append(value)  # type: ignore[attr-defined]
