@@ -179,6 +179,7 @@ def demo(
 
 def replay(flight: Path, out: Path) -> dict[str, Any]:
     """Re-run the tracker and the estimation from a flight record; write the outputs."""
+    from companion.mission.runner import estimate_outputs
     from companion.outputs import write_outputs
 
     records = list(read_records(flight))
@@ -204,15 +205,21 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
         "reference_m": None if tracker.reference_m is None else list(tracker.reference_m),
         "samples": len(path),
     }
+    for key in ("second_look", "estimate_from", "estimate_note"):  # the contour follower's
+        if hasattr(tracker, key):
+            value = getattr(tracker, key)
+            summary[key] = dict(value) if isinstance(value, dict) else value
+    ring, band, title = estimate_outputs(estimate, summary, f"replay of {flight}")
     write_outputs(
         out,
         origin=mission.origin,
         summary=summary,
         path=path,
-        estimate_m=None if estimate is None else estimate.ring_m,
+        estimate_m=ring,
         reference_m=tracker.reference_m,
         start_m=mission.mission.start_m,
-        title=f"replay of {flight}",
+        band_m=band,
+        title=title,
     )
     return summary
 

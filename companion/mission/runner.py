@@ -58,7 +58,7 @@ from companion.mission.record import FlightRecord
 from companion.tracking.base import BoundaryEstimate, Tracker, make_tracker
 from companion.tracking.records import Measurement, TrackerState, TrackerStatus
 
-__all__ = ["MissionOutcome", "MissionRunner", "write_flight_outputs"]
+__all__ = ["MissionOutcome", "MissionRunner", "estimate_outputs", "write_flight_outputs"]
 
 logger = logging.getLogger(__name__)
 
@@ -964,6 +964,31 @@ def _lead_point(
     return (here[0] + step * ux, here[1] + step * uy), (speed_m_s * ux, speed_m_s * uy)
 
 
+def estimate_outputs(
+    estimate: BoundaryEstimate | None, summary: dict[str, Any], title: str
+) -> tuple[FloatArray | None, tuple[FloatArray, FloatArray] | None, str]:
+    """An estimate's ring, its band (inner, outer) where it has one, and the plot's title.
+
+    The title says where the boundary came from (the field model's level set,
+    second looks) as ``summary`` records it; the band's mean half-width is
+    added to ``summary``.
+    """
+    if summary.get("estimate_from") == "level set":
+        title += " + field model's level set"
+    looks = summary.get("second_look", {}).get("looks", 0)
+    if looks:
+        title += f" after {looks} second look{'s' if looks > 1 else ''}"
+    if estimate is None:
+        return None, None, title
+    half_width = estimate.half_width_m()
+    if half_width is not None:
+        summary["band_half_width_mean_m"] = float(half_width.mean())
+    band = None
+    if estimate.inner_m is not None and estimate.outer_m is not None:
+        band = (estimate.inner_m, estimate.outer_m)
+    return estimate.ring_m, band, title
+
+
 def write_flight_outputs(
     out_dir: Path,
     mission: MissionFile,
@@ -982,19 +1007,7 @@ def write_flight_outputs(
     if mission.mission.tracker.method == "contour":
         summary["steering"] = mission.mission.tracker.contour.steering
     summary["estimator"] = mission.mission.estimator.method
-    if summary.get("estimate_from") == "level set":
-        title += " + field model's level set"
-    looks = summary.get("second_look", {}).get("looks", 0)
-    if looks:
-        title += f" after {looks} second look{'s' if looks > 1 else ''}"
-    est = outcome.estimate
-    ring = None if est is None else est.ring_m
-    band = None
-    half_width = None if est is None else est.half_width_m()
-    if est is not None and est.inner_m is not None and est.outer_m is not None:
-        band = (est.inner_m, est.outer_m)
-    if half_width is not None:
-        summary["band_half_width_mean_m"] = float(half_width.mean())
+    ring, band, title = estimate_outputs(outcome.estimate, summary, title)
     if truth_m is not None:
         perimeter = path_length_m(truth_m)
         summary["true_perimeter_m"] = perimeter
