@@ -140,7 +140,7 @@ def _estimate_label(summary: dict[str, typing.Any], m: MissionConfig) -> str:
 def _replay(args: argparse.Namespace) -> int:
     from companion.flight import replay
 
-    summary = replay(args.flight, args.out)
+    summary = replay(args.flight, args.out)  # a file that is not a flight: ConfigError
     print(
         f"replay {args.flight}: {summary['status']}, {summary['samples']} samples; wrote {args.out}"
     )

@@ -24,8 +24,9 @@ from typing import Any
 import numpy as np
 import yaml
 from numpy.typing import NDArray
+from pydantic import ValidationError
 
-from companion.config import MissionFile
+from companion.config import ConfigError, MissionFile
 from companion.mavlink.clock import ScaledClock
 from companion.mavlink.connection import MavLink
 from companion.mission.phases import MissionPhase
@@ -33,6 +34,7 @@ from companion.mission.record import FlightRecord, read_records
 from companion.mission.runner import MissionOutcome, MissionRunner, write_flight_outputs
 from companion.tracking.base import make_tracker
 from companion.tracking.records import Measurement
+from fakeautopilot.config import format_validation_error
 
 __all__ = ["Overheads", "check", "demo", "fly", "overheads", "read_truth", "replay"]
 
@@ -182,18 +184,31 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
     from companion.mission.runner import estimate_outputs
     from companion.outputs import write_outputs
 
-    records = list(read_records(flight))
-    head = next((r for r in records if r["kind"] == "mission"), None)
+    try:
+        records = [r for r in read_records(flight) if isinstance(r, dict)]
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(flight, "", f"cannot read it: {exc}") from exc
+    head = next((r for r in records if r.get("kind") == "mission"), None)
     if head is None:
-        raise ValueError(f"{flight}: no mission record: not a flight.jsonl")
-    mission = MissionFile.model_validate(head["mission"])
+        raise ConfigError(flight, "", "no mission record: not a flight.jsonl")
+    try:
+        mission = MissionFile.model_validate(head.get("mission"))
+    except ValidationError as exc:
+        raise format_validation_error(flight, exc) from exc
     tracker = make_tracker(mission)
     status = tracker.start()
     path = []
-    for r in records:
-        if r["kind"] != "measurement":
+    for i, r in enumerate(records):
+        if r.get("kind") != "measurement":
             continue
-        m = Measurement(float(r["t"]), (r["xy_m"][0], r["xy_m"][1]), float(r["value"]))
+        try:
+            m = Measurement(
+                float(r["t"]), (float(r["xy_m"][0]), float(r["xy_m"][1])), float(r["value"])
+            )
+        except (KeyError, IndexError, TypeError, ValueError) as exc:
+            raise ConfigError(
+                flight, f"record {i + 1}", f"a measurement without t, xy_m and value: {exc!r}"
+            ) from exc
         path.append((m.xy_m[0], m.xy_m[1], m.value))
         status = tracker.step(m)
     estimate = tracker.estimate(mission.mission.estimator)

@@ -12,6 +12,7 @@ import pytest
 from harness import faults, merge, write_mission
 
 from companion.cli import main
+from companion.config import load_mission
 
 
 @pytest.mark.parametrize("command", ["check", "fly", "demo"])
@@ -28,6 +29,30 @@ def test_a_bad_mission_file_exits_2_and_names_the_field(
     err = capsys.readouterr().err
     assert "mission.tracker.kp" in err and str(path) in err
     assert not (tmp_path / "flight.jsonl").exists()  # nothing flew
+
+
+@pytest.mark.parametrize(
+    ("lines", "said"),
+    [
+        (None, "cannot read it"),  # no such file
+        (["not json", '{"kind": "phase"}'], "no mission record: not a flight.jsonl"),
+        ([{"kind": "mission", "mission": {"mission": {}}}], "mission.start_m: Field required"),
+        ([None, {"kind": "measurement", "t": 1.0}], "record 2: a measurement without"),
+    ],
+)
+def test_replay_of_a_file_that_is_not_a_flight_exits_2_and_says_why(
+    lines: list[object] | None, said: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``None`` in ``lines`` stands for a good mission record; strings are written as they are."""
+    flight = tmp_path / "flight.jsonl"
+    if lines is not None:
+        good = {"kind": "mission", "mission": load_mission(write_mission(tmp_path)).model_dump()}
+        records = [good if line is None else line for line in lines]
+        flight.write_text("\n".join(r if isinstance(r, str) else json.dumps(r) for r in records))
+    assert main(["replay", str(flight), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {flight}: ") and said in err, err
+    assert not (tmp_path / "out").exists()
 
 
 def test_a_bad_speedup_exits_2(tmp_path: Path) -> None:
