@@ -1,4 +1,5 @@
-"""``companion`` exit codes: 2 for a bad mission file or argument, 3 after a failsafe.
+"""``companion`` exit codes: 2 for a bad mission file, flight record or argument; 3 after
+a failsafe.
 
 (0, a completed mission, is ``test_udp.py``'s PX4 demo.)
 """
