@@ -15,6 +15,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from companion.config import ConfigError, MissionConfig, MissionFile, TrackerMethod, load_mission
+from companion.errors import LinkNotOpened, LinkUrlError
+from companion.mavlink.url import parse_url
 
 __all__ = ["main"]
 
@@ -93,6 +95,18 @@ def _fly(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     mission = _load(args.mission, args.method, args.seed)
     m = mission.mission
+    if args.command == "fly":
+        try:
+            parse_url(args.connect)
+        except LinkUrlError as exc:
+            raise UsageError(f"--connect: {exc}") from exc
+    truth = None
+    if getattr(args, "truth", None):
+        try:
+            truth = read_truth(args.truth)
+        except (OSError, ValueError, UnicodeDecodeError) as exc:
+            raise UsageError(f"--truth {args.truth}: not a truth CSV: {exc}") from exc
+    _ready_out(args.out)
     if args.command == "demo":
         print(
             f"demo {args.mission}: fake {args.flavour} autopilot on loopback at "
@@ -102,9 +116,13 @@ def _fly(args: argparse.Namespace) -> int:
             args.mission, mission, args.out, flavour=args.flavour, speedup=args.speedup
         )
     else:
-        truth = read_truth(args.truth) if args.truth else None
         print(f"fly {args.mission} via {args.connect}: method {m.tracker.method}")
-        outcome, summary = fly(mission, args.connect, args.out, speedup=args.speedup, truth_m=truth)
+        try:
+            outcome, summary = fly(
+                mission, args.connect, args.out, speedup=args.speedup, truth_m=truth
+            )
+        except LinkNotOpened as exc:
+            raise UsageError(f"--connect: cannot open the link: {exc}") from exc
     print(
         f"  outcome: {outcome.phase.value}" + (f" ({outcome.failsafe})" if outcome.failsafe else "")
     )
@@ -140,7 +158,10 @@ def _estimate_label(summary: dict[str, typing.Any], m: MissionConfig) -> str:
 def _replay(args: argparse.Namespace) -> int:
     from companion.flight import replay
 
-    summary = replay(args.flight, args.out)  # a file that is not a flight: ConfigError
+    try:
+        summary = replay(args.flight, args.out)  # a file that is not a flight: ConfigError
+    except OSError as exc:  # replay has read the flight by then: this is the writing
+        raise UsageError(f"--out {args.out}: cannot write there: {exc.strerror or exc}") from exc
     print(
         f"replay {args.flight}: {summary['status']}, {summary['samples']} samples; wrote {args.out}"
     )
@@ -154,9 +175,21 @@ def _check(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+class UsageError(Exception):
+    """A command-line argument that cannot be acted on (exit 2, before anything moves)."""
+
+
 def _load(path: Path, method: str | None, seed: int | None) -> MissionFile:
     mission = load_mission(path)
     return mission.with_overrides(method=method, seed=seed)  # type: ignore[arg-type]
+
+
+def _ready_out(out: Path) -> None:
+    """Make the output directory now: a flight with nowhere to write is not begun."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out {out}: cannot write there: {exc.strerror or exc}") from exc
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -165,6 +198,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from fakeautopilot.field import RadiationField
 
     mission = _load(args.mission, args.method, args.seed)
+    _ready_out(args.out)
     m = mission.mission
     estimator = (
         f"map {m.tracker.lawnmower.interpolation}"
@@ -247,7 +281,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _replay(args)
         if args.command == "check":
             return _check(args)
-    except ConfigError as exc:
+    except (ConfigError, UsageError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     return EXIT_BAD_INPUT

@@ -7,7 +7,8 @@ a caller can catch the whole family in one clause and let bugs through::
     ├── LinkError                 the MAVLink link failed or cannot be used
     │   ├── LinkUrlError          a connection URL does not parse (also ValueError)
     │   ├── LinkClosed            the link was closed by us; no more messages
-    │   └── LinkLost              the transport failed under us (socket, serial)
+    │   ├── LinkLost              the transport failed under us (socket, serial)
+    │   └── LinkNotOpened         the transport would not open: nothing was flown
     ├── VehicleError              the vehicle is not what we need
     │   ├── AutopilotNotFound     no autopilot heartbeat before the timeout
     │   ├── StateTimeout          the vehicle did not reach a state in time
@@ -51,6 +52,7 @@ __all__ = [
     "LinkClosed",
     "LinkError",
     "LinkLost",
+    "LinkNotOpened",
     "LinkUrlError",
     "MissionError",
     "StateTimeout",
@@ -96,6 +98,10 @@ class LinkClosed(LinkError):
 
 class LinkLost(LinkError):
     """The transport failed under the link (socket error, serial unplugged)."""
+
+
+class LinkNotOpened(LinkError):
+    """The transport would not open (no such port, an address not ours): nothing was flown."""
 
 
 class VehicleError(IsolineError):

@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 from pydantic import ValidationError
 
 from companion.config import ConfigError, MissionFile
+from companion.errors import LinkLost, LinkNotOpened
 from companion.mavlink.clock import ScaledClock
 from companion.mavlink.connection import MavLink
 from companion.mission.phases import MissionPhase
@@ -64,10 +65,16 @@ def _run_flight(mission: MissionFile, url: str, out: Path, speedup: float) -> Mi
     """Fly over the link at ``url``, recording into ``out/flight.jsonl``."""
     out.mkdir(parents=True, exist_ok=True)
     record_path = out / "flight.jsonl"
-    record_path.unlink(missing_ok=True)
 
     async def go() -> MissionOutcome:
-        async with MavLink.from_url(url, clock=ScaledClock(speedup)) as link:
+        async with contextlib.AsyncExitStack() as stack:
+            try:
+                link = await stack.enter_async_context(
+                    MavLink.from_url(url, clock=ScaledClock(speedup))
+                )
+            except LinkLost as exc:  # from the transport's open: the vehicle is untouched
+                raise LinkNotOpened(str(exc)) from exc
+            record_path.unlink(missing_ok=True)  # a last flight's record stays until this one's
             with FlightRecord(record_path) as record:
                 runner = MissionRunner(mission, link, record, progress_every_s=2.0 * speedup)
                 return await runner.run()

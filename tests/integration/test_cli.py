@@ -56,6 +56,57 @@ def test_replay_of_a_file_that_is_not_a_flight_exits_2_and_says_why(
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("command", ["simulate", "fly", "demo", "replay"])
+def test_an_output_directory_that_cannot_be_made_exits_2_before_anything_flies(
+    command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write_mission(tmp_path)
+    flight = tmp_path / "flight.jsonl"  # a flight record that never took a reading
+    flight.write_text(json.dumps({"kind": "mission", "mission": load_mission(path).model_dump()}))
+    (tmp_path / "a-file").write_text("")
+    out = tmp_path / "a-file" / "out"  # under a file: no directory can be made there
+    argv = {
+        "simulate": ["simulate", str(path)],
+        "fly": ["fly", str(path), "--connect", "udpin:127.0.0.1:0"],
+        "demo": ["demo", str(path)],
+        "replay": ["replay", str(flight)],
+    }[command]
+    assert main([*argv, "--out", str(out)]) == 2
+    assert f"error: --out {out}: cannot write there" in capsys.readouterr().err
+
+
+def test_a_connection_url_that_does_not_parse_exits_2_and_names_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write_mission(tmp_path)
+    out = tmp_path / "out"
+    assert main(["fly", str(path), "--connect", "udp:14540", "--out", str(out)]) == 2
+    assert "error: --connect: 'udp:14540': scheme 'udp' is ambiguous" in capsys.readouterr().err
+    assert not out.exists()  # refused before the output directory, the link or the flight
+
+
+def test_a_link_that_will_not_open_exits_2_and_keeps_the_last_flights_record(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write_mission(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "flight.jsonl").write_text('{"kind": "mission"}\n')  # an earlier flight's
+    url = "udpin:192.0.2.1:14540"  # TEST-NET-1: no interface of this machine has it
+    assert main(["fly", str(path), "--connect", url, "--out", str(out)]) == 2
+    assert f"error: --connect: cannot open the link: {url}" in capsys.readouterr().err
+    assert (out / "flight.jsonl").read_text() == '{"kind": "mission"}\n'
+
+
+def test_a_mission_file_that_is_not_text_exits_2_and_says_so(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "mission.yaml"
+    path.write_bytes(b"mission:\n  start_m: [1.0, 2.0]\n\xff\xfe")
+    assert main(["check", str(path)]) == 2
+    assert f"error: {path}: not UTF-8 text" in capsys.readouterr().err
+
+
 def test_a_bad_speedup_exits_2(tmp_path: Path) -> None:
     path = write_mission(tmp_path)
     assert main(["demo", str(path), "--out", str(tmp_path), "--speedup", "0"]) == 2
