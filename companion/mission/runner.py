@@ -208,10 +208,12 @@ class MissionRunner:
         failsafe: FailsafeTriggered | None = None
         estimate: BoundaryEstimate | None = None
         self.record.write("mission", self.clock.now(), mission=self.mission.model_dump(mode="json"))
+        self.say(f"waiting up to {_CONNECT_TIMEOUT_S:g} s for an autopilot's heartbeat")
         try:
             found = await discover_autopilot(self.link, timeout_s=_CONNECT_TIMEOUT_S)
         except IsolineError as exc:
             return self._finish(FailsafeTriggered("connect", str(exc), returns=False), None)
+        self.say(f"autopilot: {found.autopilot.name}, system {found.system_id}")
         commander = Commander(self.link, max_attempts=_COMMAND_ATTEMPTS)
         vehicle = Vehicle(self.link, found, commander=commander)
         async with vehicle, asyncio.TaskGroup() as tasks:
