@@ -42,12 +42,20 @@ logger = logging.getLogger(__name__)
 
 def _window(text: str) -> dict[str, float]:
     start, _, duration = text.partition(":")
-    return {"start_s": float(start), "duration_s": float(duration)}
+    try:
+        return {"start_s": float(start), "duration_s": float(duration)}
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected START:DURATION in seconds, got {text!r}"
+        ) from None
 
 
 def _at_value(text: str) -> tuple[float, str]:
     at, _, value = text.partition(":")
-    return float(at), value
+    try:
+        return float(at), value
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected T:VALUE, T in seconds, got {text!r}") from None
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -175,7 +183,7 @@ def _main_serve(argv: Sequence[str]) -> int:
     mission = mission.model_copy(update={"sim": sim})
     try:
         asyncio.run(_until_terminated(_serve(args, mission)))
-    except ValueError as exc:
+    except (ValueError, OSError) as exc:  # a bad argument; an endpoint or --tlog that won't open
         print(f"fakeautopilot: {exc}", file=sys.stderr)
         return 2
     return 0
@@ -204,7 +212,7 @@ def _main_sensor(argv: Sequence[str]) -> int:
 
     try:
         asyncio.run(_until_terminated(run()))
-    except ValueError as exc:
+    except (ValueError, OSError) as exc:
         print(f"fakeautopilot sensor: {exc}", file=sys.stderr)
         return 2
     return 0

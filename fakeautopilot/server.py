@@ -188,7 +188,10 @@ class FakeAutopilot:
             self.tlog = TlogWriter(self._tlog_path, self.vehicle.epoch_unix_s)
         try:
             for endpoint in self.endpoints:
-                await self.hub.open(endpoint)
+                try:
+                    await self.hub.open(endpoint)
+                except OSError as exc:  # say which endpoint: bind errors do not
+                    raise OSError(exc.errno, f"{endpoint}: {exc.strerror or exc}") from exc
         except BaseException:
             self._close()
             raise

@@ -11,9 +11,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from fakekit import MavClient, free_port, heartbeats
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from fakeautopilot.cli import main as cli_main
 from fakeautopilot.config import load_sim_mission
 from fakeautopilot.field import RadiationField
 from fakeautopilot.modes import Flavour
@@ -144,6 +146,30 @@ def test_config_errors_exit_2_naming_file_and_field(tmp_path: Path) -> None:
     )
     assert result.returncode == 2
     assert "sim.faults.link.loss_up_probability" in result.stderr
+
+
+@pytest.mark.parametrize(
+    ("flags", "said"),
+    [
+        # TEST-NET-1: no interface of this machine has the address
+        (["--listen", "udpin:192.0.2.1:14550"], "udpin:192.0.2.1:14550: Cannot assign"),
+        (["--listen", "udpin:127.0.0.1:0", "--tlog", "{file}/x.tlog"], "Not a directory"),
+        (["--listen", "udpin:127.0.0.1:0", "--blackout", "soon"], "expected START:DURATION"),
+        (["--listen", "udpin:127.0.0.1:0", "--takeover", "x:position"], "expected T:VALUE"),
+    ],
+)
+def test_an_endpoint_a_tlog_or_a_fault_flag_that_cannot_be_used_exits_2_and_says_why(
+    flags: list[str], said: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "a-file").write_text("")
+    argv = [str(mission_file(tmp_path)), "--flavour", "px4"]
+    argv += [f.format(file=tmp_path / "a-file") for f in flags]
+    try:
+        code = cli_main(argv)
+    except SystemExit as exc:  # argparse's own exit, for a flag's value
+        code = exc.code
+    assert code == 2
+    assert said in capsys.readouterr().err
 
 
 def test_truth_writes_the_closed_boundary_as_csv(tmp_path: Path) -> None:
