@@ -60,7 +60,7 @@ Interpolation = Literal["kriging", "linear", "cubic"]  # the lawnmower's map of 
 
 
 class Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 class EkfConfig(Frozen):
@@ -243,6 +243,16 @@ class MissionConfig(Frozen):
     def _consistent(self) -> MissionConfig:
         if isinstance(self.threshold, float) and self.threshold <= 0:
             raise ValueError("threshold must be > 0 or 'start'")
+        if self.geofence is not None:
+            from companion.mission.geofence import Geofence  # it builds on this module
+
+            fence = Geofence.from_config(self.geofence)
+            for name, xy in (
+                ("start_m", self.start_m),
+                ("reference_point_m", self.reference_point_m),
+            ):
+                if xy is not None and not fence.contains(xy):
+                    raise ValueError(f"{name} {tuple(xy)} is outside the geofence")
         limits = self.altitude_limits
         if not limits.min_m <= self.altitude_m <= limits.max_m:
             raise ValueError(

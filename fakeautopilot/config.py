@@ -59,7 +59,7 @@ class ConfigError(ValueError):
 class Frozen(BaseModel):
     """Base of every mission-file model: immutable, unknown keys rejected."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 class Origin(Frozen):
@@ -150,7 +150,7 @@ class SimConfig(Frozen):
 class SimMissionFile(BaseModel):
     """The keys of a mission file the fake autopilot reads; others are the companion's."""
 
-    model_config = ConfigDict(frozen=True, extra="ignore")
+    model_config = ConfigDict(frozen=True, extra="ignore", allow_inf_nan=False)
 
     origin: Origin = Origin(lat_deg=36.4440, lon_deg=136.5930, alt_m=0.0)
     sensor: SensorConfig = SensorConfig()

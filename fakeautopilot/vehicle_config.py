@@ -78,7 +78,7 @@ class VehicleConfig(BaseModel):
         Integration step of the point-mass dynamics [s].
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     home_m: tuple[float, float] = (0.0, 0.0)
     max_speed_horizontal_m_s: Positive = 1.5

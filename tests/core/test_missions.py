@@ -50,6 +50,31 @@ def test_a_covariance_that_is_not_positive_definite_is_refused(tmp_path):
         load_mission(write(tmp_path, text))
 
 
+@pytest.mark.parametrize(
+    ("text", "field"),
+    [
+        ("mission:\n  start_m: [.nan, 2]\n", "mission.start_m.0"),
+        ("mission:\n  start_m: [1, 2]\n  threshold: .inf\n", "mission.threshold"),
+        ("mission:\n  start_m: [1, 2]\nsim: {vehicle: {max_speed_horizontal_m_s: .inf}}\n",
+         "sim.vehicle.max_speed_horizontal_m_s"),
+    ],
+)  # fmt: skip
+def test_a_number_that_is_not_finite_is_refused(tmp_path, text, field):
+    """YAML's .nan and .inf parse as floats; no field of a mission means either."""
+    with pytest.raises(ConfigError, match=rf"bad.yaml: {field}.*finite number"):
+        load_mission(write(tmp_path, text))
+
+
+@pytest.mark.parametrize("name", ["start_m", "reference_point_m"])
+def test_a_start_or_reference_outside_the_geofence_is_refused(tmp_path, name):
+    """The runner clamps every target to the fence: a start outside it is never reached."""
+    points = {"start_m": [1, 2], name: [30, 2]}  # the one named is outside, any other inside
+    text = "mission:\n" + "".join(f"  {key}: {xy}\n" for key, xy in points.items())
+    text += "  geofence: {kind: polygon, vertices_m: [[-5, -5], [5, -5], [5, 5], [-5, 5]]}\n"
+    with pytest.raises(ConfigError, match=rf"bad.yaml: mission: {name} \(30.0, 2.0\) is outside"):
+        load_mission(write(tmp_path, text))
+
+
 def test_a_missing_required_key_and_bad_yaml_are_named(tmp_path):
     with pytest.raises(ConfigError, match=r"bad.yaml: mission: Field required"):
         load_mission(write(tmp_path, "origin: {lat_deg: 1, lon_deg: 2}\n"))
