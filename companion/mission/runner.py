@@ -87,6 +87,7 @@ _SETTLE_AFTER_MS = 300  # settled is judged on samples this long after the targe
 # probe's asks for the same slower, tighter pass through MAVLink as offline.
 _APPROACH_GAIN_1_S = 1.5
 _LINK_ALIVE_S = 1.0  # the autopilot heard this recently: the link is up [s]
+_SILENCE_S = 0.5  # a silence this long may end PX4's OFFBOARD (COM_OF_LOSS_T 1 s, with losses)
 _CONNECT_TIMEOUT_S = 30.0
 _PREFLIGHT_TIMEOUT_S = 180.0
 _PROGRESS_EVERY_S = 2.0
@@ -199,6 +200,8 @@ class MissionRunner:
         self._target_changed = asyncio.Event()
         self._flight_start_t: float | None = None
         self._last_reading_t: float | None = None
+        self._silent_since: float | None = None  # the autopilot is silent since [s, clock]
+        self._silence: tuple[float, float] | None = None  # the last silence: (ended, lasted) [s]
         self._control_mode = ""
 
     # -- entry -----------------------------------------------------------------
@@ -595,6 +598,8 @@ class MissionRunner:
         s = self._vehicle.state
         f = self.m.failsafes
         now = self.clock.now()
+        heard_t = self._last_heard_t()
+        self._note_silence(now, heard_t)
         # the pilot, or the autopilot's own failsafe, took the vehicle: never fight them
         if s.mode != self._control_mode and not self.priming and self.setpoint_m is not None:
             self.setpoint_m = None
@@ -605,6 +610,17 @@ class MissionRunner:
                 raise FailsafeTriggered(
                     "autopilot_failsafe", f"{alert.text} (now {mode})", returns=False
                 )
+            silence = self._silence
+            if silence is not None and now - silence[0] < _ALERT_RECENT_S:
+                # its alert was lost with the rest: the mode came back changed after a
+                # silence that PX4's offboard timeout (COM_OF_LOSS_T, 1 s) would end
+                why = (
+                    f"the autopilot left {self._control_mode} for {s.mode} after "
+                    f"{silence[1]:.1f} s without a link (its own failsafe, most likely; "
+                    "no alert was heard)"
+                )
+                self._event(why)
+                raise FailsafeTriggered("autopilot_failsafe", why, returns=False)
             self._event(f"pilot took over (mode {s.mode}): stopped commanding")
             if not f.resume_after_takeover:
                 raise FailsafeTriggered(
@@ -612,7 +628,6 @@ class MissionRunner:
                 )
             await self._wait_for_handback()
         # the link: nothing heard from the autopilot for link_timeout_s
-        heard_t = self._last_heard_t()
         if heard_t is not None and now - heard_t > f.link_timeout_s:
             await self._ride_out_link_loss()
         # the sensor: silent for sensor_timeout_s while the autopilot is heard (its
@@ -723,6 +738,16 @@ class MissionRunner:
         self._event("sensor back: resuming")
         if target is not None:
             self._set_target(target)
+
+    def _note_silence(self, now: float, heard_t: float | None) -> None:
+        """Remember the last silence from the autopilot over ``_SILENCE_S``: (ended at, lasted)."""
+        if heard_t is None:
+            return
+        if now - heard_t > _SILENCE_S:
+            self._silent_since = heard_t if self._silent_since is None else self._silent_since
+        elif self._silent_since is not None:
+            self._silence = (now, now - self._silent_since)
+            self._silent_since = None
 
     def _link_alive(self) -> bool:
         heard_t = self._last_heard_t()

@@ -118,6 +118,26 @@ async def test_link_blackout_longer_than_px4s_offboard_loss_ends_the_mission(
     assert len(flight.outcome.path) > 20  # every reading kept
 
 
+async def test_a_short_blackout_that_ends_px4s_offboard_is_not_called_a_pilot_takeover(
+    tmp_path: Path,
+) -> None:
+    """2 s: past PX4's offboard timeout (1 s), short of the link failsafe's (3 s).
+
+    The autopilot's own alert went in the blackout too; the heartbeat after it
+    shows Hold. The record must say the autopilot left, not that a pilot did.
+    """
+    flight = await fly(
+        tmp_path,
+        Flavour.PX4,
+        merge(FAST, faults(link={"blackouts": [{"start_s": 80, "duration_s": 2}]})),
+    )
+    assert_aborted(flight, "autopilot_failsafe")
+    assert "without a link" in str(flight.outcome.failsafe)
+    assert not any("pilot took over" in e for e in flight.outcome.events)
+    assert [t for t, _ in flight.wire.setpoints() if t > 83] == []  # never fights the failsafe
+    assert len(flight.outcome.path) > 20  # every reading kept
+
+
 async def test_a_long_sensor_dropout_aborts_and_returns(tmp_path: Path) -> None:
     flight = await fly(
         tmp_path,
