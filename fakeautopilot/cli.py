@@ -37,8 +37,6 @@ from fakeautopilot.modes import Flavour
 
 __all__ = ["build_parser", "main"]
 
-logger = logging.getLogger(__name__)
-
 
 def _window(text: str) -> dict[str, float]:
     start, _, duration = text.partition(":")
@@ -170,7 +168,8 @@ async def _serve(args: argparse.Namespace, mission: SimMissionFile) -> None:
     )
     async with fake:
         bound = ", ".join(f"{e} -> {fake.hub.bound.get(str(e))}" for e in fake.endpoints)
-        logger.warning("fake %s serving on %s", args.flavour, bound)
+        # said whatever the log level: whoever started it waits for this line
+        print(f"fakeautopilot: fake {args.flavour} serving on {bound}", file=sys.stderr, flush=True)
         await fake.wait_closed()
 
 
