@@ -269,7 +269,23 @@ def check(mission: MissionFile) -> str:
     )
     lines.append(f"transit to the start: about {transit_s:.0f} s")
     loop = _loop_estimate(mission)
-    if loop is None:
+    if m.tracker.method == "lawnmower":
+        # the survey's length is the box's and the spacing's, whatever the field
+        survey_m, survey_s, rows, end_m = _survey_estimate(mission)
+        # it ends at the box's far corner, not back at the start: home is from there
+        back_s = _return_estimate(mission, math.hypot(*end_m) / m.cruise_speed_m_s)
+        line = (
+            f"survey: {rows} lines {m.tracker.lawnmower.line_spacing_m:g} m apart, "
+            f"{survey_m:.0f} m from the start, about {survey_s:.0f} s to fly (cruise, slowing "
+            "at each end of a line)"
+        )
+        if loop is None:
+            loop = (math.nan, survey_s)
+        else:
+            line += f"; flown offline on the file's field, {loop[1]:.0f} s"
+        loop_s = loop[1]
+        lines.append(line)
+    elif loop is None:
         line = "loop: its length is unknown until flown (the file has no sim.field to fly it on)"
         if m.tracker.method == "contour":
             line += (
@@ -331,6 +347,25 @@ def overheads(mission: MissionFile) -> Overheads:
     climb_s = m.altitude_m / mission.sim.vehicle.max_speed_up_m_s
     transit_s = math.hypot(*m.start_m) / m.cruise_speed_m_s
     return Overheads(climb_s, transit_s, _return_estimate(mission, transit_s))
+
+
+def _survey_estimate(
+    mission: MissionFile,
+) -> tuple[float, float, int, tuple[float, float]]:
+    """A lawnmower's path from the start [m], its time [s], its lines and where it ends [m].
+
+    Each line's end is a waypoint the vehicle comes to rest at: it loses
+    about cruise / a_max there, braking and speeding up again.
+    """
+    from companion.evaluation import path_length_m
+    from companion.tracking.lawnmower import survey_waypoints
+
+    m = mission.mission
+    waypoints = survey_waypoints(m.tracker.lawnmower, start_m=m.start_m)
+    path_m = path_length_m([m.start_m, *waypoints])
+    stop_s = m.cruise_speed_m_s / mission.sim.vehicle.max_accel_horizontal_m_s2
+    seconds = path_m / m.cruise_speed_m_s + len(waypoints) * stop_s
+    return path_m, seconds, len(waypoints) // 2, waypoints[-1]
 
 
 def _loop_estimate(mission: MissionFile) -> tuple[float, float] | None:

@@ -11,9 +11,12 @@ import re
 from pathlib import Path
 
 import pytest
+import yaml
 from harness import Flight, assert_done, fly_in_memory, write_mission
 
 from companion.cli import main
+from companion.config import load_mission
+from companion.simulation import simulate
 from fakeautopilot.modes import Flavour
 
 
@@ -53,3 +56,25 @@ def test_check_does_not_price_a_loop_on_a_field_the_file_does_not_give(
     assert "simulated boundary" not in text and "estimated flight" not in text
     assert "unknown until flown" in text and "2.0 s per metre of boundary at 1 m/s" in text
     assert "descending at 0.7 m/s (PX4's default)" in text
+
+
+def test_check_prices_a_lawnmower_survey_from_its_box_with_or_without_a_field(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The survey's length is the box's and the spacing's: a real site's file gets a price too."""
+    box = {"box_m": [[-1.0, 0.2], [4.2, 3.8]], "line_spacing_m": 0.7}
+    tracker = {"method": "lawnmower", "lawnmower": box}
+    with_field = write_mission(tmp_path / "a", {"mission": {"tracker": tracker}}, base="demo.yaml")
+    flown_s = simulate(load_mission(with_field), score=False).flight_time_s
+    bare = tmp_path / "b" / "survey.yaml"
+    bare.parent.mkdir()
+    data = yaml.safe_load(with_field.read_text())
+    del data["sim"]
+    bare.write_text(yaml.safe_dump(data))
+    for path in (with_field, bare):
+        assert main(["check", str(path)]) == 0
+        text = capsys.readouterr().out
+        found = re.search(r"survey: 6 lines 0.7 m apart, \d+ m from the start, about (\d+) s", text)
+        assert found is not None, text
+        assert abs(float(found.group(1)) - flown_s) < 0.1 * flown_s, (found.group(1), flown_s)
+        assert "estimated flight:" in text and "loop:" not in text
