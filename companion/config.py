@@ -243,6 +243,16 @@ class MissionConfig(Frozen):
     def _consistent(self) -> MissionConfig:
         if isinstance(self.threshold, float) and self.threshold <= 0:
             raise ValueError("threshold must be > 0 or 'start'")
+        logs = self.tracker.method == "contour" or (
+            self.tracker.method == "lawnmower" and self.tracker.lawnmower.interpolation == "kriging"
+        )
+        if logs and isinstance(self.threshold, float) and self.threshold <= 1.0:
+            # COUNT_FLOOR of companion.tracking.contour_estimate, which imports this module
+            who = "contour follower" if self.tracker.method == "contour" else "lawnmower's kriging"
+            raise ValueError(
+                f"threshold {self.threshold:g} is at or under 1 count, where the {who}'s "
+                "field model of ln counts floors every reading: no boundary to follow there"
+            )
         if self.geofence is not None:
             from companion.mission.geofence import Geofence  # it builds on this module
 

@@ -77,6 +77,7 @@ from companion.config import ContourConfig, EstimatorConfig
 from companion.estimation import resample_ring, ring_crossings
 from companion.tracking.base import BoundaryEstimate
 from companion.tracking.contour_estimate import (
+    COUNT_FLOOR,
     LEVEL_SET_WIDER,
     MIN_GRADIENT_PER_M,
     BandedFit,
@@ -118,6 +119,10 @@ MAX_STRETCH_GAP_M = 1.0  # a placed point nearer a stretch of path this far from
 SECOND_LOOK_JOIN_M = 0.25  # a second look's transit ends this near its entry ...
 SECOND_LOOK_TAIL_M = 0.6  # ... and the look this far past its stretch ...
 SECOND_LOOK_REJOIN_M = 0.3  # ... once the vehicle is this near the estimate there
+AT_COUNT_FLOOR = (
+    "beta = {beta:g} is at or under 1 count, where the field model of ln counts floors every "
+    "reading: no boundary to follow there; give mission.threshold over 1"
+)
 PLANNED_AT_EDGE = "level set closed along the grid's edge"  # a planned_on: _plan_second_look
 
 
@@ -315,6 +320,11 @@ class ContourTracker:
             if self.beta <= 0:
                 self._finish(TrackerState.NO_REGION, NO_LEVEL_AT_START)
                 return self._status()
+        if self.beta <= COUNT_FLOOR:
+            # ln beta is the floor itself: every reading of 1 count or none reads as on
+            # the boundary, and the vehicle would fly straight on, away from the site
+            self._finish(TrackerState.NO_REGION, AT_COUNT_FLOOR.format(beta=self.beta))
+            return self._status()
         value, gradient = self._local_model(m)
         self._gradient = gradient
         self.gradients.append(gradient)
@@ -475,7 +485,7 @@ class ContourTracker:
         window = [r for r in self.readings[-60:] if m.t - r.t <= self.cfg.fit_window_s]
         here = np.asarray(m.xy_m)
         offsets = np.array([r.xy_m for r in window]) - here
-        values = np.log(np.maximum([r.value for r in window], 1.0))
+        values = np.log(np.maximum([r.value for r in window], COUNT_FLOOR))
         # newer readings weigh more: a linear ramp over the window
         weights = 1.0 - np.array([m.t - r.t for r in window]) / (1.5 * self.cfg.fit_window_s)
         prior = float(weights.sum()) * PRIOR_LENGTH_M**2

@@ -42,6 +42,7 @@ from scipy.spatial import cKDTree
 from companion.estimation import PeriodicFit, fit_periodic_model, largest_closed_ring
 
 __all__ = [
+    "COUNT_FLOOR",
     "GRID_CELLS",
     "GRID_SPACING_M",
     "LEVEL_SET_WIDER",
@@ -56,6 +57,7 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
+COUNT_FLOOR = 1.0  # readings are counts, floored here before their log: u = ln max(z, 1)
 MIN_GRADIENT_PER_M = 0.2  # abs(grad ln z) is floored at this in d = (u - ln beta) / abs(g) [1/m]
 REPARAMETRISATIONS = 5  # times each point's parameter moves to its nearest place on the fit
 SIGNAL_VAR_FACTORS = np.logspace(0.0, 2.0, 9)  # the process's variance: this x the residuals'
@@ -231,7 +233,7 @@ class LogFieldModel:
     """
 
     def __init__(self, xy_m: FloatArray, z: FloatArray, *, length_m: float) -> None:
-        counts = np.maximum(z, 1.0)
+        counts = np.maximum(z, COUNT_FLOOR)
         self.u = np.log(counts)
         self.noise_var = 1.0 / counts
         self.centre = xy_m.mean(axis=0)

@@ -32,7 +32,7 @@ from scipy.interpolate import griddata
 from companion.config import EstimatorConfig, Interpolation, LawnmowerConfig
 from companion.estimation import largest_closed_ring
 from companion.tracking.base import BoundaryEstimate
-from companion.tracking.contour_estimate import GRID_CELLS, LogFieldModel
+from companion.tracking.contour_estimate import COUNT_FLOOR, GRID_CELLS, LogFieldModel
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 
 __all__ = ["LawnmowerTracker", "contour_from_readings", "survey_waypoints"]
@@ -103,7 +103,7 @@ def contour_from_readings(
     if method == "kriging":
         model = LogFieldModel(points_m, values, length_m=kriging_length_m)
         u = model.mean(np.c_[xx.ravel(), yy.ravel()]).reshape(xx.shape)
-        return largest_closed_ring(xs, ys, u, math.log(max(beta, 1.0)))
+        return largest_closed_ring(xs, ys, u, math.log(max(beta, COUNT_FLOOR)))
     z = griddata(points_m, values, (xx, yy), method=method)
     return largest_closed_ring(xs, ys, np.ma.masked_invalid(z), beta)
 

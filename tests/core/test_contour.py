@@ -251,6 +251,18 @@ def test_nothing_above_the_threshold_ends_with_no_region():
     assert result.estimate_m is None
 
 
+@pytest.mark.parametrize("start_reading", [1.0, 0.5])
+def test_a_beta_at_the_count_floor_ends_before_the_vehicle_moves(start_reading):
+    """beta = z(x0) of 1 count or less: ln beta is the log model's floor, and every empty
+    reading beyond the region would read as on the boundary. Flown, that went 300 m in a
+    straight line off the site before the budget stopped it."""
+    tracker = ContourTracker(ContourConfig(), start_m=(2.0, 0.0))
+    tracker.start()
+    status = tracker.step(Measurement(0.0, (2.0, 0.0), start_reading))
+    assert status.state is TrackerState.NO_REGION and status.target is None
+    assert "at or under 1 count" in status.message
+
+
 def test_a_follower_that_cannot_close_ends_on_its_budget():
     result = simulate(mission(max_path_m=5.0), field_model=CircularField(), score=False)
     assert result.status.state is TrackerState.BUDGET_EXHAUSTED

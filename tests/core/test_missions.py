@@ -75,6 +75,14 @@ def test_a_start_or_reference_outside_the_geofence_is_refused(tmp_path, name):
         load_mission(write(tmp_path, text))
 
 
+def test_a_threshold_at_the_log_models_floor_is_refused_where_it_is_used(tmp_path):
+    """ln max(z, 1): at beta <= 1 count every empty reading sits on the boundary."""
+    text = "mission:\n  start_m: [1, 2]\n  threshold: 1\n  tracker: {method: %s}\n"
+    with pytest.raises(ConfigError, match=r"mission: threshold 1 is at or under 1 count"):
+        load_mission(write(tmp_path, text % "contour"))
+    assert load_mission(write(tmp_path, text % "adaptive")).mission.threshold == 1.0
+
+
 def test_a_missing_required_key_and_bad_yaml_are_named(tmp_path):
     with pytest.raises(ConfigError, match=r"bad.yaml: mission: Field required"):
         load_mission(write(tmp_path, "origin: {lat_deg: 1, lon_deg: 2}\n"))
