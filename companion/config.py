@@ -87,6 +87,7 @@ class ContourConfig(Frozen):
     max_shift_m: Positive = 0.6  # a reading further than this from the level set is not placed
     probe_radius_m: Positive = 0.3  # first, a circle this big around x0 to find the gradient
     search_max_m: Positive = 10.0  # threshold given: climb/descend the gradient this far at most
+    lost_after_m: Positive = 20.0  # the loop's readings this long on one side of beta: status lost
     closure_radius_m: Positive = 0.5  # closed once back this near the first boundary point ...
     closure_away_m: Positive = 0.6  # ... having first been at least this far from it
     band_sigmas: Positive = 2.0  # the band is +/- this many standard deviations

@@ -281,6 +281,7 @@ class ContourTracker:
         self._probe_swept_rad = 0.0
         self._probe_angle: float | None = None
         self._seek_sign = 0.0
+        self._crossed_at_m = 0.0  # path [m] at the loop's last crossing of beta
         self._seek_start_path_m = 0.0
         self._closest_m = math.inf
         self._closing_anchor = 0
@@ -620,6 +621,7 @@ class ContourTracker:
     def _begin_loop(self, m: Measurement, gradient: FloatArray) -> None:
         self.phase = "follow"
         self.loop_start = len(self.readings) - 1
+        self._crossed_at_m = self.path_m
         self._next_anchor = self.loop_start + ANCHOR_READINGS
         self._loop_start_path_m = self.path_m
         self._loop_along = [0.0]
@@ -647,9 +649,34 @@ class ContourTracker:
         self._turn_towards(desired_rad, dt)
         self._target = self._ahead(m)
         if self.phase == "follow":
+            if self.loop_end is None and self._lost(m):  # once closed, a loop is never lost
+                return
             self._check_closure(m)
         elif self._second_look_done(m):
             self._end_second_look()
+
+    def _lost(self, m: Measurement) -> bool:
+        """End the loop, status lost, once its readings stay on one side of beta too long.
+
+        A loop weaves across the boundary: on the benchmark's scenes no stretch
+        of one reads on one side for over 9 m (the lobes; 4.6 m elsewhere). A
+        field that is flat where the vehicle is (a sensor stuck, a threshold
+        at the background) gives the law nothing to turn by, and it flies
+        straight on, off the site: ``lost_after_m`` of that ends the loop.
+        """
+        assert self.beta is not None
+        previous = self.readings[-2]
+        if (previous.value >= self.beta) != (m.value >= self.beta):
+            self._crossed_at_m = self.path_m
+        elif self.path_m - self._crossed_at_m > self.cfg.lost_after_m:
+            side = "above" if m.value >= self.beta else "below"
+            self._finish(
+                TrackerState.LOST,
+                f"lost the boundary: every reading of the last {self.cfg.lost_after_m:g} m "
+                f"of the loop was {side} beta={self.beta:g}",
+            )
+            return True
+        return False
 
     def _local_boundary(
         self, m: Measurement, cross_track_m: float, unit: FloatArray

@@ -56,6 +56,7 @@ class TrackerState(enum.Enum):
     CLOSED = "closed"  # the loop closed: estimate now (terminal)
     NO_REGION = "no_region"  # no point above beta found near the start (terminal)
     BUDGET_EXHAUSTED = "budget_exhausted"  # the step budget ran out first (terminal)
+    LOST = "lost"  # the readings stopped crossing beta: the boundary is behind (terminal)
 
     @property
     def terminal(self) -> bool:
@@ -63,6 +64,7 @@ class TrackerState(enum.Enum):
             TrackerState.CLOSED,
             TrackerState.NO_REGION,
             TrackerState.BUDGET_EXHAUSTED,
+            TrackerState.LOST,
         )
 
 

@@ -263,6 +263,21 @@ def test_a_beta_at_the_count_floor_ends_before_the_vehicle_moves(start_reading):
     assert "at or under 1 count" in status.message
 
 
+def test_a_field_with_nothing_to_turn_by_ends_lost_not_off_the_site():
+    """A sensor stuck at beta: d = 0 wherever the vehicle goes, and the law flies straight
+    on. The loop ends, status lost, after lost_after_m, not after the 300 m path budget."""
+    stuck = type("Stuck", (), {"reading": lambda self, xy, rng: 50.0})()
+    m = MissionFile.model_validate(
+        {"mission": {"start_m": [0, 0], "threshold": 50.0, "tracker": {"method": "contour"}}}
+    )
+    result = simulate(m, field_model=stuck, score=False)
+    assert result.status.state is TrackerState.LOST, result.status.message
+    assert "every reading of the last 20 m of the loop was above beta=50" in result.status.message
+    assert 20.0 < result.path_length_m < 25.0
+    assert max(math.hypot(x, y) for x, y, _ in result.path) < 25.0
+    assert result.estimate_m is None
+
+
 def test_a_follower_that_cannot_close_ends_on_its_budget():
     result = simulate(mission(max_path_m=5.0), field_model=CircularField(), score=False)
     assert result.status.state is TrackerState.BUDGET_EXHAUSTED
