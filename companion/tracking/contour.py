@@ -672,8 +672,8 @@ class ContourTracker:
             side = "above" if m.value >= self.beta else "below"
             self._finish(
                 TrackerState.LOST,
-                f"lost the boundary: every reading of the last {self.cfg.lost_after_m:g} m "
-                f"of the loop was {side} beta={self.beta:g}",
+                f"no reading of the last {self.cfg.lost_after_m:g} m of the loop crossed "
+                f"beta={self.beta:g} (all {side} it): the boundary is lost",
             )
             return True
         return False

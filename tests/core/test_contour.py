@@ -272,7 +272,7 @@ def test_a_field_with_nothing_to_turn_by_ends_lost_not_off_the_site():
     )
     result = simulate(m, field_model=stuck, score=False)
     assert result.status.state is TrackerState.LOST, result.status.message
-    assert "every reading of the last 20 m of the loop was above beta=50" in result.status.message
+    assert "of the last 20 m of the loop crossed beta=50 (all above it)" in result.status.message
     assert 20.0 < result.path_length_m < 25.0
     assert max(math.hypot(x, y) for x, y, _ in result.path) < 25.0
     assert result.estimate_m is None
