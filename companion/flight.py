@@ -12,6 +12,7 @@ import asyncio
 import contextlib
 import csv
 import math
+import signal
 import socket
 import subprocess
 import sys
@@ -77,9 +78,34 @@ def _run_flight(mission: MissionFile, url: str, out: Path, speedup: float) -> Mi
             record_path.unlink(missing_ok=True)  # a last flight's record stays until this one's
             with FlightRecord(record_path) as record:
                 runner = MissionRunner(mission, link, record, progress_every_s=2.0 * speedup)
-                return await runner.run()
+                with _interrupts_abort(runner):
+                    return await runner.run()
 
     return asyncio.run(go())
+
+
+@contextlib.contextmanager
+def _interrupts_abort(runner: MissionRunner) -> Iterator[None]:
+    """The first Ctrl-C (or SIGTERM) ends the mission as a failsafe that returns.
+
+    The vehicle is flown home and the outputs are written from what was
+    measured; a second Ctrl-C stops at once (``flight.jsonl`` is kept).
+    """
+    loop = asyncio.get_running_loop()
+
+    def interrupted(name: str) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(sig)  # the next one is Python's own: stop at once
+        runner.say(f"{name}: ending the mission and returning (again to stop at once)")
+        runner.abort(f"{name} from the operator")
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, interrupted, sig.name)
+    try:
+        yield
+    finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(sig)
 
 
 def fly(
@@ -123,7 +149,9 @@ def fake_autopilot(
         "--no-status",
     ]
     with log.open("wb") as fh:
-        child = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT)
+        # its own session: a Ctrl-C at the terminal is the companion's to act on (it flies
+        # the vehicle home), not the vehicle's to die of
+        child = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True)
         try:
             _wait_until_serving(child, log)
             yield child

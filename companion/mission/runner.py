@@ -201,6 +201,7 @@ class MissionRunner:
         self._flight_start_t: float | None = None
         self._last_reading_t: float | None = None
         self._silent_since: float | None = None  # the autopilot is silent since [s, clock]
+        self._abort: str | None = None  # abort(): why, until the guard acts on it
         self._silence: tuple[float, float] | None = None  # the last silence: (ended, lasted) [s]
         self._control_mode = ""
 
@@ -517,6 +518,8 @@ class MissionRunner:
         """After a failsafe: stop commanding; return if it asks for it."""
         self.setpoint_m = None
         self._event(f"FAILSAFE {failsafe}", severity=mavlink.MAV_SEVERITY_CRITICAL)
+        if not self.phases.phase.terminal:  # the progress lines say so from here on
+            self._phase(MissionPhase.ABORTED)
         if failsafe.returns and self._airborne:
             try:
                 await self._return()
@@ -593,8 +596,15 @@ class MissionRunner:
         while not self.readings.empty():
             self.readings.get_nowait()
 
+    def abort(self, why: str) -> None:
+        """End the mission at the next check, as a failsafe that returns (the operator's)."""
+        self._abort = why
+
     async def _guard(self) -> None:
         """Check every failsafe; pause, or raise :class:`FailsafeTriggered`."""
+        if self._abort is not None:
+            why, self._abort = self._abort, None
+            raise FailsafeTriggered("operator_abort", why, returns=True)
         s = self._vehicle.state
         f = self.m.failsafes
         now = self.clock.now()

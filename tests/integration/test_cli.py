@@ -7,6 +7,9 @@ a failsafe.
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -124,3 +127,33 @@ def test_a_failsafe_exits_3_and_the_outputs_are_still_written(tmp_path: Path) ->
     assert summary["samples"] > 5 and (out / "path_local.csv").exists()
     records = [json.loads(line) for line in (out / "flight.jsonl").read_text().splitlines()]
     assert sum(r["kind"] == "measurement" for r in records) == summary["samples"]
+
+
+def test_ctrl_c_in_flight_flies_home_writes_what_was_measured_and_exits_3(tmp_path: Path) -> None:
+    """The crew's Ctrl-C: the mission ends as a failsafe that returns, not a traceback.
+
+    ``companion demo`` over UDP at 5x; SIGINT once the loop has readings. The
+    fake autopilot runs in its own session, so the signal is the companion's.
+    """
+    path = write_mission(tmp_path, base="demo.yaml")
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "companion.cli", "demo", str(path), "--out", str(out)]
+    child = subprocess.Popen(
+        [*cmd, "--speedup", "5"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+    lines = []
+    assert child.stdout is not None
+    for line in child.stdout:
+        lines.append(line)
+        if line.startswith("[track"):  # a progress line in the loop: readings taken
+            child.send_signal(signal.SIGINT)
+            break
+    rest, _ = child.communicate(timeout=120)
+    text = "".join(lines) + rest
+    assert child.returncode == 3, text
+    assert "SIGINT: ending the mission and returning" in text and "returning (rtl)" in text
+    assert "Traceback" not in text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["failsafe"].startswith("operator_abort")
+    assert summary["samples"] > 5  # what the loop had measured, kept and written
+    assert (out / "path_local.csv").read_text().count("\n") == summary["samples"] + 1
