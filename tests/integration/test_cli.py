@@ -88,6 +88,18 @@ def test_a_connection_url_that_does_not_parse_exits_2_and_names_it(
     assert not out.exists()  # refused before the output directory, the link or the flight
 
 
+def test_a_truth_file_that_cannot_be_read_exits_2_before_anything_flies(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write_mission(tmp_path)
+    truth = tmp_path / "truth.csv"
+    truth.write_text("x_east_m,y_north_m\n1.0,two\n")
+    argv = ["fly", str(path), "--connect", "udpin:127.0.0.1:0", "--out", str(tmp_path / "out")]
+    assert main([*argv, "--truth", str(truth)]) == 2
+    assert f"error: --truth {truth}: not a truth CSV" in capsys.readouterr().err
+    assert not (tmp_path / "out" / "flight.jsonl").exists()
+
+
 def test_a_link_that_will_not_open_exits_2_and_keeps_the_last_flights_record(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
