@@ -247,8 +247,9 @@ class MissionConfig(Frozen):
         logs = self.tracker.method == "contour" or (
             self.tracker.method == "lawnmower" and self.tracker.lawnmower.interpolation == "kriging"
         )
-        if logs and isinstance(self.threshold, float) and self.threshold <= 1.0:
-            # COUNT_FLOOR of companion.tracking.contour_estimate, which imports this module
+        from companion.tracking.contour_estimate import COUNT_FLOOR  # it builds on this module
+
+        if logs and isinstance(self.threshold, float) and self.threshold <= COUNT_FLOOR:
             who = "contour follower" if self.tracker.method == "contour" else "lawnmower's kriging"
             raise ValueError(
                 f"threshold {self.threshold:g} is at or under 1 count, where the {who}'s "
