@@ -33,7 +33,13 @@ from companion.mavlink.clock import ScaledClock
 from companion.mavlink.connection import MavLink
 from companion.mission.phases import MissionPhase
 from companion.mission.record import FlightRecord, read_records
-from companion.mission.runner import MissionOutcome, MissionRunner, write_flight_outputs
+from companion.mission.runner import (
+    MissionOutcome,
+    MissionRunner,
+    estimate_details,
+    estimate_outputs,
+    write_flight_outputs,
+)
 from companion.tracking.base import make_tracker
 from companion.tracking.records import Measurement
 from fakeautopilot.config import format_validation_error
@@ -216,7 +222,6 @@ def demo(
 
 def replay(flight: Path, out: Path) -> dict[str, Any]:
     """Re-run the tracker and the estimation from a flight record; write the outputs."""
-    from companion.mission.runner import estimate_outputs
     from companion.outputs import write_outputs
 
     try:
@@ -255,10 +260,7 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
         "reference_m": None if tracker.reference_m is None else list(tracker.reference_m),
         "samples": len(path),
     }
-    for key in ("second_look", "estimate_from", "estimate_note"):  # the contour follower's
-        if hasattr(tracker, key):
-            value = getattr(tracker, key)
-            summary[key] = dict(value) if isinstance(value, dict) else value
+    summary.update(estimate_details(tracker))
     ring, band, title = estimate_outputs(estimate, summary, f"replay of {flight}")
     write_outputs(
         out,

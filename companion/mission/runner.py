@@ -58,7 +58,13 @@ from companion.mission.record import FlightRecord
 from companion.tracking.base import BoundaryEstimate, Tracker, make_tracker
 from companion.tracking.records import Measurement, TrackerState, TrackerStatus
 
-__all__ = ["MissionOutcome", "MissionRunner", "estimate_outputs", "write_flight_outputs"]
+__all__ = [
+    "MissionOutcome",
+    "MissionRunner",
+    "estimate_details",
+    "estimate_outputs",
+    "write_flight_outputs",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -556,9 +562,7 @@ class MissionRunner:
             "messages_ignored": {} if intake is None else dict(intake.ignored),
             "geofence_clamps": self.fence_clamps,
             "setpoints_sent": self.setpoints_sent,
-            "second_look": dict(getattr(self.tracker, "second_look", {})),
-            "estimate_from": getattr(self.tracker, "estimate_from", None),  # contour only
-            "estimate_note": getattr(self.tracker, "estimate_note", ""),
+            **estimate_details(self.tracker),
             "compute_s": self.compute_s,
             "step_compute_s": self.step_compute_s,
             "reading_to_setpoint_median_s": (
@@ -999,6 +1003,18 @@ def _lead_point(
         return goal, (0.0, 0.0)
     ux, uy = (goal[0] - here[0]) / d, (goal[1] - here[1]) / d
     return (here[0] + step * ux, here[1] + step * uy), (speed_m_s * ux, speed_m_s * uy)
+
+
+def estimate_details(tracker: Tracker) -> dict[str, Any]:
+    """The contour follower's second looks and where its boundary came from, for a summary.
+
+    Other trackers have neither: an empty record, None and "".
+    """
+    return {
+        "second_look": dict(getattr(tracker, "second_look", {})),
+        "estimate_from": getattr(tracker, "estimate_from", None),
+        "estimate_note": getattr(tracker, "estimate_note", ""),
+    }
 
 
 def estimate_outputs(
