@@ -298,24 +298,18 @@ def check(mission: MissionFile) -> str:
         "(the budget's clock starts after it)"
     )
     lines.append(f"transit to the start: about {transit_s:.0f} s")
-    loop = _loop_estimate(mission)
+    loop_s: float | None = None
     if m.tracker.method == "lawnmower":
         # the survey's length is the box's and the spacing's, whatever the field
-        survey_m, survey_s, rows, end_m = _survey_estimate(mission)
+        survey_m, loop_s, rows, end_m = _survey_estimate(mission)
         # it ends at the box's far corner, not back at the start: home is from there
         back_s = _return_estimate(mission, math.hypot(*end_m) / m.cruise_speed_m_s)
-        line = (
+        lines.append(
             f"survey: {rows} lines {m.tracker.lawnmower.line_spacing_m:g} m apart, "
-            f"{survey_m:.0f} m from the start, about {survey_s:.0f} s to fly (cruise, slowing "
+            f"{survey_m:.0f} m from the start, about {loop_s:.0f} s to fly (cruise, slowing "
             "at each end of a line)"
         )
-        if loop is None:
-            loop = (math.nan, survey_s)
-        else:
-            line += f"; flown offline on the file's field, {loop[1]:.0f} s"
-        loop_s = loop[1]
-        lines.append(line)
-    elif loop is None:
+    elif (loop := _loop_estimate(mission)) is None:
         line = "loop: its length is unknown until flown (the file has no sim.field to fly it on)"
         if m.tracker.method == "contour":
             line += (
@@ -336,7 +330,7 @@ def check(mission: MissionFile) -> str:
         f"return and landing ({m.return_action}): about {back_s:.0f} s, descending at "
         f"{vehicle.land_speed_m_s:g} m/s{default}"
     )
-    if loop is not None:
+    if loop_s is not None:
         total = transit_s + loop_s + back_s
         verdict = "fits in" if total <= m.time_budget_s else "EXCEEDS"
         lines.append(
