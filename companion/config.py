@@ -252,8 +252,9 @@ class MissionConfig(Frozen):
         if logs and isinstance(self.threshold, float) and self.threshold <= COUNT_FLOOR:
             who = "contour follower" if self.tracker.method == "contour" else "lawnmower's kriging"
             raise ValueError(
-                f"threshold {self.threshold:g} is at or under 1 count, where the {who}'s "
-                "field model of ln counts floors every reading: no boundary to follow there"
+                f"threshold {self.threshold:g} is at or under {COUNT_FLOOR:g} count, where the "
+                f"{who}'s field model of ln counts floors every reading: no boundary to "
+                "follow there"
             )
         if self.geofence is not None:
             from companion.mission.geofence import Geofence  # it builds on this module

@@ -120,8 +120,9 @@ SECOND_LOOK_JOIN_M = 0.25  # a second look's transit ends this near its entry ..
 SECOND_LOOK_TAIL_M = 0.6  # ... and the look this far past its stretch ...
 SECOND_LOOK_REJOIN_M = 0.3  # ... once the vehicle is this near the estimate there
 AT_COUNT_FLOOR = (
-    "beta = {beta:g} is at or under 1 count, where the field model of ln counts floors every "
-    "reading: no boundary to follow there; give mission.threshold over 1"
+    f"beta = {{beta:g}} is at or under {COUNT_FLOOR:g} count, where the field model of ln "
+    f"counts floors every reading: no boundary to follow there; give mission.threshold over "
+    f"{COUNT_FLOOR:g}"
 )
 PLANNED_AT_EDGE = "level set closed along the grid's edge"  # a planned_on: _plan_second_look
 
