@@ -229,6 +229,7 @@ def _simulate(args: argparse.Namespace) -> int:
             result.inner_m,
             result.outer_m,
         ),
+        partial=result.partial,
         title=f"{args.mission.name}: {m.tracker.label} + {_estimate_label(summary, m)}",
     )
     status = result.status
@@ -245,6 +246,11 @@ def _simulate(args: argparse.Namespace) -> int:
         )
     if status.message:
         print(f"  {status.message}")
+    if result.partial is not None and result.estimate_m is None:
+        print(
+            f"  the loop did not close: boundary_partial.geojson holds the "
+            f"{result.partial.length_m:.1f} m of boundary it followed"
+        )
     look = summary.get("second_look", {})
     if look.get("looks"):
         bought = ", ".join(

@@ -252,6 +252,7 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
         path.append((m.xy_m[0], m.xy_m[1], m.value))
         status = tracker.step(m)
     estimate = tracker.estimate(mission.mission.estimator)
+    partial = tracker.partial_boundary() if estimate is None else None
     summary: dict[str, Any] = {
         "replayed_from": str(flight),
         "method": mission.mission.tracker.method,
@@ -271,6 +272,7 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
         reference_m=tracker.reference_m,
         start_m=mission.mission.start_m,
         band_m=band,
+        partial=partial,
         title=title,
     )
     return summary

@@ -3,8 +3,10 @@
 ``boundary_local.csv`` (the closed estimate, local metres), ``boundary.geojson``
 (the same as a WGS84 polygon), ``boundary.kml`` (for Google Earth),
 ``path_local.csv`` (every visited point and its reading), ``summary.json``
-and ``mission.png``. Geodesy goes through pymap3d's ENU conversions from the
-mission's ``origin``.
+and ``mission.png``. A flight whose loop did not close leaves, instead of the
+three boundary files, the stretch it followed as an open line:
+``boundary_partial_local.csv`` and ``boundary_partial.geojson``. Geodesy goes
+through pymap3d's ENU conversions from the mission's ``origin``.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from matplotlib.patches import PathPatch
 from matplotlib.path import Path as MplPath
 from numpy.typing import NDArray
 
+from companion.tracking.base import PartialBoundary
 from fakeautopilot.config import Origin
 
 __all__ = ["local_to_wgs84", "write_outputs"]
@@ -74,6 +77,16 @@ def _geojson(
     return {"type": "FeatureCollection", "features": features}
 
 
+def _partial_geojson(line_lonlat: FloatArray, properties: dict[str, Any]) -> dict[str, Any]:
+    coordinates = [[round(lon, 9), round(lat, 9)] for lon, lat in line_lonlat]
+    feature = {
+        "type": "Feature",
+        "properties": {"role": "partial_boundary", "closed": False, **properties},
+        "geometry": {"type": "LineString", "coordinates": coordinates},
+    }
+    return {"type": "FeatureCollection", "features": [feature]}
+
+
 def _kml(ring_lonlat: FloatArray, name: str) -> str:
     coords = " ".join(f"{lon:.9f},{lat:.9f},0" for lon, lat in ring_lonlat)
     return (
@@ -100,6 +113,7 @@ def write_outputs(
     reference_m: tuple[float, float] | None = None,
     start_m: tuple[float, float] | None = None,
     band_m: tuple[FloatArray, FloatArray] | None = None,
+    partial: PartialBoundary | None = None,
     title: str = "Isoline mission",
 ) -> list[Path]:
     """Write every output file into ``out_dir``; return the paths written.
@@ -107,7 +121,12 @@ def write_outputs(
     ``band_m`` is the estimate's uncertainty band as (inner, outer) rings,
     where the estimator gives one: written to ``boundary_band_local.csv``,
     as two more GeoJSON features (``role`` band_inner / band_outer), and
-    drawn in ``mission.png``.
+    drawn in ``mission.png``. ``partial`` is the stretch of boundary a loop
+    that did not close had followed (with no ``estimate_m``): written to
+    ``boundary_partial_local.csv`` and, as a LineString, to
+    ``boundary_partial.geojson`` (never ``boundary.geojson``, which is always
+    a closed region), drawn, and its length added to ``summary`` as
+    ``partial_boundary_length_m``.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -115,6 +134,11 @@ def write_outputs(
     p = out / "path_local.csv"
     _write_csv(p, ["x_east_m", "y_north_m", "reading"], path)
     written.append(p)
+    if partial is not None and estimate_m is None:
+        summary["partial_boundary_length_m"] = partial.length_m
+        written.extend(_write_partial(out, partial, origin, summary))
+    else:
+        partial = None
     if estimate_m is not None:
         p = out / "boundary_local.csv"
         _write_csv(p, ["x_east_m", "y_north_m"], [(float(x), float(y)) for x, y in estimate_m])
@@ -153,11 +177,33 @@ def write_outputs(
         reference_m=reference_m,
         start_m=start_m,
         band_m=band_m,
+        partial=partial,
         title=title,
         summary=summary,
     )
     written.append(p)
     return written
+
+
+def _write_partial(
+    out: Path, partial: PartialBoundary, origin: Origin, summary: dict[str, Any]
+) -> list[Path]:
+    """``boundary_partial_local.csv`` and ``boundary_partial.geojson``."""
+    half = partial.half_width_m
+    p_csv = out / "boundary_partial_local.csv"
+    _write_csv(
+        p_csv,
+        ["x_east_m", "y_north_m", "band_half_width_m"],
+        [
+            (float(x), float(y), "" if half is None else float(half[i]))
+            for i, (x, y) in enumerate(partial.line_m)
+        ],
+    )
+    props = {k: v for k, v in summary.items() if isinstance(v, str | int | float | None)}
+    geo = _partial_geojson(local_to_wgs84(partial.line_m, origin), props)
+    p_geo = out / "boundary_partial.geojson"
+    p_geo.write_text(json.dumps(geo, indent=1) + "\n", encoding="utf-8")
+    return [p_csv, p_geo]
 
 
 def title_lines(title: str, summary: dict[str, Any]) -> list[str]:
@@ -199,6 +245,7 @@ def plot_mission(
     title: str,
     summary: dict[str, Any],
     band_m: tuple[FloatArray, FloatArray] | None = None,
+    partial: PartialBoundary | None = None,
 ) -> None:
     """The field's contours, the truth, the visited points by reading, the estimate."""
     fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=110)
@@ -243,6 +290,8 @@ def plot_mission(
         ax.plot(inner[:, 0], inner[:, 1], color="#1a9c3a", lw=0.6, ls="--")
     if estimate_m is not None:
         ax.plot(estimate_m[:, 0], estimate_m[:, 1], color="#1a9c3a", lw=2.0, label="estimate")
+    if partial is not None:
+        _plot_partial(ax, partial)
     if reference_m is not None:
         ax.plot(*reference_m, marker="+", color="k", ms=12, mew=2, ls="none", label="O_ref")
     if start_m is not None:
@@ -261,3 +310,20 @@ def plot_mission(
     fig.tight_layout()
     fig.savefig(png)
     plt.close(fig)
+
+
+def _plot_partial(ax: Any, partial: PartialBoundary) -> None:
+    """The open line a loop that did not close followed, and its band as two thin lines."""
+    line = partial.line_m
+    ax.plot(
+        line[:, 0], line[:, 1], color="#1a9c3a", lw=2.0, ls=(0, (4, 2)),
+        label="boundary followed (loop not closed)",
+    )  # fmt: skip
+    if partial.half_width_m is None or len(line) < 3:
+        return
+    tangent = np.gradient(line, axis=0)
+    normal = np.c_[-tangent[:, 1], tangent[:, 0]]
+    normal /= np.maximum(np.hypot(*normal.T), 1e-12)[:, None]
+    for side, label in ((-1.0, "2-sigma band"), (1.0, None)):
+        edge = line + side * partial.half_width_m[:, None] * normal
+        ax.plot(edge[:, 0], edge[:, 1], color="#1a9c3a", lw=0.6, ls="--", label=label)

@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from companion.config import MissionConfig, MissionFile
 from companion.evaluation import hausdorff_m, mean_distance_m, path_length_m, resample_polyline
-from companion.tracking.base import Tracker, make_tracker
+from companion.tracking.base import PartialBoundary, Tracker, make_tracker
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 from fakeautopilot.dynamics import Kinematics, MotionLimits, PositionCommand, advance
 from fakeautopilot.field import RadiationField
@@ -77,6 +77,7 @@ class SimulationResult:
     inner_m: FloatArray | None = None  # the estimate's uncertainty band, where it has one
     outer_m: FloatArray | None = None
     first_pass_m: FloatArray | None = None  # contour: the estimate before the second look
+    partial: PartialBoundary | None = None  # no estimate: the stretch of boundary followed
     extra: dict[str, Any] = field(default_factory=dict)  # band and second-look detail
 
     def summary(self) -> dict[str, Any]:
@@ -191,6 +192,7 @@ def _fly_steps(
     explored = tracker.boundary_points()
     found = tracker.estimate(m.estimator)
     estimate = None if found is None else found.ring_m
+    partial = tracker.partial_boundary() if found is None else None
     return SimulationResult(
         method=m.tracker.method,
         estimator=m.estimator.method,
@@ -202,6 +204,7 @@ def _fly_steps(
         beta=tracker.beta,
         delta_theta=[(p.t, p.delta_theta_rad) for p in getattr(tracker, "explored", [])],
         flight_time_s=t,
+        partial=partial,
     )
 
 
@@ -280,6 +283,7 @@ def _fly_continuous(
             message=f"mission.time_budget_s ({m.time_budget_s:g} s) ran out",
         )
     found = tracker.estimate(m.estimator) if status.state is TrackerState.CLOSED else None
+    partial = tracker.partial_boundary() if found is None else None
     result = SimulationResult(
         method=m.tracker.method,
         estimator=m.estimator.method,
@@ -294,6 +298,7 @@ def _fly_continuous(
         flown_length_m=flown_m,
         inner_m=None if found is None else found.inner_m,
         outer_m=None if found is None else found.outer_m,
+        partial=partial,
     )
     first_pass = getattr(tracker, "first_estimate", None)
     if first_pass is not None:

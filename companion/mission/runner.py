@@ -55,7 +55,7 @@ from companion.mission.geofence import Geofence
 from companion.mission.intake import RawReading, Reading, ReadingIntake
 from companion.mission.phases import MissionPhase, PhaseMachine
 from companion.mission.record import FlightRecord
-from companion.tracking.base import BoundaryEstimate, Tracker, make_tracker
+from companion.tracking.base import BoundaryEstimate, PartialBoundary, Tracker, make_tracker
 from companion.tracking.records import Measurement, TrackerState, TrackerStatus
 
 __all__ = [
@@ -114,6 +114,7 @@ class MissionOutcome:
     estimate: BoundaryEstimate | None
     beta: float | None
     reference_m: tuple[float, float] | None
+    partial: PartialBoundary | None = None  # the stretch followed, where no estimate was made
     path: list[tuple[float, float, float]] = field(default_factory=list)  # measured points
     track_m: list[tuple[float, float]] = field(default_factory=list)  # vehicle positions
     flight_time_s: float = 0.0
@@ -251,7 +252,8 @@ class MissionRunner:
                 self.setpoint_m = None
                 for task in helpers:
                     task.cancel()
-        return self._finish(failsafe, estimate)
+        partial = await self._partial() if estimate is None else None
+        return self._finish(failsafe, estimate, partial)
 
     # -- the phases --------------------------------------------------------------
 
@@ -501,6 +503,20 @@ class MissionRunner:
             self._event(note, severity=mavlink.MAV_SEVERITY_WARNING)
         return estimate
 
+    async def _partial(self) -> PartialBoundary | None:
+        """What a loop that did not close had followed of the boundary; None if nothing."""
+        try:
+            partial = await self._compute(lambda _: self.tracker.partial_boundary(), None)
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            self._event(f"no partial boundary: {exc}")
+            return None
+        if partial is not None:
+            self._event(
+                f"the loop did not close: keeping the {partial.length_m:.1f} m of boundary "
+                "it followed (boundary_partial.geojson)"
+            )
+        return partial
+
     async def _return(self) -> None:
         v = self._vehicle
         self.setpoint_m = None  # stop streaming before handing the vehicle back
@@ -533,7 +549,10 @@ class MissionRunner:
                 self._event(f"return after failsafe failed: {exc}")
 
     def _finish(
-        self, failsafe: FailsafeTriggered | None, estimate: BoundaryEstimate | None
+        self,
+        failsafe: FailsafeTriggered | None,
+        estimate: BoundaryEstimate | None,
+        partial: PartialBoundary | None = None,
     ) -> MissionOutcome:
         if failsafe is not None and not self.phases.phase.terminal:
             self.phases.advance(MissionPhase.ABORTED)
@@ -543,6 +562,7 @@ class MissionRunner:
             failsafe=failsafe,
             status=self.status,
             estimate=estimate,
+            partial=partial,
             beta=self.tracker.beta,
             reference_m=self.tracker.reference_m,
             path=list(self.path),
@@ -1079,6 +1099,7 @@ def write_flight_outputs(
         reference_m=outcome.reference_m,
         start_m=mission.mission.start_m,
         band_m=band,
+        partial=outcome.partial,
         title=title,
     )
     return summary, written

@@ -24,7 +24,7 @@ from companion.tracking.records import Measurement, TrackerState, TrackerStatus
 if TYPE_CHECKING:
     from companion.config import EstimatorConfig, MissionFile
 
-__all__ = ["BoundaryEstimate", "Tracker", "make_tracker"]
+__all__ = ["BoundaryEstimate", "PartialBoundary", "Tracker", "make_tracker"]
 
 FloatArray = NDArray[np.float64]
 
@@ -52,6 +52,32 @@ class BoundaryEstimate:
         return np.hypot(*(self.outer_m - self.inner_m).T) / 2.0
 
 
+@dataclass(frozen=True)
+class PartialBoundary:
+    """The stretch of boundary a tracker followed without closing the loop.
+
+    What a flight that ended early (a failsafe, the budget, a lost boundary)
+    had measured of the boundary, as an open line: the crew's best
+    knowledge of that stretch, not a region.
+
+    Attributes
+    ----------
+    line_m : ndarray (N, 2)
+        Points on the boundary [m], in flight order, not closed.
+    half_width_m : ndarray (N,) or None
+        The uncertainty band's half-width at each point [m], where the
+        tracker has one.
+    """
+
+    line_m: FloatArray
+    half_width_m: FloatArray | None = None
+
+    @property
+    def length_m(self) -> float:
+        """The line's length [m]."""
+        return float(np.hypot(*np.diff(self.line_m, axis=0).T).sum())
+
+
 class Tracker(Protocol):
     """The interface the simulation and the mission runner drive."""
 
@@ -74,6 +100,10 @@ class Tracker(Protocol):
 
     def estimate(self, cfg: EstimatorConfig) -> BoundaryEstimate | None:
         """The closed boundary from what was explored; None if the loop never closed."""
+        ...
+
+    def partial_boundary(self) -> PartialBoundary | None:
+        """The boundary followed so far, for a loop that has not closed; else None."""
         ...
 
 

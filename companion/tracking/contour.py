@@ -75,7 +75,7 @@ from numpy.typing import NDArray
 
 from companion.config import ContourConfig, EstimatorConfig
 from companion.estimation import resample_ring, ring_crossings
-from companion.tracking.base import BoundaryEstimate
+from companion.tracking.base import BoundaryEstimate, PartialBoundary
 from companion.tracking.contour_estimate import (
     COUNT_FLOOR,
     LEVEL_SET_WIDER,
@@ -360,6 +360,22 @@ class ContourTracker:
     def boundary_points(self) -> FloatArray:
         """The loop's path placed on the level set (N, 2) [m], in flight order."""
         return self._placed_points(self.loop_start, len(self.readings))
+
+    def partial_boundary(self) -> PartialBoundary | None:
+        """The loop's readings placed on the level set, with their band, if it never closed.
+
+        What a flight cut short (a failsafe, the budget, a lost boundary) knew
+        of the stretch it followed: the same placed points and per-point
+        standard deviation as the closed fit's, ``band_sigmas`` of them on
+        each side. None once the loop closed (:meth:`estimate` is the answer)
+        or before it began (the probe and the climb follow no boundary).
+        """
+        if self.loop_end is not None or self.first_boundary_m is None:
+            return None
+        points, std, _ = self._placed(self.loop_start, len(self.readings))
+        if len(points) < 2:
+            return None
+        return PartialBoundary(points, self.cfg.band_sigmas * std)
 
     def estimate(self, cfg: EstimatorConfig) -> BoundaryEstimate | None:
         """The closed curve through the placed points, with its band; None unless closed.

@@ -31,7 +31,7 @@ from scipy.interpolate import griddata
 
 from companion.config import EstimatorConfig, Interpolation, LawnmowerConfig
 from companion.estimation import largest_closed_ring
-from companion.tracking.base import BoundaryEstimate
+from companion.tracking.base import BoundaryEstimate, PartialBoundary
 from companion.tracking.contour_estimate import COUNT_FLOOR, GRID_CELLS, LogFieldModel
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 
@@ -196,6 +196,10 @@ class LawnmowerTracker:
             kriging_length_m=self.cfg.kriging_length_m,
         )
         return None if ring is None else BoundaryEstimate(ring)
+
+    def partial_boundary(self) -> PartialBoundary | None:
+        """None: an unfinished survey follows no boundary, and its map is the box's."""
+        return None
 
     def _finish(self, state: TrackerState, message: str) -> None:
         self.state = state

@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 from companion.config import AcquireConfig, EstimatorConfig, TrackerConfig
 from companion.estimation import estimate_boundary
 from companion.tracking.acquire import ReferenceFinder
-from companion.tracking.base import BoundaryEstimate
+from companion.tracking.base import BoundaryEstimate, PartialBoundary
 from companion.tracking.ekf import ReadingFilter
 from companion.tracking.records import (
     NO_LEVEL_AT_START,
@@ -150,6 +150,13 @@ class PolarTracker:
         if self.state is not TrackerState.CLOSED or len(points) < 5:
             return None
         return BoundaryEstimate(estimate_boundary(points, self.reference_m, cfg))
+
+    def partial_boundary(self) -> PartialBoundary | None:
+        """The explored points of a loop that did not close (no band); else None."""
+        points = self.boundary_points()
+        if self.state is TrackerState.CLOSED or len(points) < 2:
+            return None
+        return PartialBoundary(points)
 
     # -- acquisition -----------------------------------------------------------
 

@@ -286,6 +286,33 @@ def test_a_follower_that_cannot_close_ends_on_its_budget():
     assert 5.0 < result.path_length_m < 6.5
 
 
+def test_a_loop_cut_short_keeps_the_stretch_it_followed_with_a_band_over_the_truth():
+    """The budget ends the loop a third of the way round: no estimate, but the placed
+    points of the stretch flown, on the true circle, and a band that holds it."""
+    result = simulate(
+        mission(max_path_m=6.0), field_model=CircularField(0.03), rng=np.random.default_rng(3)
+    )
+    assert result.status.state is TrackerState.BUDGET_EXHAUSTED and result.estimate_m is None
+    partial = result.partial
+    assert partial is not None and partial.half_width_m is not None
+    assert 3.0 < partial.length_m < 6.0
+    off_m = np.abs(np.hypot(*(partial.line_m - CENTRE).T) - radius_at(result.beta))
+    assert off_m.max() < 0.15
+    assert np.mean(off_m <= partial.half_width_m) > 0.8
+    assert np.all(partial.half_width_m > 0)
+
+
+def test_a_closed_loop_or_one_not_yet_begun_has_no_partial_boundary():
+    closed = make_tracker(mission())
+    rng = np.random.default_rng(3)
+    simulate(mission(), field_model=CircularField(0.03), rng=rng, tracker=closed)
+    assert closed.state is TrackerState.CLOSED and closed.partial_boundary() is None
+    probing = make_tracker(mission())
+    probing.start()
+    probing.step(Measurement(0.0, (3.0, -1.0), 400.0))
+    assert probing.partial_boundary() is None  # still on the probe circle
+
+
 def test_readings_arrive_at_the_sensor_rate_from_a_vehicle_within_its_limits():
     m = mission()
     result = simulate(m, field_model=CircularField(), rng=np.random.default_rng(0))
@@ -681,6 +708,9 @@ class TurnNorth:
         return np.empty((0, 2))
 
     def estimate(self, cfg):
+        return None
+
+    def partial_boundary(self):
         return None
 
 

@@ -3,8 +3,10 @@
 import csv
 import json
 import re
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 from companion.cli import main
 
@@ -73,3 +75,29 @@ def test_check_counts_what_the_second_looks_may_add(capsys):
     perimeter_m = float(loop.group(1))
     added_s = float(looks.group(1)) - float(total.group(1))
     assert abs(added_s - 2 * (0.5 * perimeter_m + 1.5 * perimeter_m / 0.5)) < 2.0
+
+
+def test_a_loop_the_budget_cut_short_leaves_the_stretch_it_followed_as_a_line(tmp_path, capsys):
+    mission = tmp_path / "short.yaml"
+    text = Path("missions/demo.yaml").read_text()
+    mission.write_text(text.replace("  threshold: start", "  threshold: start\n  time_budget_s: 8"))
+    out = tmp_path / "short"
+    assert main(["simulate", str(mission), "--out", str(out)]) == 3  # no estimate: aborted
+    printed = capsys.readouterr().out
+    assert "the loop did not close: boundary_partial.geojson holds the" in printed
+    assert not (out / "boundary.geojson").exists()  # that file is always a closed region
+    geo = json.loads((out / "boundary_partial.geojson").read_text())
+    (feature,) = geo["features"]
+    assert feature["geometry"]["type"] == "LineString"
+    assert feature["properties"]["closed"] is False
+    assert feature["properties"]["status"] == "budget_exhausted"
+    with (out / "boundary_partial_local.csv").open() as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0] == ["x_east_m", "y_north_m", "band_half_width_m"]
+    line = np.array(rows[1:], dtype=float)
+    assert len(line) == len(feature["geometry"]["coordinates"]) > 20
+    assert np.all(line[:, 2] > 0)
+    summary = json.loads((out / "summary.json").read_text())
+    length_m = np.hypot(*np.diff(line[:, :2], axis=0).T).sum()
+    assert summary["partial_boundary_length_m"] == pytest.approx(length_m, rel=1e-3)
+    assert 3.0 < length_m < summary["path_length_m"]

@@ -12,6 +12,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from harness import (
     FAST,
@@ -98,7 +99,14 @@ async def test_battery_low_returns_and_ends_aborted_with_the_outputs(
     assert math.dist(flight.fake.vehicle.mission_xy_m(), (0.0, 0.0)) < 0.5  # home
     summary, written = write_flight_outputs(tmp_path / "out", flight.mission, flight.outcome)
     assert summary["outcome"] == "aborted" and summary["samples"] > 20
-    assert {p.name for p in written} >= {"path_local.csv", "summary.json"}
+    # the loop did not close: what it followed of the boundary is kept, as a line
+    assert flight.outcome.estimate is None and flight.outcome.partial is not None
+    assert {p.name for p in written} >= {
+        "path_local.csv", "summary.json", "boundary_partial_local.csv", "boundary_partial.geojson"
+    }  # fmt: skip
+    assert "boundary.geojson" not in {p.name for p in written}
+    assert summary["partial_boundary_length_m"] > 2.0
+    assert any("the loop did not close: keeping the" in e for e in flight.outcome.events)
     ends = [line for line in flight.record_path.read_text().splitlines() if '"end"' in line]
     assert len(ends) == 1 and "battery_reserve" in ends[0]
 
@@ -290,3 +298,35 @@ async def test_the_time_budget_ends_tracking_estimates_and_returns(tmp_path: Pat
     assert rtl and transit + 50.0 < rtl[0][0] < transit + 50.0 + 3.0
     assert not flight.fake.vehicle.armed
     assert len(flight.outcome.path) > 10  # what was measured is kept
+
+
+async def test_a_contour_loop_cut_short_by_the_battery_keeps_the_boundary_it_followed(
+    tmp_path: Path,
+) -> None:
+    """Through MAVLink the battery ends the demo's loop half-way round: the stretch
+    flown is kept as a line on the true boundary, with its band."""
+    from companion.evaluation import resample_polyline
+    from fakeautopilot.field import RadiationField
+
+    drop = faults(battery_drops=[{"at_s": 22, "remaining_fraction": 0.2}])
+    flight = await fly_in_memory(
+        write_mission(tmp_path, drop, base="demo.yaml"), Flavour.PX4, out=tmp_path
+    )
+    assert_aborted(flight, "battery_reserve")
+    outcome = flight.outcome
+    assert outcome.estimate is None and outcome.partial is not None
+    partial = outcome.partial
+    assert outcome.beta is not None and partial.half_width_m is not None
+    truth = RadiationField.from_config(flight.mission.sim.field).truth_boundary(
+        outcome.beta, near_m=flight.mission.mission.start_m
+    )
+    dense = resample_polyline(truth, 0.01)
+    off_m = np.array([np.min(np.hypot(*(dense - q).T)) for q in partial.line_m])
+    assert partial.length_m > 3.0 and off_m.max() < 0.15
+    assert np.mean(off_m <= partial.half_width_m) > 0.7
+    # replayed from its record, the same line comes out
+    from companion.flight import replay
+
+    summary = replay(flight.record_path, tmp_path / "replay")
+    assert summary["partial_boundary_length_m"] == pytest.approx(partial.length_m, rel=1e-9)
+    assert (tmp_path / "replay" / "boundary_partial.geojson").exists()
