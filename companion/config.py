@@ -112,6 +112,7 @@ class LawnmowerConfig(Frozen):
     grid_spacing_m: Positive = 0.05  # the interpolation grid of the readings
     interpolation: Interpolation = "kriging"  # a GP on ln z, or scipy griddata's
     kriging_length_m: Positive = 0.9  # kriging: the GP's length scale
+    band_sigmas: Positive = 2.0  # kriging: the band is +/- this many standard deviations
     max_path_m: Positive = 2000.0  # budget: status budget_exhausted past this path
     max_time_s: Positive = 3600.0  # ... or this time since the first reading
 

@@ -446,13 +446,7 @@ class ContourTracker:
         if line is None:
             return None
         ring = resample_ring(line, cfg.resample_points)
-        _, grad, var = model.predict(ring[:-1])
-        g = np.maximum(np.hypot(*grad.T), MIN_GRADIENT_PER_M)
-        inward = grad / g[:, None]  # ln z rises into the region
-        half = self.cfg.band_sigmas * np.sqrt(var) / g
-        inner = ring[:-1] + half[:, None] * inward
-        outer = ring[:-1] - half[:, None] * inward
-        return BoundaryEstimate(ring, np.vstack([inner, inner[:1]]), np.vstack([outer, outer[:1]]))
+        return BoundaryEstimate(ring, *model.band(ring, self.cfg.band_sigmas))
 
     def banded_estimate(
         self, cfg: EstimatorConfig, *, first_pass: bool = False

@@ -286,6 +286,22 @@ class LogFieldModel:
         var = np.maximum(self.signal_var - np.sum(v * v, axis=0), 1e-12) + trend_var
         return mean, trend_grad + gp_grad, var
 
+    def band(self, ring_m: FloatArray, sigmas: float) -> tuple[FloatArray, FloatArray]:
+        """Rings ``sigmas`` standard deviations inside and outside ``ring_m``.
+
+        ``ring_m`` is a closed level set of the mean (first point repeated
+        last). Each point moves across it by ``sigmas * sqrt(var(q)) /
+        abs(grad mu(q))``: the value's error over its slope, as for each
+        placed point of the follower's fit. Returns (inner, outer), closed.
+        """
+        _, grad, var = self.predict(ring_m[:-1])
+        g = np.maximum(np.hypot(*grad.T), MIN_GRADIENT_PER_M)
+        inward = grad / g[:, None]  # ln z rises into the region
+        half = sigmas * np.sqrt(var) / g
+        inner = ring_m[:-1] + half[:, None] * inward
+        outer = ring_m[:-1] - half[:, None] * inward
+        return np.vstack([inner, inner[:1]]), np.vstack([outer, outer[:1]])
+
     def mean(self, q_m: FloatArray, chunk: int = 4096) -> FloatArray:
         """Mean ``mu`` (M,) of ``u`` at ``q_m``, without :meth:`predict`'s gradient and variance."""
         out = np.empty(len(q_m))

@@ -67,15 +67,18 @@ def contour_from_readings(
     grid_spacing_m: float = 0.05,
     method: Interpolation = "kriging",
     kriging_length_m: float = 0.9,
+    band_sigmas: float = 2.0,
     max_readings: int = KRIGING_MAX_READINGS,
-) -> FloatArray | None:
+) -> BoundaryEstimate | None:
     """The largest closed ring (M, 2) [m] of ``{z = beta}`` in the interpolated readings.
 
     ``linear`` and ``cubic`` are scipy's ``griddata``, through every reading;
     ``kriging`` is the contour follower's own field model
     (:class:`~companion.tracking.contour_estimate.LogFieldModel`: a quadratic
     trend plus a Gaussian process on ``ln z``, with a count's noise), which
-    smooths the readings' noise instead of passing through it; over
+    smooths the readings' noise instead of passing through it, and gives the
+    ring a band ``band_sigmas`` standard deviations across it, as the
+    follower's level set has (:meth:`LogFieldModel.band`); over
     ``max_readings`` readings, it is fitted to means of consecutive runs of
     them, in the order flown (on a survey of 2000 m, 10,000 readings at 5 Hz,
     a run is 7 readings, 1.2 m of line; its map takes about 16 s). Returns
@@ -84,8 +87,8 @@ def contour_from_readings(
     >>> xy = np.stack(np.meshgrid(np.linspace(-2, 2, 21), np.linspace(-2, 2, 21)), -1)
     >>> xy = xy.reshape(-1, 2)
     >>> z = 100 * np.exp(-np.sum(xy**2, axis=1) / 2)
-    >>> ring = contour_from_readings(xy, z, 100 * np.exp(-0.5), ((-2, -2), (2, 2)))
-    >>> bool(abs(np.hypot(*ring.T).mean() - 1.0) < 0.02)
+    >>> found = contour_from_readings(xy, z, 100 * np.exp(-0.5), ((-2, -2), (2, 2)))
+    >>> bool(abs(np.hypot(*found.ring_m.T).mean() - 1.0) < 0.02)
     True
     """
     (x0, y0), (x1, y1) = box_m
@@ -103,9 +106,11 @@ def contour_from_readings(
     if method == "kriging":
         model = LogFieldModel(points_m, values, length_m=kriging_length_m)
         u = model.mean(np.c_[xx.ravel(), yy.ravel()]).reshape(xx.shape)
-        return largest_closed_ring(xs, ys, u, math.log(max(beta, COUNT_FLOOR)))
+        ring = largest_closed_ring(xs, ys, u, math.log(max(beta, COUNT_FLOOR)))
+        return None if ring is None else BoundaryEstimate(ring, *model.band(ring, band_sigmas))
     z = griddata(points_m, values, (xx, yy), method=method)
-    return largest_closed_ring(xs, ys, np.ma.masked_invalid(z), beta)
+    ring = largest_closed_ring(xs, ys, np.ma.masked_invalid(z), beta)
+    return None if ring is None else BoundaryEstimate(ring)
 
 
 def _run_means(a: FloatArray, runs: int) -> FloatArray:
@@ -186,7 +191,7 @@ class LawnmowerTracker:
         """The level set of the interpolated survey; None if unfinished or not closed in the box."""
         if self.state is not TrackerState.CLOSED or self.beta is None or len(self.readings) < 4:
             return None
-        ring = contour_from_readings(
+        return contour_from_readings(
             self.boundary_points(),
             np.array([r.value for r in self.readings]),
             self.beta,
@@ -194,8 +199,8 @@ class LawnmowerTracker:
             grid_spacing_m=self.cfg.grid_spacing_m,
             method=self.cfg.interpolation,
             kriging_length_m=self.cfg.kriging_length_m,
+            band_sigmas=self.cfg.band_sigmas,
         )
-        return None if ring is None else BoundaryEstimate(ring)
 
     def partial_boundary(self) -> PartialBoundary | None:
         """None: an unfinished survey follows no boundary, and its map is the box's."""

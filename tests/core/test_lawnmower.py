@@ -76,8 +76,34 @@ def test_kriging_smooths_counting_noise_that_linear_interpolation_passes_through
     kriged = contour_from_readings(xy, counts, 100.0, box)
     linear = contour_from_readings(xy, counts, 100.0, box, method="linear")
     assert kriged is not None and linear is not None
-    assert hausdorff_m(kriged, truth) < 0.1
-    assert hausdorff_m(kriged, truth) < 0.5 * hausdorff_m(linear, truth)
+    assert hausdorff_m(kriged.ring_m, truth) < 0.1
+    assert hausdorff_m(kriged.ring_m, truth) < 0.5 * hausdorff_m(linear.ring_m, truth)
+    assert linear.inner_m is None  # griddata has no variance: no band
+
+
+def test_the_kriged_maps_band_contains_the_truth_and_narrows_with_denser_lines():
+    # the same Gaussian, six surveys of Poisson counts on lines 0.5 m and 0.25 m
+    # apart: the band (2 sigma) holds the true circle on about 90 % of its length
+    # (74-100 % on one survey), and the denser lines know the boundary better
+    radius = 1.2 * math.sqrt(2 * math.log(400.0 / 100.0))
+    for spacing in (0.5, 0.25):
+        held, widths = [], []
+        for seed in range(6):
+            rng = np.random.default_rng(seed)
+            xs = np.arange(-3.0, 3.01, 0.2)
+            xy = np.array([(x, y) for y in np.arange(-3.0, 3.01, spacing) for x in xs])
+            counts = rng.poisson(400.0 * np.exp(-np.sum(xy**2, axis=1) / (2 * 1.2**2)))
+            box = ((-3.0, -3.0), (3.0, 3.0))
+            found = contour_from_readings(xy, counts.astype(float), 100.0, box)
+            assert found is not None and found.inner_m is not None and found.outer_m is not None
+            r_in, r_out = np.hypot(*found.inner_m.T), np.hypot(*found.outer_m.T)
+            assert np.all(r_in < np.hypot(*found.ring_m.T)) and np.all(r_out > r_in)
+            held.append(np.mean((r_in <= radius) & (radius <= r_out)))
+            widths.append(float(np.mean(found.half_width_m())))
+        assert np.mean(held) > 0.85 and min(held) > 0.7
+        if spacing == 0.5:
+            sparse_width = np.mean(widths)
+    assert np.mean(widths) < 0.9 * sparse_width
 
 
 def test_a_long_survey_is_kriged_from_means_of_its_readings_and_still_lands_on_the_circle():
@@ -91,5 +117,5 @@ def test_a_long_survey_is_kriged_from_means_of_its_readings_and_still_lands_on_t
     radius = 1.2 * math.sqrt(2 * math.log(400.0 / 100.0))
     t = np.linspace(0.0, 2 * math.pi, 200)
     truth = radius * np.c_[np.cos(t), np.sin(t)]
-    ring = contour_from_readings(xy, counts, 100.0, ((-3.0, -3.0), (3.0, 3.0)), max_readings=400)
-    assert ring is not None and hausdorff_m(ring, truth) < 0.05
+    found = contour_from_readings(xy, counts, 100.0, ((-3.0, -3.0), (3.0, 3.0)), max_readings=400)
+    assert found is not None and hausdorff_m(found.ring_m, truth) < 0.05
