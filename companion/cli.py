@@ -135,11 +135,29 @@ def _fly(args: argparse.Namespace) -> int:
             f"  Hausdorff {summary['hausdorff_m']:.3f} m, mean distance "
             f"{summary['mean_distance_m']:.3f} m against the ground truth"
         )
+    print(f"  {_band_line(summary)}")
     rejected = summary.get("readings_rejected") or {}
     if rejected:
         print(f"  readings rejected: {rejected}")
     print(f"  wrote {', '.join(summary['files'])}")
     return outcome_exit_code(outcome)
+
+
+def _band_line(summary: dict[str, typing.Any]) -> str:
+    """How sure the boundary is: the band's half-width, and the position's share of it."""
+    accuracy = summary.get("position_accuracy_m")
+    where = (
+        "the autopilot did not report its position's accuracy (GPS_RAW_INT h_acc)"
+        if accuracy is None
+        else f"position accuracy {accuracy:.2f} m (GPS_RAW_INT h_acc)"
+    )
+    band = summary.get("band_half_width_mean_m")
+    if band is None:
+        return where
+    field = summary.get("band_field_half_width_mean_m")
+    if field is None or accuracy is None:
+        return f"band +/- {band:.2f} m (the field's alone); {where}"
+    return f"band +/- {band:.2f} m: the field's +/- {field:.2f} m and the {where}"
 
 
 def _estimate_label(summary: dict[str, typing.Any], m: MissionConfig) -> str:

@@ -38,6 +38,7 @@ from companion.mission.runner import (
     MissionRunner,
     estimate_details,
     estimate_outputs,
+    position_band_m,
     write_flight_outputs,
 )
 from companion.tracking.base import make_tracker
@@ -262,7 +263,15 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
         "samples": len(path),
     }
     summary.update(estimate_details(tracker))
-    ring, band, title = estimate_outputs(estimate, summary, f"replay of {flight}")
+    # the autopilot's position accuracy, as the flight's end record has it
+    end = next((r for r in reversed(records) if r.get("kind") == "end"), {})
+    summary["position_accuracy_m"] = end.get("position_accuracy_m")
+    extra_m = position_band_m(mission, summary)
+    ring, band, title = estimate_outputs(
+        estimate, summary, f"replay of {flight}", position_band_m=extra_m
+    )
+    if partial is not None:
+        partial = partial.widened(extra_m)
     write_outputs(
         out,
         origin=mission.origin,

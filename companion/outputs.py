@@ -225,6 +225,11 @@ def title_lines(title: str, summary: dict[str, Any]) -> list[str]:
         facts.append(str(summary["status"]))
     if facts:
         lines.append(", ".join(facts))
+    if summary.get("position_accuracy_m") and "band_field_half_width_mean_m" in summary:
+        lines.append(
+            f"band includes the autopilot's position accuracy "
+            f"({summary['position_accuracy_m']:.2f} m)"
+        )
     outcome = summary.get("outcome")
     if outcome not in (None, "done"):
         why = summary.get("failsafe")

@@ -311,7 +311,7 @@ class FakeAutopilot:
             elif not link.closed:
                 link.send(payload)
         if self.sensor is not None and not self.vehicle.rebooting:
-            xy = self.vehicle.mission_xy_m()
+            xy = self.vehicle.true_xy_m(t)  # the sensor reads where the vehicle really is
             for msg in self.sensor.tick(t, xy, self.vehicle.time_boot_ms(t)):
                 self._from_internal_sensor(msg, t)
         self._emit(self.vehicle.tick(t), t)

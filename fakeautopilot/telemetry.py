@@ -193,6 +193,7 @@ class Snapshot:
     origin_lat_deg: float
     origin_lon_deg: float
     origin_alt_m: float
+    gps_accuracy_m: float = 0.0  # the position estimate's horizontal error, 1 sigma [m]
 
 
 _SENSORS = (
@@ -294,12 +295,16 @@ def _system_time(s: Snapshot) -> mavlink.MAVLink_message:
     return mavlink.MAVLink_system_time_message(s.time_unix_usec, s.time_boot_ms)
 
 
+RTK_FIXED_ACCURACY_M = 0.05  # a receiver this accurate reports an RTK fixed solution
+
+
 def _gps_raw_int(s: Snapshot) -> mavlink.MAVLink_message:
-    fix = (
-        mavlink.GPS_FIX_TYPE_3D_FIX
-        if s.gps_ok and s.estimator_ready
-        else mavlink.GPS_FIX_TYPE_NO_FIX
-    )
+    if not (s.gps_ok and s.estimator_ready):
+        fix = mavlink.GPS_FIX_TYPE_NO_FIX
+    elif s.gps_accuracy_m <= RTK_FIXED_ACCURACY_M:
+        fix = mavlink.GPS_FIX_TYPE_RTK_FIXED
+    else:
+        fix = mavlink.GPS_FIX_TYPE_3D_FIX
     vn, ve, _ = s.velocity_ned_m_s
     ground_speed = math.hypot(vn, ve)
     cog = _cdeg_heading(math.atan2(ve, vn)) if ground_speed > 0.05 else UINT16_MAX
@@ -314,6 +319,8 @@ def _gps_raw_int(s: Snapshot) -> mavlink.MAVLink_message:
         round(ground_speed * 100.0),
         cog,
         12 if s.gps_ok else 0,
+        round(s.alt_amsl_m * 1000.0),  # alt_ellipsoid: the fake's geoid is the ellipsoid
+        max(1, round(s.gps_accuracy_m * 1000.0)) if s.gps_ok else 0,  # h_acc [mm]; 0: unknown
     )
 
 

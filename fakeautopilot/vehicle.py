@@ -59,6 +59,7 @@ from fakeautopilot.dynamics import (
 )
 from fakeautopilot.faults import FaultEvent, FaultKind, FaultPlan, FaultsConfig
 from fakeautopilot.geodesy import LocalFrame
+from fakeautopilot.gnss import PositionError
 from fakeautopilot.modes import (
     Flavour,
     FlightMode,
@@ -272,6 +273,9 @@ class FakeVehicle:
         self.home_geodetic = home
         self.home_ned_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.kinematics = Kinematics.at_rest((0.0, 0.0, 0.0))
+        self.position_error = PositionError(
+            config.gps_accuracy_m, config.gps_error_correlation_s, seed=config.gps_error_seed
+        )
         self.battery = _Battery()
         self._links: dict[LinkId, _Link] = {}
         self._named_value: _NamedValue | None = None
@@ -302,9 +306,18 @@ class FakeVehicle:
         return max(0, int((now - self._state.boot_t) * 1000.0))
 
     def mission_xy_m(self) -> tuple[float, float]:
-        """True position in the mission frame (x east, y north) [m]."""
+        """Position in the mission frame (x east, y north) [m], as the autopilot estimates it.
+
+        What it reports and flies; the vehicle is really at :meth:`true_xy_m`.
+        """
         n, e, _ = self.kinematics.position_ned_m
         return (self.home_xy_m[0] + e, self.home_xy_m[1] + n)
+
+    def true_xy_m(self, now: float) -> tuple[float, float]:
+        """Where the vehicle really is at ``now`` [m]: its estimate less the GNSS error."""
+        x, y = self.mission_xy_m()
+        east, north = self.position_error.at(now)
+        return (x - east, y - north)
 
     def landed_state(self) -> LandedState:
         s, kin = self._state, self.kinematics
@@ -989,6 +1002,7 @@ class FakeVehicle:
             origin_lat_deg=self.ekf_frame.lat_deg,
             origin_lon_deg=self.ekf_frame.lon_deg,
             origin_alt_m=self.ekf_frame.alt_m,
+            gps_accuracy_m=self.config.gps_accuracy_m,
         )
 
     def _build(self, name: str, snap: Snapshot, link: LinkId) -> mavlink.MAVLink_message | None:

@@ -76,6 +76,12 @@ class VehicleConfig(BaseModel):
         How long a rebooting autopilot sends nothing [s].
     physics_step_s
         Integration step of the point-mass dynamics [s].
+    gps_accuracy_m, gps_error_correlation_s, gps_error_seed
+        The position estimate's horizontal error: standard deviation [m] per
+        axis (reported as GPS_RAW_INT ``h_acc``; 0.01 m is RTK-fixed class, a
+        plain GNSS receiver is 0.5-2 m), correlation time [s] and seed
+        (``fakeautopilot.gnss``). The vehicle flies its estimate; the
+        radiation sensor reads where it truly is.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -107,6 +113,9 @@ class VehicleConfig(BaseModel):
     guided_timeout_s: Positive = 3.0
     reboot_silence_s: NonNegative = 2.0
     physics_step_s: Annotated[float, Field(gt=0, le=0.1)] = 0.02
+    gps_accuracy_m: NonNegative = 0.01
+    gps_error_correlation_s: Positive = 60.0
+    gps_error_seed: int = 0
 
     @model_validator(mode="after")
     def _consistent(self) -> VehicleConfig:

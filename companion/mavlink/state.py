@@ -263,6 +263,9 @@ class VehicleState:
         does not send it).
     gps_fix_type
         GPS_FIX_TYPE from GPS_RAW_INT (3 is a 3D fix), or None.
+    gps_accuracy_m
+        The position's horizontal uncertainty from GPS_RAW_INT ``h_acc`` [m],
+        or None where the autopilot leaves it 0 (unknown).
     satellites
         Satellites visible, or None.
     last_heartbeat_t
@@ -288,6 +291,7 @@ class VehicleState:
     health: Health | None = None
     ekf_ready: bool | None = None
     gps_fix_type: int | None = None
+    gps_accuracy_m: float | None = None
     satellites: int | None = None
     last_heartbeat_t: float | None = None
     alert: Alert | None = None
@@ -452,7 +456,12 @@ class VehicleStateTracker:
             return {"battery": _battery(voltage, msg.current_battery, msg.battery_remaining)}
         if kind == "GPS_RAW_INT":
             satellites = None if msg.satellites_visible == 255 else int(msg.satellites_visible)
-            return {"gps_fix_type": int(msg.fix_type), "satellites": satellites}
+            h_acc_mm = int(getattr(msg, "h_acc", 0))  # a MAVLink 2 extension: 0 if unsent
+            return {
+                "gps_fix_type": int(msg.fix_type),
+                "gps_accuracy_m": h_acc_mm / 1000.0 if h_acc_mm > 0 else None,
+                "satellites": satellites,
+            }
         if kind == "EKF_STATUS_REPORT":
             return {"ekf_ready": ekf_ready(int(msg.flags))}
         if kind == "STATUSTEXT":

@@ -63,6 +63,7 @@ __all__ = [
     "MissionRunner",
     "estimate_details",
     "estimate_outputs",
+    "position_band_m",
     "write_flight_outputs",
 ]
 
@@ -198,6 +199,7 @@ class MissionRunner:
         self.setpoint_m: tuple[float, float] | None = None  # None: stream nothing
         self.setpoint_speed_m_s: float | None = None  # the tracker's cap on the speed towards it
         self._looks_reported = 0  # the contour tracker's second looks announced so far
+        self.position_accuracies_m: list[float] = []  # GPS_RAW_INT h_acc at each reading fed
         self.priming = False  # PX4: stream before OFFBOARD is ours
         self.setpoints_sent = 0
         self.latencies_s: list[float] = []  # reading arrival -> next setpoint [s, clock]
@@ -442,6 +444,9 @@ class MissionRunner:
 
     async def _feed(self, m: Measurement) -> TrackerStatus:
         self.record.measurement(m)
+        accuracy = self._vehicle.state.gps_accuracy_m
+        if accuracy is not None:
+            self.position_accuracies_m.append(accuracy)
         self.path.append((m.xy_m[0], m.xy_m[1], m.value))
         before = self.compute_s
         status = await self._compute(self.tracker.step, m)
@@ -587,6 +592,10 @@ class MissionRunner:
             "step_compute_s": self.step_compute_s,
             "reading_to_setpoint_median_s": (
                 float(np.median(self.latencies_s)) if self.latencies_s else None
+            ),
+            # the autopilot's own horizontal accuracy over the readings (None: not reported)
+            "position_accuracy_m": (
+                float(np.median(self.position_accuracies_m)) if self.position_accuracies_m else None
             ),
         }
 
@@ -1037,14 +1046,37 @@ def estimate_details(tracker: Tracker) -> dict[str, Any]:
     }
 
 
+def position_band_m(mission: MissionFile, summary: dict[str, Any]) -> float:
+    """What the vehicle's position accuracy adds to a band's half-width [m].
+
+    ``band_sigmas`` times the autopilot's reported horizontal accuracy
+    (``summary["position_accuracy_m"]``, GPS_RAW_INT ``h_acc``), for the
+    trackers whose estimate has a band; 0 where either is missing.
+    """
+    accuracy_m = summary.get("position_accuracy_m")
+    tracker = mission.mission.tracker
+    if not accuracy_m or tracker.method not in ("contour", "lawnmower"):
+        return 0.0
+    if tracker.method == "contour":
+        return float(tracker.contour.band_sigmas * accuracy_m)
+    return float(tracker.lawnmower.band_sigmas * accuracy_m)
+
+
 def estimate_outputs(
-    estimate: BoundaryEstimate | None, summary: dict[str, Any], title: str
+    estimate: BoundaryEstimate | None,
+    summary: dict[str, Any],
+    title: str,
+    *,
+    position_band_m: float = 0.0,
 ) -> tuple[FloatArray | None, tuple[FloatArray, FloatArray] | None, str]:
     """An estimate's ring, its band (inner, outer) where it has one, and the plot's title.
 
     The title says where the boundary came from (the field model's level set,
     second looks) as ``summary`` records it; the band's mean half-width is
-    added to ``summary``.
+    added to ``summary``. With ``position_band_m`` (:func:`position_band_m`)
+    the band is widened by the vehicle's own position uncertainty
+    (:meth:`BoundaryEstimate.widened`), and the field's part alone is
+    ``band_field_half_width_mean_m``.
     """
     if summary.get("estimate_from") == "level set":
         title += " + field model's level set"
@@ -1053,6 +1085,10 @@ def estimate_outputs(
         title += f" after {looks} second look{'s' if looks > 1 else ''}"
     if estimate is None:
         return None, None, title
+    field_half_width = estimate.half_width_m()
+    if field_half_width is not None and position_band_m > 0.0:
+        summary["band_field_half_width_mean_m"] = float(field_half_width.mean())
+        estimate = estimate.widened(position_band_m)
     half_width = estimate.half_width_m()
     if half_width is not None:
         summary["band_half_width_mean_m"] = float(half_width.mean())
@@ -1080,7 +1116,9 @@ def write_flight_outputs(
     if mission.mission.tracker.method == "contour":
         summary["steering"] = mission.mission.tracker.contour.steering
     summary["estimator"] = mission.mission.estimator.method
-    ring, band, title = estimate_outputs(outcome.estimate, summary, title)
+    extra_m = position_band_m(mission, summary)
+    ring, band, title = estimate_outputs(outcome.estimate, summary, title, position_band_m=extra_m)
+    partial = None if outcome.partial is None else outcome.partial.widened(extra_m)
     if truth_m is not None:
         perimeter = path_length_m(truth_m)
         summary["true_perimeter_m"] = perimeter
@@ -1099,7 +1137,7 @@ def write_flight_outputs(
         reference_m=outcome.reference_m,
         start_m=mission.mission.start_m,
         band_m=band,
-        partial=outcome.partial,
+        partial=partial,
         title=title,
     )
     return summary, written

@@ -51,6 +51,38 @@ class BoundaryEstimate:
             return None
         return np.hypot(*(self.outer_m - self.inner_m).T) / 2.0
 
+    def widened(self, extra_m: float) -> BoundaryEstimate:
+        """The same ring with ``extra_m`` added to its band's half-width in quadrature.
+
+        An uncertainty of where the whole map lies (the vehicle's own
+        position, which moves every reading alike) is independent of the
+        field's: the half-width ``h`` becomes ``sqrt(h^2 + extra_m^2)``, across
+        the ring as before. A ring without a band is returned as it is: a
+        band of the position's alone would claim the field's known.
+        """
+        if extra_m <= 0.0 or self.inner_m is None or self.outer_m is None:
+            return self
+        gap = self.outer_m - self.inner_m  # outward, 2 h long
+        half = np.hypot(*gap.T) / 2.0
+        across = np.where(
+            (half > 1e-12)[:, None],
+            gap / np.maximum(2.0 * half, 1e-12)[:, None],
+            _outward_normals(self.ring_m),
+        )
+        centre = (self.inner_m + self.outer_m) / 2.0
+        wider = np.sqrt(half**2 + extra_m**2)[:, None]
+        return BoundaryEstimate(self.ring_m, centre - wider * across, centre + wider * across)
+
+
+def _outward_normals(ring_m: FloatArray) -> FloatArray:
+    """Unit normals (N, 2) of a closed ring, pointing out of the region it encloses."""
+    tangent = np.gradient(ring_m, axis=0)
+    x, y = ring_m.T
+    counter_clockwise = float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y)) > 0.0
+    sign = 1.0 if counter_clockwise else -1.0  # right of travel is outward round a CCW ring
+    normal = sign * np.c_[tangent[:, 1], -tangent[:, 0]]
+    return np.asarray(normal / np.maximum(np.hypot(*normal.T), 1e-12)[:, None], dtype=np.float64)
+
 
 @dataclass(frozen=True)
 class PartialBoundary:
@@ -76,6 +108,12 @@ class PartialBoundary:
     def length_m(self) -> float:
         """The line's length [m]."""
         return float(np.hypot(*np.diff(self.line_m, axis=0).T).sum())
+
+    def widened(self, extra_m: float) -> PartialBoundary:
+        """The same line with ``extra_m`` added to its half-width in quadrature (if it has one)."""
+        if extra_m <= 0.0 or self.half_width_m is None:
+            return self
+        return PartialBoundary(self.line_m, np.sqrt(self.half_width_m**2 + extra_m**2))
 
 
 class Tracker(Protocol):

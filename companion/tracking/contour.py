@@ -367,8 +367,10 @@ class ContourTracker:
         What a flight cut short (a failsafe, the budget, a lost boundary) knew
         of the stretch it followed: the same placed points and per-point
         standard deviation as the closed fit's, ``band_sigmas`` of them on
-        each side. None once the loop closed (:meth:`estimate` is the answer)
-        or before it began (the probe and the climb follow no boundary).
+        each side. The field model of a part of a loop sees the region from
+        one side only, so this band is less sure than a closed loop's.
+        None once the loop closed (:meth:`estimate` is the answer) or before
+        it began (the probe and the climb follow no boundary).
         """
         if self.loop_end is not None or self.first_boundary_m is None:
             return None

@@ -726,3 +726,16 @@ def test_a_command_delay_holds_the_old_target_for_that_long():
     assert x(prompt)[:5] == pytest.approx(x(late)[:5])
     # ... then the delayed vehicle flies east 0.4 s longer: about 0.4 m further east
     assert x(late)[-1] - x(prompt)[-1] == pytest.approx(0.4, abs=0.1)
+
+
+def test_a_band_widened_by_the_position_accuracy_adds_in_quadrature_across_the_ring():
+    from companion.tracking.base import BoundaryEstimate
+
+    ring = circle(2.0, 200)
+    banded = BoundaryEstimate(ring, circle(1.9, 200), circle(2.1, 200))  # +/- 0.1 m
+    wider = banded.widened(0.2)
+    assert np.allclose(wider.half_width_m(), math.hypot(0.1, 0.2))
+    assert np.allclose(np.hypot(*(wider.inner_m - CENTRE).T), 2.0 - math.hypot(0.1, 0.2))
+    assert np.allclose(np.hypot(*(wider.outer_m - CENTRE).T), 2.0 + math.hypot(0.1, 0.2))
+    plain = BoundaryEstimate(ring)  # no band: the field's uncertainty unknown, none made up
+    assert plain.widened(0.2) is plain and banded.widened(0.0) is banded

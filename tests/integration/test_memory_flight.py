@@ -188,3 +188,44 @@ def test_a_flight_with_second_looks_flies_them_slower_says_so_and_keeps_a_simple
     assert saved["second_look"]["looks"] >= 1
     geo = json.loads((tmp_path / "out" / "boundary.geojson").read_text())
     assert geo["features"][0]["properties"]["estimate_from"] == "level set"
+
+
+async def test_a_plain_gnss_moves_the_map_by_its_error_and_the_band_says_by_how_much(
+    tmp_path: Path,
+) -> None:
+    """The demo flown on a 0.5 m GNSS (GPS_RAW_INT h_acc 500 mm): every reading is placed
+    where the autopilot thinks it was, so the estimate is off by the vehicle's own error,
+    far beyond the field's band; the band written, widened by 2 x h_acc, holds the truth,
+    and a replay of the record writes the same."""
+    from companion.simulation import band_coverage
+    from fakeautopilot.field import RadiationField
+
+    gnss = {"sim": {"vehicle": {"gps_accuracy_m": 0.5, "gps_error_seed": 2}}}
+    flight = await fly_in_memory(
+        write_mission(tmp_path, gnss, base="demo.yaml"), Flavour.PX4, out=tmp_path
+    )
+    assert_done(flight)
+    assert flight.outcome.beta is not None
+    truth = RadiationField.from_config(flight.mission.sim.field).truth_boundary(
+        flight.outcome.beta, near_m=flight.mission.mission.start_m
+    )
+    summary, _ = write_flight_outputs(
+        tmp_path / "out", flight.mission, flight.outcome, truth_m=truth
+    )
+    assert summary["position_accuracy_m"] == 0.5
+    field_m, band_m = summary["band_field_half_width_mean_m"], summary["band_half_width_mean_m"]
+    assert field_m < 0.15 < summary["hausdorff_m"]
+    assert band_m == pytest.approx(math.hypot(field_m, 1.0), rel=0.05)
+    with (tmp_path / "out" / "boundary_band_local.csv").open() as fh:
+        rows = list(csv.reader(fh))[1:]
+    inner = np.array([(x, y) for ring, x, y in rows if ring == "inner"], dtype=float)
+    outer = np.array([(x, y) for ring, x, y in rows if ring == "outer"], dtype=float)
+    assert band_coverage(truth, inner, outer) > 0.9
+    assert flight.outcome.estimate is not None and flight.outcome.estimate.inner_m is not None
+    assert (
+        band_coverage(truth, flight.outcome.estimate.inner_m, flight.outcome.estimate.outer_m) < 0.5
+    )
+    out = tmp_path / "replayed"
+    assert main(["replay", str(flight.record_path), "--out", str(out)]) == 0
+    replayed = json.loads((out / "summary.json").read_text())
+    assert replayed["band_half_width_mean_m"] == pytest.approx(band_m, rel=1e-9)

@@ -64,6 +64,19 @@ def gps(src: Any, fix: int = mavlink.GPS_FIX_TYPE_3D_FIX) -> Any:
     return src(src.mav.gps_raw_int_encode(0, fix, 0, 0, 0, 100, 100, 0, 0, 12))
 
 
+def test_gps_raw_int_h_acc_is_the_positions_accuracy_and_0_is_unknown(
+    autopilot_source: Any,
+) -> None:
+    tracker = VehicleStateTracker(PX4)
+    s = tracker.apply(gps(autopilot_source), t=0.0)
+    assert s.gps_accuracy_m is None  # h_acc left 0: not reported
+    rtk = autopilot_source.mav.gps_raw_int_encode(
+        0, mavlink.GPS_FIX_TYPE_RTK_FIXED, 0, 0, 0, 100, 100, 0, 0, 12, 0, 15
+    )
+    s = tracker.apply(autopilot_source(rtk), t=0.5)
+    assert s.gps_accuracy_m == 0.015 and s.gps_fix_type == mavlink.GPS_FIX_TYPE_RTK_FIXED
+
+
 def test_global_position_units_are_converted_once(autopilot_source: Any) -> None:
     tracker = VehicleStateTracker(PX4)
     msg = autopilot_source.mav.global_position_int_encode(
