@@ -266,8 +266,8 @@ def _simulate(args: argparse.Namespace) -> int:
         print(f"  {status.message}")
     if result.partial is not None and result.estimate_m is None:
         print(
-            f"  the loop did not close: boundary_partial.geojson holds the "
-            f"{result.partial.length_m:.1f} m of boundary it followed"
+            f"  no closed boundary: boundary_partial.geojson holds the "
+            f"{result.partial.length_m:.1f} m of it measured"
         )
     look = summary.get("second_look", {})
     if look.get("looks"):

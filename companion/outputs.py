@@ -3,8 +3,8 @@
 ``boundary_local.csv`` (the closed estimate, local metres), ``boundary.geojson``
 (the same as a WGS84 polygon), ``boundary.kml`` (for Google Earth),
 ``path_local.csv`` (every visited point and its reading), ``summary.json``
-and ``mission.png``. A flight whose loop did not close leaves, instead of the
-three boundary files, the stretch it followed as an open line:
+and ``mission.png``. A flight with no closed boundary leaves, instead of the
+three boundary files, the stretch of it measured as a line:
 ``boundary_partial_local.csv`` and ``boundary_partial.geojson``. Geodesy goes
 through pymap3d's ENU conversions from the mission's ``origin``.
 """
@@ -77,11 +77,13 @@ def _geojson(
     return {"type": "FeatureCollection", "features": features}
 
 
-def _partial_geojson(line_lonlat: FloatArray, properties: dict[str, Any]) -> dict[str, Any]:
+def _partial_geojson(
+    line_lonlat: FloatArray, properties: dict[str, Any], *, closed: bool
+) -> dict[str, Any]:
     coordinates = [[round(lon, 9), round(lat, 9)] for lon, lat in line_lonlat]
     feature = {
         "type": "Feature",
-        "properties": {"role": "partial_boundary", "closed": False, **properties},
+        "properties": {"role": "partial_boundary", "closed": closed, **properties},
         "geometry": {"type": "LineString", "coordinates": coordinates},
     }
     return {"type": "FeatureCollection", "features": [feature]}
@@ -200,7 +202,9 @@ def _write_partial(
         ],
     )
     props = {k: v for k, v in summary.items() if isinstance(v, str | int | float | None)}
-    geo = _partial_geojson(local_to_wgs84(partial.line_m, origin), props)
+    line = partial.line_m
+    closed = len(line) > 2 and float(np.hypot(*(line[-1] - line[0]))) < 1e-6  # [m]
+    geo = _partial_geojson(local_to_wgs84(line, origin), props, closed=closed)
     p_geo = out / "boundary_partial.geojson"
     p_geo.write_text(json.dumps(geo, indent=1) + "\n", encoding="utf-8")
     return [p_csv, p_geo]
@@ -322,7 +326,7 @@ def _plot_partial(ax: Any, partial: PartialBoundary) -> None:
     line = partial.line_m
     ax.plot(
         line[:, 0], line[:, 1], color="#1a9c3a", lw=2.0, ls=(0, (4, 2)),
-        label="boundary followed (loop not closed)",
+        label="boundary measured (not closed)",
     )  # fmt: skip
     if partial.half_width_m is None or len(line) < 3:
         return

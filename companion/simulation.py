@@ -306,9 +306,9 @@ def _fly_continuous(
     estimate_from = getattr(tracker, "estimate_from", None)
     if found is not None and estimate_from is not None:
         result.extra["estimate_from"] = estimate_from
-        note = getattr(tracker, "estimate_note", "")
-        if note:
-            result.extra["estimate_note"] = note
+    note = getattr(tracker, "estimate_note", "")  # why, where it made no estimate too
+    if note:
+        result.extra["estimate_note"] = note
     second_look = getattr(tracker, "second_look", None)
     if second_look:
         result.extra["second_look"] = dict(second_look)

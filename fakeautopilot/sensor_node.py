@@ -9,6 +9,9 @@ and against a real SITL's spare MAVLink port alike.
 
 Until it has heard the autopilot it sends heartbeats as system
 ``system_id`` (so a ``udpin`` autopilot port learns it) but no readings.
+It reads the field where the autopilot says the vehicle is: it cannot know
+the estimate's GNSS error, which the in-process sensor of the fake
+autopilot reads past (``FakeVehicle.true_xy_m``).
 """
 
 from __future__ import annotations

@@ -517,8 +517,8 @@ class MissionRunner:
             return None
         if partial is not None:
             self._event(
-                f"the loop did not close: keeping the {partial.length_m:.1f} m of boundary "
-                "it followed (boundary_partial.geojson)"
+                f"no closed boundary: keeping the {partial.length_m:.1f} m of it measured "
+                "(boundary_partial.geojson)"
             )
         return partial
 

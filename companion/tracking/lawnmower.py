@@ -26,16 +26,28 @@ import math
 from typing import Literal
 
 import numpy as np
+from contourpy import contour_generator
 from numpy.typing import NDArray
 from scipy.interpolate import griddata
 
 from companion.config import EstimatorConfig, Interpolation, LawnmowerConfig
 from companion.estimation import largest_closed_ring
 from companion.tracking.base import BoundaryEstimate, PartialBoundary
-from companion.tracking.contour_estimate import COUNT_FLOOR, GRID_CELLS, LogFieldModel
+from companion.tracking.contour_estimate import (
+    COUNT_FLOOR,
+    GRID_CELLS,
+    MIN_GRADIENT_PER_M,
+    LogFieldModel,
+)
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 
-__all__ = ["LawnmowerTracker", "contour_from_readings", "survey_waypoints"]
+__all__ = [
+    "LawnmowerTracker",
+    "contour_from_readings",
+    "kriged_map",
+    "partial_from_readings",
+    "survey_waypoints",
+]
 
 FloatArray = NDArray[np.float64]
 KRIGING_MAX_READINGS = 1500  # a kriged map is fitted to at most this many (about 2 s)
@@ -91,26 +103,88 @@ def contour_from_readings(
     >>> bool(abs(np.hypot(*found.ring_m.T).mean() - 1.0) < 0.02)
     True
     """
-    (x0, y0), (x1, y1) = box_m
     if method == "kriging":
-        # the process costs N^3 to fit and N per grid cell: a long survey is
-        # averaged in runs of consecutive readings, and a wide box is traced on
-        # no more cells across than the follower's level set (GRID_CELLS)
-        grid_spacing_m = max(grid_spacing_m, max(x1 - x0, y1 - y0) / GRID_CELLS)
-        runs = math.ceil(len(values) / max_readings)
-        if runs > 1:
-            points_m, values = _run_means(points_m, runs), _run_means(values, runs)
-    xs = np.arange(x0, x1 + grid_spacing_m / 2, grid_spacing_m)
-    ys = np.arange(y0, y1 + grid_spacing_m / 2, grid_spacing_m)
-    xx, yy = np.meshgrid(xs, ys)
-    if method == "kriging":
-        model = LogFieldModel(points_m, values, length_m=kriging_length_m)
-        u = model.mean(np.c_[xx.ravel(), yy.ravel()]).reshape(xx.shape)
+        model, xs, ys, u = kriged_map(
+            points_m, values, box_m, grid_spacing_m, kriging_length_m, max_readings
+        )
         ring = largest_closed_ring(xs, ys, u, math.log(max(beta, COUNT_FLOOR)))
         return None if ring is None else BoundaryEstimate(ring, *model.band(ring, band_sigmas))
-    z = griddata(points_m, values, (xx, yy), method=method)
+    xs, ys = _grid(box_m, grid_spacing_m)
+    z = griddata(points_m, values, tuple(np.meshgrid(xs, ys)), method=method)
     ring = largest_closed_ring(xs, ys, np.ma.masked_invalid(z), beta)
     return None if ring is None else BoundaryEstimate(ring)
+
+
+def kriged_map(
+    points_m: FloatArray,
+    values: FloatArray,
+    box_m: tuple[tuple[float, float], tuple[float, float]],
+    grid_spacing_m: float,
+    kriging_length_m: float,
+    max_readings: int = KRIGING_MAX_READINGS,
+) -> tuple[LogFieldModel, FloatArray, FloatArray, FloatArray]:
+    """The field model of the readings and its mean ``u`` on a grid over ``box_m``.
+
+    The process costs N^3 to fit and N per grid cell: a long survey is
+    averaged in runs of consecutive readings (to at most ``max_readings``),
+    and a wide box is traced on no more cells across than the follower's
+    level set (``GRID_CELLS``). Returns (model, xs (nx,), ys (ny,), u (ny, nx)).
+    """
+    (x0, y0), (x1, y1) = box_m
+    grid_spacing_m = max(grid_spacing_m, max(x1 - x0, y1 - y0) / GRID_CELLS)
+    runs = math.ceil(len(values) / max_readings)
+    if runs > 1:
+        points_m, values = _run_means(points_m, runs), _run_means(values, runs)
+    xs, ys = _grid(box_m, grid_spacing_m)
+    xx, yy = np.meshgrid(xs, ys)
+    model = LogFieldModel(points_m, values, length_m=kriging_length_m)
+    u = model.mean(np.c_[xx.ravel(), yy.ravel()]).reshape(xx.shape)
+    return model, xs, ys, u
+
+
+def _grid(
+    box_m: tuple[tuple[float, float], tuple[float, float]], spacing_m: float
+) -> tuple[FloatArray, FloatArray]:
+    """The grid's xs and ys over ``box_m``, ``spacing_m`` apart, its far edges included."""
+    (x0, y0), (x1, y1) = box_m
+    xs = np.arange(x0, x1 + spacing_m / 2, spacing_m)
+    return xs, np.arange(y0, y1 + spacing_m / 2, spacing_m)
+
+
+def partial_from_readings(
+    points_m: FloatArray,
+    values: FloatArray,
+    beta: float,
+    box_m: tuple[tuple[float, float], tuple[float, float]],
+    *,
+    grid_spacing_m: float = 0.05,
+    kriging_length_m: float = 0.9,
+    band_sigmas: float = 2.0,
+) -> PartialBoundary | None:
+    """The longest line of ``{z = beta}`` in the kriged map of what the readings cover.
+
+    For a survey with no closed ring: one cut short, or a region that runs
+    out of the box. The map is traced over the part of ``box_m`` the
+    readings span (their bounding box), not over lines never flown; its
+    line carries a band as the closed ring's does (:meth:`LogFieldModel.band`).
+    None where no line of beta crosses the covered part.
+    """
+    (bx0, by0), (bx1, by1) = box_m
+    (x0, y0), (x1, y1) = points_m.min(axis=0), points_m.max(axis=0)
+    covered = ((max(x0, bx0), max(y0, by0)), (min(x1, bx1), min(y1, by1)))
+    (cx0, cy0), (cx1, cy1) = covered
+    if cx1 - cx0 < grid_spacing_m or cy1 - cy0 < grid_spacing_m:
+        return None
+    model, xs, ys, u = kriged_map(points_m, values, covered, grid_spacing_m, kriging_length_m)
+    level = math.log(max(beta, COUNT_FLOOR))
+    lines = [np.asarray(raw, dtype=np.float64) for raw in contour_generator(xs, ys, u).lines(level)]
+    lines = [line for line in lines if len(line) >= 2]
+    if not lines:
+        return None
+    line = max(lines, key=lambda p: float(np.hypot(*np.diff(p, axis=0).T).sum()))
+    _, grad, var = model.predict(line)
+    g = np.maximum(np.hypot(*grad.T), MIN_GRADIENT_PER_M)
+    return PartialBoundary(line, band_sigmas * np.sqrt(var) / g)
 
 
 def _run_means(a: FloatArray, runs: int) -> FloatArray:
@@ -152,6 +226,7 @@ class LawnmowerTracker:
         self.next_waypoint = 0
         self.readings: list[Measurement] = []
         self.path_m = 0.0
+        self.estimate_note = ""  # why a finished survey has no closed boundary, for the crew
 
     def start(self) -> TrackerStatus:
         """The first target: the first line's start."""
@@ -191,7 +266,7 @@ class LawnmowerTracker:
         """The level set of the interpolated survey; None if unfinished or not closed in the box."""
         if self.state is not TrackerState.CLOSED or self.beta is None or len(self.readings) < 4:
             return None
-        return contour_from_readings(
+        found = contour_from_readings(
             self.boundary_points(),
             np.array([r.value for r in self.readings]),
             self.beta,
@@ -201,10 +276,32 @@ class LawnmowerTracker:
             kriging_length_m=self.cfg.kriging_length_m,
             band_sigmas=self.cfg.band_sigmas,
         )
+        self.estimate_note = (
+            ""
+            if found is not None
+            else f"no line of beta={self.beta:g} closes inside lawnmower.box_m: the region "
+            "runs out of the box (or is not in it); widen the box"
+        )
+        return found
 
     def partial_boundary(self) -> PartialBoundary | None:
-        """None: an unfinished survey follows no boundary, and its map is the box's."""
-        return None
+        """The longest line of beta in the kriged map of the readings so far.
+
+        For a survey without an estimate (cut short, or a region that runs
+        out of the box; :func:`partial_from_readings`). None with a
+        ``griddata`` map (it has no band and frays) or under 4 readings.
+        """
+        if self.beta is None or len(self.readings) < 4 or self.cfg.interpolation != "kriging":
+            return None
+        return partial_from_readings(
+            self.boundary_points(),
+            np.array([r.value for r in self.readings]),
+            self.beta,
+            self.cfg.box_m,
+            grid_spacing_m=self.cfg.grid_spacing_m,
+            kriging_length_m=self.cfg.kriging_length_m,
+            band_sigmas=self.cfg.band_sigmas,
+        )
 
     def _finish(self, state: TrackerState, message: str) -> None:
         self.state = state

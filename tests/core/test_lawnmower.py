@@ -53,6 +53,51 @@ def test_the_survey_recovers_a_circle_of_an_analytic_field():
     assert result.path_length_m > 15 * 5.6
 
 
+def _survey(box, **lawnmower):
+    beta = CircularField().expected(CENTRE + np.array([2.0, 0.0]))  # the circle r = 2 m
+    cfg = {"box_m": box, "line_spacing_m": 0.4, **lawnmower}
+    m = MissionFile.model_validate(
+        {
+            "mission": {
+                "start_m": list(box[0]),
+                "threshold": beta,
+                "tracker": {"method": "lawnmower", "lawnmower": cfg},
+            }
+        }
+    )
+    return simulate(m, field_model=CircularField(), rng=np.random.default_rng(0))
+
+
+def _off_circle_m(line):
+    return np.abs(np.hypot(*(line - CENTRE).T) - 2.0)
+
+
+def test_a_region_that_runs_out_of_the_box_leaves_the_line_the_map_has_and_says_why():
+    # the box stops at y = -0.5, half-way up the circle: no ring closes, but the
+    # lower arc of beta lies inside what was flown, and is kept with its band
+    result = _survey([[-1.8, -3.8], [3.8, -0.5]])
+    assert result.status.state is TrackerState.CLOSED and result.estimate_m is None
+    assert "closes inside lawnmower.box_m" in result.extra["estimate_note"]
+    partial = result.partial
+    assert partial is not None and partial.half_width_m is not None
+    assert partial.length_m > 0.4 * 2 * math.pi * 2.0
+    assert _off_circle_m(partial.line_m).max() < 0.05
+    assert np.all(partial.line_m[:, 1] <= -0.5 + 0.03)
+    assert np.all(partial.half_width_m > 0)
+
+
+def test_a_survey_cut_short_maps_only_the_lines_it_flew():
+    # the budget ends it after about a third of the box: the partial line lies
+    # within the rows flown, on the circle
+    result = _survey([[-1.8, -3.8], [3.8, 1.8]], max_path_m=40.0)
+    assert result.status.state is TrackerState.BUDGET_EXHAUSTED and result.estimate_m is None
+    flown_y = max(y for _, y, _ in result.path)
+    partial = result.partial
+    assert partial is not None
+    assert np.all(partial.line_m[:, 1] <= flown_y + 0.03)  # half a grid cell
+    assert partial.length_m > 1.0 and _off_circle_m(partial.line_m).max() < 0.1
+
+
 def test_no_closed_ring_in_the_box_gives_no_estimate():
     xy = np.stack(np.meshgrid(np.linspace(0, 1, 11), np.linspace(0, 1, 11)), -1).reshape(-1, 2)
     z = 10.0 * xy[:, 0]  # a ramp: its level set crosses the box, never closes

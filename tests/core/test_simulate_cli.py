@@ -84,7 +84,7 @@ def test_a_loop_the_budget_cut_short_leaves_the_stretch_it_followed_as_a_line(tm
     out = tmp_path / "short"
     assert main(["simulate", str(mission), "--out", str(out)]) == 3  # no estimate: aborted
     printed = capsys.readouterr().out
-    assert "the loop did not close: boundary_partial.geojson holds the" in printed
+    assert "no closed boundary: boundary_partial.geojson holds the" in printed
     assert not (out / "boundary.geojson").exists()  # that file is always a closed region
     geo = json.loads((out / "boundary_partial.geojson").read_text())
     (feature,) = geo["features"]

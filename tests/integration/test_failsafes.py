@@ -107,7 +107,7 @@ async def test_battery_low_returns_and_ends_aborted_with_the_outputs(
     }  # fmt: skip
     assert "boundary.geojson" not in {p.name for p in written}
     assert summary["partial_boundary_length_m"] > 2.0
-    assert any("the loop did not close: keeping the" in e for e in flight.outcome.events)
+    assert any("no closed boundary: keeping the" in e for e in flight.outcome.events)
     ends = [line for line in flight.record_path.read_text().splitlines() if '"end"' in line]
     assert len(ends) == 1 and "battery_reserve" in ends[0]
 
