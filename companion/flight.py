@@ -268,7 +268,7 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
     summary["position_accuracy_m"] = end.get("position_accuracy_m")
     extra_m = position_band_m(mission, summary)
     ring, band, title = estimate_outputs(
-        estimate, summary, f"replay of {flight}", position_band_m=extra_m
+        estimate, summary, f"replay of {flight}", widen_by_m=extra_m
     )
     if partial is not None:
         partial = partial.widened(extra_m)

@@ -123,8 +123,8 @@ def write_outputs(
     ``band_m`` is the estimate's uncertainty band as (inner, outer) rings,
     where the estimator gives one: written to ``boundary_band_local.csv``,
     as two more GeoJSON features (``role`` band_inner / band_outer), and
-    drawn in ``mission.png``. ``partial`` is the stretch of boundary a loop
-    that did not close had followed (with no ``estimate_m``): written to
+    drawn in ``mission.png``. ``partial`` is what was measured of a
+    boundary where no closed estimate was made (no ``estimate_m``): written to
     ``boundary_partial_local.csv`` and, as a LineString, to
     ``boundary_partial.geojson`` (never ``boundary.geojson``, which is always
     a closed region), drawn, and its length added to ``summary`` as

@@ -509,7 +509,7 @@ class MissionRunner:
         return estimate
 
     async def _partial(self) -> PartialBoundary | None:
-        """What a loop that did not close had followed of the boundary; None if nothing."""
+        """What the tracker measured of a boundary it did not close; None if nothing."""
         try:
             partial = await self._compute(lambda _: self.tracker.partial_boundary(), None)
         except (ValueError, np.linalg.LinAlgError) as exc:
@@ -1067,14 +1067,14 @@ def estimate_outputs(
     summary: dict[str, Any],
     title: str,
     *,
-    position_band_m: float = 0.0,
+    widen_by_m: float = 0.0,
 ) -> tuple[FloatArray | None, tuple[FloatArray, FloatArray] | None, str]:
     """An estimate's ring, its band (inner, outer) where it has one, and the plot's title.
 
     The title says where the boundary came from (the field model's level set,
     second looks) as ``summary`` records it; the band's mean half-width is
-    added to ``summary``. With ``position_band_m`` (:func:`position_band_m`)
-    the band is widened by the vehicle's own position uncertainty
+    added to ``summary``. With ``widen_by_m`` (:func:`position_band_m`) the
+    band is widened by the vehicle's own position uncertainty
     (:meth:`BoundaryEstimate.widened`), and the field's part alone is
     ``band_field_half_width_mean_m``.
     """
@@ -1086,9 +1086,9 @@ def estimate_outputs(
     if estimate is None:
         return None, None, title
     field_half_width = estimate.half_width_m()
-    if field_half_width is not None and position_band_m > 0.0:
+    if field_half_width is not None and widen_by_m > 0.0:
         summary["band_field_half_width_mean_m"] = float(field_half_width.mean())
-        estimate = estimate.widened(position_band_m)
+        estimate = estimate.widened(widen_by_m)
     half_width = estimate.half_width_m()
     if half_width is not None:
         summary["band_half_width_mean_m"] = float(half_width.mean())
@@ -1117,7 +1117,7 @@ def write_flight_outputs(
         summary["steering"] = mission.mission.tracker.contour.steering
     summary["estimator"] = mission.mission.estimator.method
     extra_m = position_band_m(mission, summary)
-    ring, band, title = estimate_outputs(outcome.estimate, summary, title, position_band_m=extra_m)
+    ring, band, title = estimate_outputs(outcome.estimate, summary, title, widen_by_m=extra_m)
     partial = None if outcome.partial is None else outcome.partial.widened(extra_m)
     if truth_m is not None:
         perimeter = path_length_m(truth_m)
