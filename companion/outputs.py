@@ -229,6 +229,8 @@ def title_lines(title: str, summary: dict[str, Any]) -> list[str]:
         facts.append(str(summary["status"]))
     if facts:
         lines.append(", ".join(facts))
+    if "partial_boundary_length_m" in summary and summary.get("estimate_note"):
+        lines.extend(textwrap.wrap(f"no closed boundary: {summary['estimate_note']}", 80))
     if summary.get("position_accuracy_m") and "band_field_half_width_mean_m" in summary:
         lines.append(
             f"band includes the autopilot's position accuracy "
