@@ -372,18 +372,20 @@ LABELS = {
 def render(table: dict[str, Any]) -> str:
     head = (
         "| scene | method | Hausdorff (m) | mean dist. (m) | path / perimeter | samples "
-        "| flight (s) | flight / (perimeter / cruise) | closed |"
+        "| flight (s) | flight / (perimeter / cruise) | closed | truth inside band |"
     )
-    lines = [head, "|" + "---|" * 9]
+    lines = [head, "|" + "---|" * 10]
     for scene, cells in table["scenes"].items():
         for method in (m for m in METHODS if m in cells):
             c = cells[method]
             h, hs = c["hausdorff_m"]
+            held = c["band_coverage"][0]  # NaN for the methods without a band
             lines.append(
                 f"| {scene} | {LABELS[method]} | {h:.3f} +/- {hs:.3f} "
                 f"| {c['mean_distance_m'][0]:.3f} | {c['perimeter_ratio'][0]:.2f} "
                 f"| {c['samples'][0]:.0f} | {c['flight_time_s'][0]:.1f} "
-                f"| {c['time_ratio'][0]:.2f} | {c['closed'][0]:.0%} |"
+                f"| {c['time_ratio'][0]:.2f} | {c['closed'][0]:.0%} "
+                f"| {'-' if not np.isfinite(held) else f'{held:.0%}'} |"
             )
     return "\n".join(lines)
 
