@@ -5,7 +5,8 @@
 ``path_local.csv`` (every visited point and its reading), ``summary.json``
 and ``mission.png``. A flight with no closed boundary leaves, instead of the
 three boundary files, the stretch of it measured as a line:
-``boundary_partial_local.csv`` and ``boundary_partial.geojson``. Geodesy goes
+``boundary_partial_local.csv``, ``boundary_partial.geojson`` and
+``boundary_partial.kml``. Geodesy goes
 through pymap3d's ENU conversions from the mission's ``origin``.
 """
 
@@ -89,17 +90,22 @@ def _partial_geojson(
     return {"type": "FeatureCollection", "features": [feature]}
 
 
-def _kml(ring_lonlat: FloatArray, name: str) -> str:
+def _kml(ring_lonlat: FloatArray, name: str, *, line: bool = False) -> str:
+    """A KML document of one placemark: the closed region, or (``line``) an open line."""
     coords = " ".join(f"{lon:.9f},{lat:.9f},0" for lon, lat in ring_lonlat)
+    geometry = (
+        f"<LineString><coordinates>{coords}</coordinates></LineString>"
+        if line
+        else "<Polygon><outerBoundaryIs><LinearRing><coordinates>"
+        f"{coords}</coordinates></LinearRing></outerBoundaryIs></Polygon>"
+    )
     return (
         '<?xml version="1.0" encoding="UTF-8"?>\n'
         '<kml xmlns="http://www.opengis.net/kml/2.2"><Document>'
         f"<name>{name}</name><Placemark><name>{name}</name>"
         "<Style><LineStyle><color>ff0000ff</color><width>2</width></LineStyle>"
         "<PolyStyle><color>400000ff</color></PolyStyle></Style>"
-        "<Polygon><outerBoundaryIs><LinearRing><coordinates>"
-        f"{coords}</coordinates></LinearRing></outerBoundaryIs></Polygon>"
-        "</Placemark></Document></kml>\n"
+        f"{geometry}</Placemark></Document></kml>\n"
     )
 
 
@@ -126,8 +132,9 @@ def write_outputs(
     drawn in ``mission.png``. ``partial`` is what was measured of a
     boundary where no closed estimate was made (no ``estimate_m``): written to
     ``boundary_partial_local.csv`` and, as a LineString, to
-    ``boundary_partial.geojson`` (never ``boundary.geojson``, which is always
-    a closed region), drawn, and its length added to ``summary`` as
+    ``boundary_partial.geojson`` and ``boundary_partial.kml`` (never the
+    ``boundary.*`` files, which are always a closed region), drawn, and its
+    length added to ``summary`` as
     ``partial_boundary_length_m``.
     """
     out = Path(out_dir)
@@ -190,7 +197,7 @@ def write_outputs(
 def _write_partial(
     out: Path, partial: PartialBoundary, origin: Origin, summary: dict[str, Any]
 ) -> list[Path]:
-    """``boundary_partial_local.csv`` and ``boundary_partial.geojson``."""
+    """``boundary_partial_local.csv``, ``boundary_partial.geojson`` and ``boundary_partial.kml``."""
     half = partial.half_width_m
     p_csv = out / "boundary_partial_local.csv"
     _write_csv(
@@ -204,10 +211,13 @@ def _write_partial(
     props = {k: v for k, v in summary.items() if isinstance(v, str | int | float | None)}
     line = partial.line_m
     closed = len(line) > 2 and float(np.hypot(*(line[-1] - line[0]))) < 1e-6  # [m]
-    geo = _partial_geojson(local_to_wgs84(line, origin), props, closed=closed)
+    lonlat = local_to_wgs84(line, origin)
     p_geo = out / "boundary_partial.geojson"
+    geo = _partial_geojson(lonlat, props, closed=closed)
     p_geo.write_text(json.dumps(geo, indent=1) + "\n", encoding="utf-8")
-    return [p_csv, p_geo]
+    p_kml = out / "boundary_partial.kml"
+    p_kml.write_text(_kml(lonlat, "boundary measured (not closed)", line=True), encoding="utf-8")
+    return [p_csv, p_geo, p_kml]
 
 
 def title_lines(title: str, summary: dict[str, Any]) -> list[str]:

@@ -86,6 +86,7 @@ def test_a_loop_the_budget_cut_short_leaves_the_stretch_it_followed_as_a_line(tm
     printed = capsys.readouterr().out
     assert "no closed boundary: boundary_partial.geojson holds the" in printed
     assert not (out / "boundary.geojson").exists()  # that file is always a closed region
+    assert "<LineString><coordinates>" in (out / "boundary_partial.kml").read_text()
     geo = json.loads((out / "boundary_partial.geojson").read_text())
     (feature,) = geo["features"]
     assert feature["geometry"]["type"] == "LineString"
