@@ -286,18 +286,24 @@ class LogFieldModel:
         var = np.maximum(self.signal_var - np.sum(v * v, axis=0), 1e-12) + trend_var
         return mean, trend_grad + gp_grad, var
 
+    def across(self, q_m: FloatArray, sigmas: float) -> tuple[FloatArray, FloatArray]:
+        """At points ``q_m`` of a level set: the unit normal into the region, and the band.
+
+        The band's half-width is ``sigmas * sqrt(var(q)) / abs(grad mu(q))``:
+        the value's error over its slope, as for each placed point of the
+        follower's fit. Returns (inward (M, 2), half-width (M,) [m]).
+        """
+        _, grad, var = self.predict(q_m)
+        g = np.maximum(np.hypot(*grad.T), MIN_GRADIENT_PER_M)
+        return grad / g[:, None], sigmas * np.sqrt(var) / g  # ln z rises into the region
+
     def band(self, ring_m: FloatArray, sigmas: float) -> tuple[FloatArray, FloatArray]:
-        """Rings ``sigmas`` standard deviations inside and outside ``ring_m``.
+        """Rings ``sigmas`` standard deviations inside and outside ``ring_m`` (:meth:`across`).
 
         ``ring_m`` is a closed level set of the mean (first point repeated
-        last). Each point moves across it by ``sigmas * sqrt(var(q)) /
-        abs(grad mu(q))``: the value's error over its slope, as for each
-        placed point of the follower's fit. Returns (inner, outer), closed.
+        last). Returns (inner, outer), closed.
         """
-        _, grad, var = self.predict(ring_m[:-1])
-        g = np.maximum(np.hypot(*grad.T), MIN_GRADIENT_PER_M)
-        inward = grad / g[:, None]  # ln z rises into the region
-        half = sigmas * np.sqrt(var) / g
+        inward, half = self.across(ring_m[:-1], sigmas)
         inner = ring_m[:-1] + half[:, None] * inward
         outer = ring_m[:-1] - half[:, None] * inward
         return np.vstack([inner, inner[:1]]), np.vstack([outer, outer[:1]])

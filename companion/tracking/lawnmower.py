@@ -33,12 +33,7 @@ from scipy.interpolate import griddata
 from companion.config import EstimatorConfig, Interpolation, LawnmowerConfig
 from companion.estimation import largest_closed_ring
 from companion.tracking.base import BoundaryEstimate, PartialBoundary
-from companion.tracking.contour_estimate import (
-    COUNT_FLOOR,
-    GRID_CELLS,
-    MIN_GRADIENT_PER_M,
-    LogFieldModel,
-)
+from companion.tracking.contour_estimate import COUNT_FLOOR, GRID_CELLS, LogFieldModel
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 
 __all__ = [
@@ -166,7 +161,7 @@ def partial_from_readings(
     For a survey with no closed ring: one cut short, or a region that runs
     out of the box. The map is traced over the part of ``box_m`` the
     readings span (their bounding box), not over lines never flown; its
-    line carries a band as the closed ring's does (:meth:`LogFieldModel.band`).
+    line carries a band as the closed ring's does (:meth:`LogFieldModel.across`).
     None where no line of beta crosses the covered part.
     """
     (bx0, by0), (bx1, by1) = box_m
@@ -182,9 +177,7 @@ def partial_from_readings(
     if not lines:
         return None
     line = max(lines, key=lambda p: float(np.hypot(*np.diff(p, axis=0).T).sum()))
-    _, grad, var = model.predict(line)
-    g = np.maximum(np.hypot(*grad.T), MIN_GRADIENT_PER_M)
-    return PartialBoundary(line, band_sigmas * np.sqrt(var) / g)
+    return PartialBoundary(line, model.across(line, band_sigmas)[1])
 
 
 def _run_means(a: FloatArray, runs: int) -> FloatArray:
