@@ -38,7 +38,6 @@ from companion.mission.runner import (
     MissionRunner,
     estimate_details,
     estimate_outputs,
-    position_band_m,
     write_flight_outputs,
 )
 from companion.tracking.base import make_tracker
@@ -266,23 +265,18 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
     # the autopilot's position accuracy, as the flight's end record has it
     end = next((r for r in reversed(records) if r.get("kind") == "end"), {})
     summary["position_accuracy_m"] = end.get("position_accuracy_m")
-    extra_m = position_band_m(mission, summary)
-    ring, band, title = estimate_outputs(
-        estimate, summary, f"replay of {flight}", widen_by_m=extra_m
-    )
-    if partial is not None:
-        partial = partial.widened(extra_m)
+    shown = estimate_outputs(mission, estimate, partial, summary, f"replay of {flight}")
     write_outputs(
         out,
         origin=mission.origin,
         summary=summary,
         path=path,
-        estimate_m=ring,
+        estimate_m=shown.ring_m,
         reference_m=tracker.reference_m,
         start_m=mission.mission.start_m,
-        band_m=band,
-        partial=partial,
-        title=title,
+        band_m=shown.band_m,
+        partial=shown.partial,
+        title=shown.title,
     )
     return summary
 

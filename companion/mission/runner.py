@@ -59,11 +59,11 @@ from companion.tracking.base import BoundaryEstimate, PartialBoundary, Tracker, 
 from companion.tracking.records import Measurement, TrackerState, TrackerStatus
 
 __all__ = [
+    "EstimateOutputs",
     "MissionOutcome",
     "MissionRunner",
     "estimate_details",
     "estimate_outputs",
-    "position_band_m",
     "write_flight_outputs",
 ]
 
@@ -1046,7 +1046,7 @@ def estimate_details(tracker: Tracker) -> dict[str, Any]:
     }
 
 
-def position_band_m(mission: MissionFile, summary: dict[str, Any]) -> float:
+def _position_band_m(mission: MissionFile, summary: dict[str, Any]) -> float:
     """What the vehicle's position accuracy adds to a band's half-width [m].
 
     ``band_sigmas`` times the autopilot's reported horizontal accuracy
@@ -1055,36 +1055,48 @@ def position_band_m(mission: MissionFile, summary: dict[str, Any]) -> float:
     """
     accuracy_m = summary.get("position_accuracy_m")
     tracker = mission.mission.tracker
-    if not accuracy_m or tracker.method not in ("contour", "lawnmower"):
+    sigmas = {"contour": tracker.contour.band_sigmas, "lawnmower": tracker.lawnmower.band_sigmas}
+    if not accuracy_m or tracker.method not in sigmas:
         return 0.0
-    if tracker.method == "contour":
-        return float(tracker.contour.band_sigmas * accuracy_m)
-    return float(tracker.lawnmower.band_sigmas * accuracy_m)
+    return float(sigmas[tracker.method] * accuracy_m)
+
+
+@dataclass(frozen=True)
+class EstimateOutputs:
+    """What a flight's files show of its boundary (:func:`estimate_outputs`)."""
+
+    ring_m: FloatArray | None
+    band_m: tuple[FloatArray, FloatArray] | None  # (inner, outer)
+    partial: PartialBoundary | None
+    title: str
 
 
 def estimate_outputs(
+    mission: MissionFile,
     estimate: BoundaryEstimate | None,
+    partial: PartialBoundary | None,
     summary: dict[str, Any],
     title: str,
-    *,
-    widen_by_m: float = 0.0,
-) -> tuple[FloatArray | None, tuple[FloatArray, FloatArray] | None, str]:
-    """An estimate's ring, its band (inner, outer) where it has one, and the plot's title.
+) -> EstimateOutputs:
+    """An estimate's ring and band, or the partial line, and the plot's title, as written.
 
     The title says where the boundary came from (the field model's level set,
-    second looks) as ``summary`` records it; the band's mean half-width is
-    added to ``summary``. With ``widen_by_m`` (:func:`position_band_m`) the
-    band is widened by the vehicle's own position uncertainty
-    (:meth:`BoundaryEstimate.widened`), and the field's part alone is
-    ``band_field_half_width_mean_m``.
+    second looks) as ``summary`` records it. Where the summary has the
+    autopilot's position accuracy, the band (and the partial line's) is
+    widened by it (:meth:`BoundaryEstimate.widened`), and the field's part
+    alone is added to ``summary`` as ``band_field_half_width_mean_m``; the
+    band's mean half-width as ``band_half_width_mean_m``.
     """
     if summary.get("estimate_from") == "level set":
         title += " + field model's level set"
     looks = summary.get("second_look", {}).get("looks", 0)
     if looks:
         title += f" after {looks} second look{'s' if looks > 1 else ''}"
+    widen_by_m = _position_band_m(mission, summary)
+    if partial is not None:
+        partial = partial.widened(widen_by_m)
     if estimate is None:
-        return None, None, title
+        return EstimateOutputs(None, None, partial, title)
     field_half_width = estimate.half_width_m()
     if field_half_width is not None and widen_by_m > 0.0:
         summary["band_field_half_width_mean_m"] = float(field_half_width.mean())
@@ -1095,7 +1107,7 @@ def estimate_outputs(
     band = None
     if estimate.inner_m is not None and estimate.outer_m is not None:
         band = (estimate.inner_m, estimate.outer_m)
-    return estimate.ring_m, band, title
+    return EstimateOutputs(estimate.ring_m, band, partial, title)
 
 
 def write_flight_outputs(
@@ -1116,9 +1128,8 @@ def write_flight_outputs(
     if mission.mission.tracker.method == "contour":
         summary["steering"] = mission.mission.tracker.contour.steering
     summary["estimator"] = mission.mission.estimator.method
-    extra_m = position_band_m(mission, summary)
-    ring, band, title = estimate_outputs(outcome.estimate, summary, title, widen_by_m=extra_m)
-    partial = None if outcome.partial is None else outcome.partial.widened(extra_m)
+    shown = estimate_outputs(mission, outcome.estimate, outcome.partial, summary, title)
+    ring = shown.ring_m
     if truth_m is not None:
         perimeter = path_length_m(truth_m)
         summary["true_perimeter_m"] = perimeter
@@ -1136,8 +1147,8 @@ def write_flight_outputs(
         field_grid=field_grid,
         reference_m=outcome.reference_m,
         start_m=mission.mission.start_m,
-        band_m=band,
-        partial=partial,
-        title=title,
+        band_m=shown.band_m,
+        partial=shown.partial,
+        title=shown.title,
     )
     return summary, written
