@@ -53,6 +53,12 @@ async def fly(tmp_path: Path, flavour: Flavour, overrides: dict[str, Any], **kwa
     return await fly_in_memory(write_mission(tmp_path, overrides), flavour, out=tmp_path, **kwargs)
 
 
+async def fly_px4_through_a_blackout(tmp_path: Path, duration_s: float) -> Flight:
+    """The FAST mission on PX4, the link silent both ways from t = 80 s for ``duration_s``."""
+    blackout = faults(link={"blackouts": [{"start_s": 80, "duration_s": duration_s}]})
+    return await fly(tmp_path, Flavour.PX4, merge(FAST, blackout))
+
+
 @pytest.mark.parametrize("flavour", list(Flavour))
 async def test_pilot_takeover_mid_loop_stops_every_setpoint_and_command(
     tmp_path: Path, flavour: Flavour
@@ -116,11 +122,7 @@ async def test_link_blackout_longer_than_px4s_offboard_loss_ends_the_mission(
     tmp_path: Path,
 ) -> None:
     """PX4 leaves OFFBOARD when the stream stops; once the link is back the companion sees it."""
-    flight = await fly(
-        tmp_path,
-        Flavour.PX4,
-        merge(FAST, faults(link={"blackouts": [{"start_s": 80, "duration_s": 6}]})),
-    )
+    flight = await fly_px4_through_a_blackout(tmp_path, 6.0)
     assert_aborted(flight, "link_lost")
     assert "left OFFBOARD" in str(flight.outcome.failsafe)
     assert [t for t, _ in flight.wire.setpoints() if t > 84] == []  # never fights the failsafe
@@ -135,11 +137,7 @@ async def test_a_short_blackout_that_ends_px4s_offboard_is_not_called_a_pilot_ta
     The autopilot's own alert went in the blackout too; the heartbeat after it
     shows Hold. The record must say the autopilot left, not that a pilot did.
     """
-    flight = await fly(
-        tmp_path,
-        Flavour.PX4,
-        merge(FAST, faults(link={"blackouts": [{"start_s": 80, "duration_s": 2}]})),
-    )
+    flight = await fly_px4_through_a_blackout(tmp_path, 2.0)
     assert_aborted(flight, "autopilot_failsafe")
     assert "without a link" in str(flight.outcome.failsafe)
     assert not any("pilot took over" in e for e in flight.outcome.events)
