@@ -334,7 +334,7 @@ def plot_mission(
 
 
 def _plot_partial(ax: Any, partial: PartialBoundary) -> None:
-    """The open line a loop that did not close followed, and its band as two thin lines."""
+    """The boundary measured where none closed, and its band as two thin lines."""
     line = partial.line_m
     ax.plot(
         line[:, 0], line[:, 1], color="#1a9c3a", lw=2.0, ls=(0, (4, 2)),
