@@ -2,6 +2,7 @@
 
     python benchmarks/contour_mavlink.py --runs 10 [--flavour px4] [--speedup 20] [--json FILE]
         [--steering intercept|pursuit] [--scenes NAME,...]
+    python benchmarks/contour_mavlink.py --check FILE [FILE ...]
 
 The same scenes and random starts as ``benchmarks/compare.py`` (seeded the
 same way), but each start is a whole mission: the fake autopilot serves UDP
@@ -21,6 +22,12 @@ landing left out of both), and the whole flight from the take-off over
 perimeter / cruise plus the take-off, transit, return and landing that
 ``companion check`` prices (``companion.flight.overheads``), every compute
 counted at 1x.
+
+After the table it checks the run against issue 5's targets (`TARGETS`):
+each scene's mean Hausdorff distance against its bound, and the path and
+both readings of the time against 1.3x. ``--check`` does that for runs
+already flown, from their ``--json`` files, without flying, and says in
+how many of them each target held.
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import math
 import sys
 import tempfile
 from pathlib import Path
@@ -133,6 +141,86 @@ def score(
     }
 
 
+# Issue 5's targets for the mean of 10 starts through MAVLink: Hausdorff [m] by
+# scene (the paper's scene 1, its scenes 2 and 3, and every scene of ours),
+# and path and flight time over the ideal.
+PAPER_HAUSDORFF_M = {"paper 1": 0.35, "paper 2": 0.15, "paper 3": 0.15}
+OWN_SCENE_HAUSDORFF_M = 0.20
+RATIO_TARGET = 1.3
+RATIOS = {
+    "path_ratio": "path",
+    "tracking_time_ratio": "tracking time",
+    "whole_flight_ratio": "whole flight",
+}
+
+
+def hausdorff_bound_m(scene: str) -> float:
+    return PAPER_HAUSDORFF_M.get(scene, OWN_SCENE_HAUSDORFF_M)
+
+
+def target_checks(table: dict[str, Any]) -> dict[str, dict[str, tuple[float, float, bool]]]:
+    """Per scene, per target: (the run's mean, the bound, whether it held).
+
+    A scene with no closed flight misses every target; a run recorded before a
+    column existed (``whole_flight_ratio``, session 10) has no entry for it.
+    """
+    out: dict[str, dict[str, tuple[float, float, bool]]] = {}
+    for scene, cell in table.items():
+        bound = hausdorff_bound_m(scene)
+        checks = {}
+        if "hausdorff_m" in cell:
+            h = cell["hausdorff_m"][0]
+            checks["hausdorff_m"] = (h, bound, h <= bound)
+        else:
+            checks["hausdorff_m"] = (math.inf, bound, False)
+        for key in RATIOS:
+            if key in cell:
+                checks[key] = (cell[key][0], RATIO_TARGET, cell[key][0] <= RATIO_TARGET)
+        out[scene] = checks
+    return out
+
+
+def print_checks(table: dict[str, Any], title: str) -> None:
+    print(f"\n{title}: against issue 5's targets (means over the starts; yes: met)\n")
+    print(
+        f"| scene | Hausdorff (m) | its bound (m) | path / perimeter <= {RATIO_TARGET} "
+        f"| tracking time <= {RATIO_TARGET} | whole flight <= {RATIO_TARGET} |"
+    )
+    print("|---|---|---|---|---|---|")
+    for scene, checks in target_checks(table).items():
+        h, bound, met = checks["hausdorff_m"]
+        cells = [f"{h:.3f} {'yes' if met else 'no'}", f"{bound:.2f}"]
+        for key in RATIOS:
+            value, _, met = checks.get(key, (math.nan, RATIO_TARGET, False))
+            cells.append("-" if key not in checks else f"{value:.2f} {'yes' if met else 'no'}")
+        print(f"| {scene} | " + " | ".join(cells) + " |")
+
+
+def print_tally(tables: list[dict[str, Any]]) -> None:
+    """In how many of the runs each scene's each target held."""
+    print(f"\nheld in how many of the {len(tables)} runs\n")
+    print("| scene | Hausdorff | path | tracking time | whole flight |")
+    print("|---|---|---|---|---|")
+    checked = [target_checks(t) for t in tables]
+    for scene in dict.fromkeys(s for c in checked for s in c):
+        cells = []
+        for key in ("hausdorff_m", *RATIOS):
+            runs = [c[scene][key][2] for c in checked if key in c.get(scene, {})]
+            cells.append(f"{sum(runs)} of {len(runs)}" if runs else "-")
+        print(f"| {scene} | " + " | ".join(cells) + " |")
+
+
+def check(paths: list[Path]) -> int:
+    tables = []
+    for path in paths:
+        table = json.loads(path.read_text())
+        print_checks(table, str(path))
+        tables.append(table)
+    if len(tables) > 1:
+        print_tally(tables)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=10)
@@ -146,7 +234,16 @@ def main(argv: list[str] | None = None) -> int:
         help="the contour follower's guidance law (default: each mission file's)",
     )
     parser.add_argument("--scenes", help="comma-separated scene names (default: all)")
+    parser.add_argument(
+        "--check",
+        type=Path,
+        nargs="+",
+        metavar="FILE",
+        help="fly nothing: check these runs' --json files against issue 5's targets",
+    )
     args = parser.parse_args(argv)
+    if args.check:
+        return check(args.check)
     wanted = None if args.scenes is None else {n.strip() for n in args.scenes.split(",")}
     table: dict[str, Any] = {}
     print(
@@ -212,6 +309,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(table, indent=2) + "\n")
+    print_checks(table, "this run")
     return 0
 
 
