@@ -585,7 +585,7 @@ def main(argv: list[str] | None = None) -> int:
         (RESULTS / f"{stem}.md").write_text(
             "# Every method on every scene\n\n"
             f"`{command.strip()}` (starts seeded with {args.seed}), {how}. Mean +/- std over "
-            f'{args.runs} random starts; see docs/algorithm.md, "Beyond the paper".\n'
+            f"{args.runs} random starts; see docs/contour.md.\n"
             f"Figure: `{stem}_scenes.png`.\n\n" + text + "\n"
         )
         figure(examples, RESULTS / f"{stem}_scenes.png")

@@ -21,7 +21,7 @@ distance, the tracked path over the true perimeter, the tracking time over
 (perimeter / cruise) and the RMS distance of the loop's readings from the
 boundary (the cross-track error, ``(ln E[z] - ln beta) / abs(grad ln E[z])``).
 With ``--command-delay 0.1`` each answer takes effect 0.1 s after its reading,
-as through MAVLink (``SensorTiming.command_delay_s``, docs/algorithm.md).
+as through MAVLink (``SensorTiming.command_delay_s``, docs/contour.md).
 """
 
 from __future__ import annotations

@@ -73,9 +73,9 @@ class EkfConfig(Frozen):
 
 
 class ContourConfig(Frozen):
-    """The Cartesian contour follower (``contour``); see docs/algorithm.md, "Beyond the paper"."""
+    """The Cartesian contour follower (``contour``); see docs/contour.md."""
 
-    steering: Steering = "intercept"  # the guidance law (docs/algorithm.md)
+    steering: Steering = "intercept"  # the guidance law (docs/contour.md)
     lookahead_m: Positive = 1.0  # target this far ahead of the vehicle along the heading
     approach_length_m: Positive = 0.2  # L_c: heading offset atan(d / L_c) for cross-track d
     max_turn_rate_rad_s: Positive = 3.0  # the commanded heading turns at most this fast

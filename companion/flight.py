@@ -53,7 +53,7 @@ FloatArray = NDArray[np.float64]
 # fake autopilot, whose position gain is PX4's and ArduPilot's order (1.5 /s).
 _SETTLE_ALLOWANCE_S = 1.0
 # Continuous mode: through MAVLink each of the tracker's answers takes effect
-# about this long after its reading (docs/algorithm.md, "The link's delay") [s].
+# about this long after its reading (docs/contour.md, "The link's delay") [s].
 _LINK_DELAY_S = 0.1
 # The contour follower's tracking time over perimeter / cruise through MAVLink,
 # rounded up from its 5x runs (1.6-2.3x, second looks and all).

@@ -29,7 +29,7 @@ boundary, turning outward when inside and inward when outside), by at most
 boundary curve ``pursuit_lookahead_m`` ahead of where the vehicle will be
 ``pursuit_predict_s`` later (:meth:`ContourTracker._pursuit_heading`): a
 smoother, shorter flight on rounded boundaries, which cuts narrow necks and
-bays (docs/algorithm.md, "Steering"). The local
+bays (docs/contour.md, "Steering"). The local
 model is a weighted least-squares plane through the readings of the last
 ``fit_window_s`` seconds, with a ridge prior pulling the gradient towards its
 previous value, so the component across a straight stretch of path (which
@@ -709,7 +709,7 @@ class ContourTracker:
         1.4 m radius, with 5 points in the window, that turns the tangent about
         11 deg outward, and the vehicle rides about 0.1 m outside. That margin
         keeps it out of narrow necks and bays, and centring the ridge cut more
-        of them (docs/algorithm.md, "Steering"). The pursuit law, which needs
+        of them (docs/contour.md, "Steering"). The pursuit law, which needs
         the curve ahead, pulls ``c`` towards the previous fit's instead.
         """
         window_m = self.cfg.tangent_window_m
@@ -748,7 +748,7 @@ class ContourTracker:
         The quadratic carries the bend ahead (the intercept law has no
         feed-forward of it), and steering from the predicted position damps
         the loop: the vehicle's course lags its command by about 0.3 s, which
-        is what makes the intercept law weave (docs/algorithm.md, "Steering").
+        is what makes the intercept law weave (docs/contour.md, "Steering").
         """
         here = np.asarray(m.xy_m, dtype=np.float64)
         previous = self.readings[-2]

@@ -15,7 +15,7 @@ from, once the loop closes (and again after a second look):
   (:func:`companion.estimation.fit_periodic_model`), reparametrised by
   nearest place, with its pointwise uncertainty band (:class:`BandedFit`).
 
-docs/algorithm.md, "Beyond the paper", "Estimation", says why each is so.
+docs/contour.md, "Estimation", says why each is so.
 
 Readings on a weave round a single Gaussian, ``z = 1000 exp(-r^2 / 2)``
 (whose ``ln z`` the trend holds exactly): the level set of ``beta = z(1)``

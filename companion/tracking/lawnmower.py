@@ -9,7 +9,7 @@ answer (small rings are noise). The map is kriged by default, with the
 contour follower's own field model (a Gaussian process on ``ln z`` that
 smooths the counts' noise); scipy's ``griddata`` (``linear``, ``cubic``),
 through every reading, closes less often on noisy counts and stops
-improving near 0.1 m however dense the lines (docs/algorithm.md, "Measured").
+improving near 0.1 m however dense the lines (docs/contour.md, "Measured").
 
 It is a continuous-mode :class:`~companion.tracking.base.Tracker`: the
 target is the current line's end, and every reading is kept.
