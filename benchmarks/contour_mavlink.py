@@ -124,12 +124,20 @@ def score(
     flown_s = phases["estimate"] - phases["acquire"]
     tracking_s = tracking_time_s(outcome, phases, speedup)
     look = outcome.counters.get("second_look", {})
+    whole_s = whole_flight_s(outcome, phases, speedup)
+    ideal_s = loop_s + cost.climb_s + cost.transit_s + cost.back_s
     return {
         "hausdorff_m": hausdorff_m(outcome.estimate.ring_m, truth),
         "path_ratio": path_length_m(tracked) / perimeter,
         "tracking_time_ratio": tracking_s / loop_s,
-        "whole_flight_ratio": whole_flight_s(outcome, phases, speedup)
-        / (loop_s + cost.climb_s + cost.transit_s + cost.back_s),
+        "whole_flight_ratio": whole_s / ideal_s,
+        # the parts of the two time ratios (since session 13), for
+        # benchmarks/time_bound.py: perimeter / cruise, the tracking, the
+        # whole flight and the ideal one, all as at 1x [s]
+        "loop_s": loop_s,
+        "tracking_s": tracking_s,
+        "whole_flight_s": whole_s,
+        "ideal_flight_s": ideal_s,
         "other_time_s": outcome.flight_time_s - flown_s,
         "flight_time_s": outcome.flight_time_s,
         "second_looks": float(look.get("looks", 0)),
