@@ -135,12 +135,31 @@ def _fly(args: argparse.Namespace) -> int:
             f"  Hausdorff {summary['hausdorff_m']:.3f} m, mean distance "
             f"{summary['mean_distance_m']:.3f} m against the ground truth"
         )
+    if "boundary_area_m2" in summary:
+        print(f"  {region_line(summary)}")
     print(f"  {_band_line(summary)}")
     rejected = summary.get("readings_rejected") or {}
     if rejected:
         print(f"  readings rejected: {rejected}")
     print(f"  wrote {', '.join(summary['files'])}")
     return outcome_exit_code(outcome)
+
+
+def region_line(summary: dict[str, typing.Any]) -> str:
+    """The estimated region's area (with the span of its band) and perimeter, one line.
+
+    >>> print(region_line({"boundary_area_m2": 8.14, "boundary_perimeter_m": 10.31,
+    ...     "boundary_area_inner_m2": 7.52, "boundary_area_outer_m2": 8.79, "true_area_m2": 8.2}))
+    region: area 8.1 m^2 (7.5-8.8 across the band), perimeter 10.3 m; ground truth 8.2 m^2
+    """
+    line = f"region: area {summary['boundary_area_m2']:.1f} m^2"
+    if "boundary_area_inner_m2" in summary:
+        inner, outer = summary["boundary_area_inner_m2"], summary["boundary_area_outer_m2"]
+        line += f" ({inner:.1f}-{outer:.1f} across the band)"
+    line += f", perimeter {summary['boundary_perimeter_m']:.1f} m"
+    if "true_area_m2" in summary:
+        line += f"; ground truth {summary['true_area_m2']:.1f} m^2"
+    return line
 
 
 def _band_line(summary: dict[str, typing.Any]) -> str:
@@ -183,6 +202,8 @@ def _replay(args: argparse.Namespace) -> int:
     print(
         f"replay {args.flight}: {summary['status']}, {summary['samples']} samples; wrote {args.out}"
     )
+    if "boundary_area_m2" in summary:
+        print(f"  {region_line(summary)}")
     return EXIT_OK
 
 
@@ -262,6 +283,8 @@ def _simulate(args: argparse.Namespace) -> int:
             f"{summary['mean_distance_m']:.3f} m, path / true perimeter "
             f"{summary['perimeter_ratio']:.2f}"
         )
+    if "boundary_area_m2" in summary:
+        print(f"  {region_line(summary)}")
     if status.message:
         print(f"  {status.message}")
     if result.partial is not None and result.estimate_m is None:

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from companion.config import EstimatorConfig
+from companion.evaluation import path_length_m
 
 __all__ = [
     "PeriodicFit",
@@ -36,6 +37,7 @@ __all__ = [
     "fit_periodic_model",
     "fit_polynomial",
     "largest_closed_ring",
+    "region_measures",
     "resample_ring",
     "ring_crossings",
     "signed_area",
@@ -277,6 +279,40 @@ def signed_area(ring_m: ArrayLike) -> float:
     p = np.asarray(ring_m, dtype=np.float64)
     x, y = p[:, 0], p[:, 1]
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def region_measures(
+    ring_m: ArrayLike, inner_m: ArrayLike | None = None, outer_m: ArrayLike | None = None
+) -> dict[str, float]:
+    """What a crew asks of a closed boundary first: the area it encloses and its length.
+
+    ``boundary_area_m2`` and ``boundary_perimeter_m`` of ``ring_m``; with an
+    uncertainty band (``inner_m``, ``outer_m``), the areas its two rings
+    enclose, ``boundary_area_inner_m2`` and ``boundary_area_outer_m2``: the
+    region's area lies between them as often as the boundary lies in the band.
+    A flight passes the band as written, widened by the vehicle's position
+    error: a fixed offset of the whole map would move the region without
+    changing its area, but a receiver's error drifts during the loop and
+    bends the map (the demo flown on a 0.5 m GNSS, in
+    ``tests/integration/test_memory_flight.py``: 11 % low, outside the areas
+    of the field's band alone).
+
+    >>> import numpy as np
+    >>> t = np.linspace(0, 2 * np.pi, 2001)
+    >>> unit = np.c_[np.cos(t), np.sin(t)]
+    >>> m = region_measures(unit, 0.9 * unit, 1.1 * unit)
+    >>> {k: round(v, 3) for k, v in m.items()}  # doctest: +NORMALIZE_WHITESPACE
+    {'boundary_area_m2': 3.142, 'boundary_perimeter_m': 6.283,
+     'boundary_area_inner_m2': 2.545, 'boundary_area_outer_m2': 3.801}
+    """
+    out = {
+        "boundary_area_m2": abs(signed_area(ring_m)),
+        "boundary_perimeter_m": path_length_m(ring_m),
+    }
+    if inner_m is not None and outer_m is not None:
+        out["boundary_area_inner_m2"] = abs(signed_area(inner_m))
+        out["boundary_area_outer_m2"] = abs(signed_area(outer_m))
+    return out
 
 
 def largest_closed_ring(

@@ -231,6 +231,8 @@ def title_lines(title: str, summary: dict[str, Any]) -> list[str]:
     facts = []
     if "hausdorff_m" in summary:
         facts.append(f"Hausdorff {summary['hausdorff_m']:.3f} m")
+    if "boundary_area_m2" in summary:
+        facts.append(f"area {summary['boundary_area_m2']:.1f} m^2")
     if "path_length_m" in summary:
         facts.append(f"path {summary['path_length_m']:.1f} m")
     if "samples" in summary:

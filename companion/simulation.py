@@ -32,6 +32,7 @@ from matplotlib.path import Path as PolygonPath
 from numpy.typing import ArrayLike, NDArray
 
 from companion.config import MissionConfig, MissionFile
+from companion.estimation import region_measures, signed_area
 from companion.evaluation import hausdorff_m, mean_distance_m, path_length_m, resample_polyline
 from companion.tracking.base import PartialBoundary, Tracker, make_tracker
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
@@ -95,6 +96,11 @@ class SimulationResult:
             "boundary_points": len(self.explored_m),
             "path_length_m": self.path_length_m,
             "flight_time_s": self.flight_time_s,
+            **(
+                {}
+                if self.estimate_m is None
+                else region_measures(self.estimate_m, self.inner_m, self.outer_m)
+            ),
             **self.metrics,
             **self.extra,
         }
@@ -331,6 +337,7 @@ def score_against_truth(
     result.truth_m = truth
     perimeter = path_length_m(truth)
     result.metrics["true_perimeter_m"] = perimeter
+    result.metrics["true_area_m2"] = abs(signed_area(truth))
     result.metrics["perimeter_ratio"] = result.path_length_m / perimeter
     if result.estimate_m is not None:
         result.metrics["hausdorff_m"] = hausdorff_m(result.estimate_m, truth)

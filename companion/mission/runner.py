@@ -42,6 +42,7 @@ from companion.errors import (
     IsolineError,
     StateTimeout,
 )
+from companion.estimation import region_measures, signed_area
 from companion.evaluation import path_length_m
 from companion.mavlink.autopilot import Autopilot
 from companion.mavlink.command import Commander
@@ -1085,7 +1086,9 @@ def estimate_outputs(
     autopilot's position accuracy, the band (and the partial line's) is
     widened by it (:meth:`BoundaryEstimate.widened`), and the field's part
     alone is added to ``summary`` as ``band_field_half_width_mean_m``; the
-    band's mean half-width as ``band_half_width_mean_m``.
+    band's mean half-width as ``band_half_width_mean_m``. The region's area
+    and perimeter, and the areas of the band's rings as written, go in
+    ``summary`` too (:func:`~companion.estimation.region_measures`).
     """
     if summary.get("estimate_from") == "level set":
         title += " + field model's level set"
@@ -1104,6 +1107,7 @@ def estimate_outputs(
     half_width = estimate.half_width_m()
     if half_width is not None:
         summary["band_half_width_mean_m"] = float(half_width.mean())
+    summary.update(region_measures(estimate.ring_m, estimate.inner_m, estimate.outer_m))
     band = None
     if estimate.inner_m is not None and estimate.outer_m is not None:
         band = (estimate.inner_m, estimate.outer_m)
@@ -1133,6 +1137,7 @@ def write_flight_outputs(
     if truth_m is not None:
         perimeter = path_length_m(truth_m)
         summary["true_perimeter_m"] = perimeter
+        summary["true_area_m2"] = abs(signed_area(truth_m))
         summary["perimeter_ratio"] = summary["path_length_m"] / perimeter
         if ring is not None:
             summary["hausdorff_m"] = hausdorff_m(ring, truth_m)

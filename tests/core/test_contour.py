@@ -207,6 +207,18 @@ def test_the_band_contains_the_truth_on_a_noisy_circle(seed):
     assert 0.0 < float(np.mean(width)) < 0.2
 
 
+@pytest.mark.parametrize("seed", [5, 8])
+def test_the_summary_gives_the_regions_area_with_the_band_spanning_the_truths(seed):
+    result = simulate(mission(), field_model=CircularField(0.07), rng=np.random.default_rng(seed))
+    summary = result.summary()
+    true_area = math.pi * radius_at(result.beta) ** 2
+    assert summary["boundary_area_m2"] == pytest.approx(true_area, rel=0.05)
+    assert summary["boundary_area_inner_m2"] < true_area < summary["boundary_area_outer_m2"]
+    assert summary["boundary_perimeter_m"] == pytest.approx(
+        2 * math.pi * radius_at(result.beta), rel=0.05
+    )
+
+
 def test_the_follower_keeps_to_the_boundary_round_a_notch_no_interior_point_sees_whole():
     notch = load_mission("missions/scene-notch.yaml")
     the_field = RadiationField.from_config(notch.sim.field)

@@ -19,6 +19,9 @@ def test_simulate_writes_every_output(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     for key in ("hausdorff_m", "mean_distance_m", "path_length_m", "samples", "perimeter_ratio"):
         assert summary[key] > 0
+    # the region as a crew asks of it first, printed and in the summary
+    assert "region: area" in printed
+    assert summary["boundary_area_m2"] == pytest.approx(summary["true_area_m2"], rel=0.15)
     assert summary["method"] == "adaptive_ekf"
     assert summary["beta"] > 0
     with (out / "boundary_local.csv").open() as fh:

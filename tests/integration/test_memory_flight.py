@@ -216,6 +216,10 @@ async def test_a_plain_gnss_moves_the_map_by_its_error_and_the_band_says_by_how_
     field_m, band_m = summary["band_field_half_width_mean_m"], summary["band_half_width_mean_m"]
     assert field_m < 0.15 < summary["hausdorff_m"]
     assert band_m == pytest.approx(math.hypot(field_m, 1.0), rel=0.05)
+    # the receiver's error drifts during the loop and bends the map: the area is
+    # off by more than the field's band, and the band written spans the true one
+    assert summary["boundary_area_inner_m2"] < summary["true_area_m2"]
+    assert summary["true_area_m2"] < summary["boundary_area_outer_m2"]
     with (tmp_path / "out" / "boundary_band_local.csv").open() as fh:
         rows = list(csv.reader(fh))[1:]
     inner = np.array([(x, y) for ring, x, y in rows if ring == "inner"], dtype=float)
