@@ -232,7 +232,7 @@ def title_lines(title: str, summary: dict[str, Any]) -> list[str]:
     if "hausdorff_m" in summary:
         facts.append(f"Hausdorff {summary['hausdorff_m']:.3f} m")
     if "boundary_area_m2" in summary:
-        facts.append(f"area {summary['boundary_area_m2']:.1f} m^2")
+        facts.append(f"area {summary['boundary_area_m2']:.1f} m²")
     if "path_length_m" in summary:
         facts.append(f"path {summary['path_length_m']:.1f} m")
     if "samples" in summary:
