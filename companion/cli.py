@@ -127,13 +127,15 @@ def _fly(args: argparse.Namespace) -> int:
         f"  outcome: {outcome.phase.value}" + (f" ({outcome.failsafe})" if outcome.failsafe else "")
     )
     print(
-        f"  {summary['samples']} samples, path {summary['path_length_m']:.1f} m, "
+        f"  {summary['samples']} samples, path {summary['path_length_m']:.1f} m "
+        f"({summary['tracked_path_length_m']:.1f} m of it tracking), "
         f"flight {summary['flight_time_s']:.0f} s"
     )
     if "hausdorff_m" in summary:
         print(
             f"  Hausdorff {summary['hausdorff_m']:.3f} m, mean distance "
-            f"{summary['mean_distance_m']:.3f} m against the ground truth"
+            f"{summary['mean_distance_m']:.3f} m against the ground truth; tracking path / "
+            f"true perimeter {summary['perimeter_ratio']:.2f}"
         )
     if "boundary_area_m2" in summary:
         print(f"  {region_line(summary)}")

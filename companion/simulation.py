@@ -95,6 +95,7 @@ class SimulationResult:
             # its loop's readings placed on the level set (more than it took)
             "boundary_points": len(self.explored_m),
             "path_length_m": self.path_length_m,
+            "tracked_path_length_m": self.path_length_m,  # offline the whole flight tracks
             "flight_time_s": self.flight_time_s,
             **(
                 {}

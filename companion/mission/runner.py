@@ -137,7 +137,9 @@ class MissionOutcome:
             "beta": self.beta,
             "reference_m": None if self.reference_m is None else list(self.reference_m),
             "samples": len(self.path),
-            "path_length_m": path_length_m(self.track_m),
+            "path_length_m": path_length_m(self.track_m),  # the whole flight's, transit and all
+            # the measured points': the path the tracker flew, as offline
+            "tracked_path_length_m": path_length_m([(x, y) for x, y, _ in self.path]),
             "flight_time_s": self.flight_time_s,
             "swept_fraction": 0.0 if s is None else s.swept_fraction,
             **self.counters,
@@ -1138,7 +1140,7 @@ def write_flight_outputs(
         perimeter = path_length_m(truth_m)
         summary["true_perimeter_m"] = perimeter
         summary["true_area_m2"] = abs(signed_area(truth_m))
-        summary["perimeter_ratio"] = summary["path_length_m"] / perimeter
+        summary["perimeter_ratio"] = summary["tracked_path_length_m"] / perimeter
         if ring is not None:
             summary["hausdorff_m"] = hausdorff_m(ring, truth_m)
             summary["mean_distance_m"] = mean_distance_m(ring, truth_m)

@@ -49,6 +49,25 @@ def test_the_paper_scene_is_flown_from_takeoff_to_landing(flight: Flight) -> Non
     ]  # fmt: skip
 
 
+def test_the_summary_tells_the_tracked_path_from_the_whole_flights(
+    flight: Flight, tmp_path: Path
+) -> None:
+    """The path over the true perimeter is the tracking's, as offline and in the
+    benchmarks, not the whole flight's with its transit and return."""
+    from fakeautopilot.field import RadiationField
+
+    assert flight.outcome.beta is not None
+    truth = RadiationField.from_config(flight.mission.sim.field).truth_boundary(
+        flight.outcome.beta, near_m=flight.mission.mission.start_m
+    )
+    summary, _ = write_flight_outputs(tmp_path, flight.mission, flight.outcome, truth_m=truth)
+    tracked, whole = summary["tracked_path_length_m"], summary["path_length_m"]
+    start = flight.mission.mission.start_m
+    assert tracked + 2 * math.hypot(*start) < whole + 1.0  # transit there and back at least
+    assert summary["perimeter_ratio"] == pytest.approx(tracked / summary["true_perimeter_m"])
+    assert 1.0 < summary["perimeter_ratio"] < 3.0
+
+
 def test_setpoints_on_the_wire_are_position_only_at_the_mission_altitude(flight: Flight) -> None:
     setpoints = flight.wire.setpoints()
     assert len(setpoints) == flight.summary["setpoints_sent"] > 500
