@@ -19,6 +19,8 @@ from typing import TYPE_CHECKING, Literal, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from companion.estimation import signed_area
+from companion.evaluation import path_length_m
 from companion.tracking.records import Measurement, TrackerState, TrackerStatus
 
 if TYPE_CHECKING:
@@ -77,9 +79,7 @@ class BoundaryEstimate:
 def _outward_normals(ring_m: FloatArray) -> FloatArray:
     """Unit normals (N, 2) of a closed ring, pointing out of the region it encloses."""
     tangent = np.gradient(ring_m, axis=0)
-    x, y = ring_m.T
-    counter_clockwise = float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y)) > 0.0
-    sign = 1.0 if counter_clockwise else -1.0  # right of travel is outward round a CCW ring
+    sign = 1.0 if signed_area(ring_m) > 0.0 else -1.0  # right of travel is outward round a CCW ring
     normal = sign * np.c_[tangent[:, 1], -tangent[:, 0]]
     return np.asarray(normal / np.maximum(np.hypot(*normal.T), 1e-12)[:, None], dtype=np.float64)
 
@@ -107,7 +107,7 @@ class PartialBoundary:
     @property
     def length_m(self) -> float:
         """The line's length [m]."""
-        return float(np.hypot(*np.diff(self.line_m, axis=0).T).sum())
+        return path_length_m(self.line_m)
 
     def widened(self, extra_m: float) -> PartialBoundary:
         """The same line with ``extra_m`` added to its half-width in quadrature (if it has one)."""

@@ -32,6 +32,7 @@ from scipy.interpolate import griddata
 
 from companion.config import EstimatorConfig, Interpolation, LawnmowerConfig
 from companion.estimation import largest_closed_ring
+from companion.evaluation import path_length_m
 from companion.tracking.base import BoundaryEstimate, PartialBoundary
 from companion.tracking.contour_estimate import COUNT_FLOOR, GRID_CELLS, LogFieldModel
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
@@ -176,7 +177,7 @@ def partial_from_readings(
     lines = [line for line in lines if len(line) >= 2]
     if not lines:
         return None
-    line = max(lines, key=lambda p: float(np.hypot(*np.diff(p, axis=0).T).sum()))
+    line = max(lines, key=path_length_m)
     return PartialBoundary(line, model.across(line, band_sigmas)[1])
 
 
