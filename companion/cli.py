@@ -123,9 +123,9 @@ def _fly(args: argparse.Namespace) -> int:
             )
         except LinkNotOpened as exc:
             raise UsageError(f"--connect: cannot open the link: {exc}") from exc
-    print(
-        f"  outcome: {outcome.phase.value}" + (f" ({outcome.failsafe})" if outcome.failsafe else "")
-    )
+    print(f"  outcome: {outcome.label}" + (f" ({outcome.failsafe})" if outcome.failsafe else ""))
+    for line in quality_lines(summary):
+        print(f"  {line}")
     print(
         f"  {summary['samples']} samples, path {summary['path_length_m']:.1f} m "
         f"({summary['tracked_path_length_m']:.1f} m of it tracking), "
@@ -145,6 +145,22 @@ def _fly(args: argparse.Namespace) -> int:
         print(f"  readings rejected: {rejected}")
     print(f"  wrote {', '.join(summary['files'])}")
     return outcome_exit_code(outcome)
+
+
+def quality_lines(summary: dict[str, typing.Any]) -> list[str]:
+    """What the boundary's checks found, where any failed: the closures not believed, and why."""
+    quality = summary.get("quality") or {}
+    lines = [
+        f"closure {k} at {c['path_m']:.1f} m not believed: {c['why']}"
+        for k, c in enumerate(quality.get("false_closures", []), 1)
+    ]
+    if quality.get("verdict") == "fail":
+        failed = [name for name, v in quality.get("checks", {}).items() if v == "fail"]
+        lines.append(
+            f"suspect: the boundary failed {', '.join(failed)}; not written as closed "
+            "(boundary_partial.* holds what was measured)"
+        )
+    return lines
 
 
 def region_line(summary: dict[str, typing.Any]) -> str:
@@ -202,11 +218,14 @@ def _replay(args: argparse.Namespace) -> int:
     except OSError as exc:  # replay has read the flight by then: this is the writing
         raise UsageError(f"--out {args.out}: cannot write there: {exc.strerror or exc}") from exc
     print(
-        f"replay {args.flight}: {summary['status']}, {summary['samples']} samples; wrote {args.out}"
+        f"replay {args.flight}: {summary['outcome']} ({summary['status']}), "
+        f"{summary['samples']} samples; wrote {args.out}"
     )
+    for line in quality_lines(summary):
+        print(f"  {line}")
     if "boundary_area_m2" in summary:
         print(f"  {region_line(summary)}")
-    return EXIT_OK
+    return EXIT_OK if summary["outcome"] == "done" else EXIT_ABORTED
 
 
 def _check(args: argparse.Namespace) -> int:
@@ -276,9 +295,11 @@ def _simulate(args: argparse.Namespace) -> int:
     status = result.status
     print(f"  beta = {result.beta:g} counts, O_ref = {_fmt(result.reference_m)}")
     print(
-        f"  {status.state.value}: {summary['samples']} samples, "
+        f"  {summary['outcome']} ({status.state.value}): {summary['samples']} samples, "
         f"path {summary['path_length_m']:.1f} m, flight {summary['flight_time_s']:.0f} s"
     )
+    for line in quality_lines(summary):
+        print(f"  {line}")
     if "hausdorff_m" in summary:
         print(
             f"  Hausdorff {summary['hausdorff_m']:.3f} m, mean distance "

@@ -90,6 +90,7 @@ class ContourConfig(Frozen):
     lost_after_m: Positive = 20.0  # the loop's readings this long on one side of beta: status lost
     closure_radius_m: Positive = 0.5  # closed once back this near the first boundary point ...
     closure_away_m: Positive = 0.6  # ... having first been at least this far from it
+    closure_retries: Annotated[int, Field(ge=0)] = 2  # closures failing their checks flown past
     band_sigmas: Positive = 2.0  # the band is +/- this many standard deviations
     second_look: bool = True  # after closing, re-fly the stretches whose band is widest ...
     second_look_min_band_ratio: NonNegative = 2.5  # ... if this x the median band

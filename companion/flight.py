@@ -31,17 +31,18 @@ from companion.config import ConfigError, MissionFile
 from companion.errors import LinkLost, LinkNotOpened
 from companion.mavlink.clock import ScaledClock
 from companion.mavlink.connection import MavLink
-from companion.mission.phases import MissionPhase
 from companion.mission.record import FlightRecord, read_records
 from companion.mission.runner import (
     MissionOutcome,
     MissionRunner,
     estimate_details,
     estimate_outputs,
+    position_band_m,
     write_flight_outputs,
 )
 from companion.tracking.base import make_tracker
 from companion.tracking.records import Measurement
+from companion.tracking.verify import judged_estimate, outcome_label
 from fakeautopilot.config import format_validation_error
 
 __all__ = ["Overheads", "check", "demo", "fly", "overheads", "read_truth", "replay"]
@@ -252,18 +253,22 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
         path.append((m.xy_m[0], m.xy_m[1], m.value))
         status = tracker.step(m)
     estimate = tracker.estimate(mission.mission.estimator)
-    partial = tracker.partial_boundary() if estimate is None else None
+    # the autopilot's position accuracy, as the flight's end record has it
+    end = next((r for r in reversed(records) if r.get("kind") == "end"), {})
+    # judged as the flight judged it, its band as written
+    widen_by_m = position_band_m(mission, end.get("position_accuracy_m"))
+    estimate, quality, partial = judged_estimate(tracker, estimate, widen_by_m=widen_by_m)
     summary: dict[str, Any] = {
         "replayed_from": str(flight),
         "method": mission.mission.tracker.method,
+        "outcome": outcome_label(status.state, quality, closed_boundary=estimate is not None),
+        "quality": quality,
         "status": status.state.value,
         "beta": tracker.beta,
         "reference_m": None if tracker.reference_m is None else list(tracker.reference_m),
         "samples": len(path),
     }
     summary.update(estimate_details(tracker))
-    # the autopilot's position accuracy, as the flight's end record has it
-    end = next((r for r in reversed(records) if r.get("kind") == "end"), {})
     summary["position_accuracy_m"] = end.get("position_accuracy_m")
     shown = estimate_outputs(mission, estimate, partial, summary, f"replay of {flight}")
     write_outputs(
@@ -449,5 +454,5 @@ def _return_estimate(mission: MissionFile, transit_s: float) -> float:
 
 
 def outcome_exit_code(outcome: MissionOutcome) -> int:
-    """0 done with a boundary, 3 aborted or ended without one."""
-    return 0 if outcome.phase is MissionPhase.DONE and outcome.estimate is not None else 3
+    """0 done (a closed boundary that passed its checks), 3 anything else (``outcome.label``)."""
+    return 0 if outcome.label == "done" else 3

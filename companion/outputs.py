@@ -68,12 +68,13 @@ def _feature(ring_lonlat: FloatArray, properties: dict[str, Any]) -> dict[str, A
 def _geojson(
     ring_lonlat: FloatArray,
     properties: dict[str, Any],
-    band_lonlat: tuple[FloatArray, FloatArray] | None,
+    band_lonlat: tuple[FloatArray | None, FloatArray] | None,
 ) -> dict[str, Any]:
     features = [_feature(ring_lonlat, {"role": "estimate", **properties})]
     if band_lonlat is not None:
         inner, outer = band_lonlat
-        features.append(_feature(inner, {"role": "band_inner"}))
+        if inner is not None:  # none where the band is wider than the region
+            features.append(_feature(inner, {"role": "band_inner"}))
         features.append(_feature(outer, {"role": "band_outer"}))
     return {"type": "FeatureCollection", "features": features}
 
@@ -120,7 +121,7 @@ def write_outputs(
     field_grid: tuple[FloatArray, FloatArray, FloatArray] | None = None,
     reference_m: tuple[float, float] | None = None,
     start_m: tuple[float, float] | None = None,
-    band_m: tuple[FloatArray, FloatArray] | None = None,
+    band_m: tuple[FloatArray | None, FloatArray] | None = None,
     partial: PartialBoundary | None = None,
     title: str = "Isoline mission",
 ) -> list[Path]:
@@ -157,12 +158,13 @@ def write_outputs(
         band_lonlat = None
         if band_m is not None:
             inner, outer = band_m
-            band_lonlat = (local_to_wgs84(inner, origin), local_to_wgs84(outer, origin))
+            inner_lonlat = None if inner is None else local_to_wgs84(inner, origin)
+            band_lonlat = (inner_lonlat, local_to_wgs84(outer, origin))
             p = out / "boundary_band_local.csv"
             _write_csv(
                 p,
                 ["ring", "x_east_m", "y_north_m"],
-                [("inner", float(x), float(y)) for x, y in inner]
+                [("inner", float(x), float(y)) for x, y in ([] if inner is None else inner)]
                 + [("outer", float(x), float(y)) for x, y in outer],
             )
             written.append(p)
@@ -267,7 +269,7 @@ def plot_mission(
     start_m: tuple[float, float] | None,
     title: str,
     summary: dict[str, Any],
-    band_m: tuple[FloatArray, FloatArray] | None = None,
+    band_m: tuple[FloatArray | None, FloatArray] | None = None,
     partial: PartialBoundary | None = None,
 ) -> None:
     """The field's contours, the truth, the visited points by reading, the estimate."""
@@ -303,14 +305,15 @@ def plot_mission(
     if band_m is not None:
         inner, outer = band_m
         # one patch with a hole: the outer ring, then the inner one reversed
-        vertices = np.vstack([outer, inner[::-1]])
+        vertices = outer if inner is None else np.vstack([outer, inner[::-1]])
         codes = np.full(len(vertices), MplPath.LINETO)
-        codes[0] = codes[len(outer)] = MplPath.MOVETO
+        codes[0] = codes[len(outer) % len(vertices)] = MplPath.MOVETO
         band = PathPatch(MplPath(vertices, codes), color="#1a9c3a", alpha=0.2, lw=0)
         band.set_label("2-sigma band")
         ax.add_patch(band)
-        ax.plot(outer[:, 0], outer[:, 1], color="#1a9c3a", lw=0.6, ls="--")
-        ax.plot(inner[:, 0], inner[:, 1], color="#1a9c3a", lw=0.6, ls="--")
+        for edge in (outer, inner):
+            if edge is not None:
+                ax.plot(edge[:, 0], edge[:, 1], color="#1a9c3a", lw=0.6, ls="--")
     if estimate_m is not None:
         ax.plot(estimate_m[:, 0], estimate_m[:, 1], color="#1a9c3a", lw=2.0, label="estimate")
     if partial is not None:

@@ -36,6 +36,7 @@ from companion.estimation import region_measures, signed_area
 from companion.evaluation import hausdorff_m, mean_distance_m, path_length_m, resample_polyline
 from companion.tracking.base import PartialBoundary, Tracker, make_tracker
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
+from companion.tracking.verify import judged_estimate, outcome_label
 from fakeautopilot.dynamics import Kinematics, MotionLimits, PositionCommand, advance
 from fakeautopilot.field import RadiationField
 
@@ -80,12 +81,17 @@ class SimulationResult:
     first_pass_m: FloatArray | None = None  # contour: the estimate before the second look
     partial: PartialBoundary | None = None  # no estimate: the stretch of boundary followed
     extra: dict[str, Any] = field(default_factory=dict)  # band and second-look detail
+    quality: dict[str, Any] | None = None  # the boundary's checks (verify.quality_record)
 
     def summary(self) -> dict[str, Any]:
         """The ``summary.json`` record."""
         return {
             "method": self.method,
             "estimator": self.estimator,
+            "outcome": outcome_label(
+                self.status.state, self.quality, closed_boundary=self.estimate_m is not None
+            ),
+            "quality": self.quality,
             "status": self.status.state.value,
             "message": self.status.message,
             "beta": self.beta,
@@ -197,9 +203,8 @@ def _fly_steps(
         path.append((position[0], position[1], value))
         status = tracker.step(Measurement(t, position, value))
     explored = tracker.boundary_points()
-    found = tracker.estimate(m.estimator)
+    found, quality, partial = judged_estimate(tracker, tracker.estimate(m.estimator))
     estimate = None if found is None else found.ring_m
-    partial = tracker.partial_boundary() if found is None else None
     return SimulationResult(
         method=m.tracker.method,
         estimator=m.estimator.method,
@@ -212,6 +217,7 @@ def _fly_steps(
         delta_theta=[(p.t, p.delta_theta_rad) for p in getattr(tracker, "explored", [])],
         flight_time_s=t,
         partial=partial,
+        quality=quality,
     )
 
 
@@ -289,8 +295,9 @@ def _fly_continuous(
             samples=status.samples,
             message=f"mission.time_budget_s ({m.time_budget_s:g} s) ran out",
         )
-    found = tracker.estimate(m.estimator) if status.state is TrackerState.CLOSED else None
-    partial = tracker.partial_boundary() if found is None else None
+    found, quality, partial = judged_estimate(
+        tracker, tracker.estimate(m.estimator) if status.state is TrackerState.CLOSED else None
+    )
     result = SimulationResult(
         method=m.tracker.method,
         estimator=m.estimator.method,
@@ -306,6 +313,7 @@ def _fly_continuous(
         inner_m=None if found is None else found.inner_m,
         outer_m=None if found is None else found.outer_m,
         partial=partial,
+        quality=quality,
     )
     first_pass = getattr(tracker, "first_estimate", None)
     if first_pass is not None:

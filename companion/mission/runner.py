@@ -58,6 +58,13 @@ from companion.mission.phases import MissionPhase, PhaseMachine
 from companion.mission.record import FlightRecord
 from companion.tracking.base import BoundaryEstimate, PartialBoundary, Tracker, make_tracker
 from companion.tracking.records import Measurement, TrackerState, TrackerStatus
+from companion.tracking.verify import (
+    Verdict,
+    clean_band,
+    judge_estimate,
+    outcome_label,
+    quality_record,
+)
 
 __all__ = [
     "EstimateOutputs",
@@ -65,6 +72,7 @@ __all__ = [
     "MissionRunner",
     "estimate_details",
     "estimate_outputs",
+    "position_band_m",
     "write_flight_outputs",
 ]
 
@@ -122,15 +130,32 @@ class MissionOutcome:
     flight_time_s: float = 0.0
     counters: dict[str, Any] = field(default_factory=dict)
     events: list[str] = field(default_factory=list)
+    quality: dict[str, Any] | None = None  # the boundary's checks (verify.quality_record)
 
     @property
     def ok(self) -> bool:
-        return self.phase is MissionPhase.DONE and self.estimate is not None
+        return self.label == "done"
+
+    @property
+    def label(self) -> str:
+        """What the crew is told: ``done`` only with a closed boundary that passed its checks.
+
+        ``aborted`` after a failsafe; ``suspect`` when the loop closed but
+        failed its checks (:mod:`companion.tracking.verify`); ``no_region``
+        when the tracker found no region; ``incomplete`` when the loop ended
+        without closing (its budget, a lost boundary).
+        """
+        return outcome_label(
+            None if self.status is None else self.status.state,
+            self.quality,
+            closed_boundary=self.phase is MissionPhase.DONE and self.estimate is not None,
+            aborted=self.phase is MissionPhase.ABORTED,
+        )
 
     def summary(self) -> dict[str, Any]:
         s = self.status
         return {
-            "outcome": self.phase.value,
+            "outcome": self.label,
             "failsafe": None if self.failsafe is None else str(self.failsafe),
             "status": None if s is None else s.state.value,
             "message": "" if s is None else s.message,
@@ -142,6 +167,7 @@ class MissionOutcome:
             "tracked_path_length_m": path_length_m([(x, y) for x, y, _ in self.path]),
             "flight_time_s": self.flight_time_s,
             "swept_fraction": 0.0 if s is None else s.swept_fraction,
+            "quality": self.quality,
             **self.counters,
         }
 
@@ -202,6 +228,8 @@ class MissionRunner:
         self.setpoint_m: tuple[float, float] | None = None  # None: stream nothing
         self.setpoint_speed_m_s: float | None = None  # the tracker's cap on the speed towards it
         self._looks_reported = 0  # the contour tracker's second looks announced so far
+        self._false_closures_reported = 0  # ... and its closures that failed their checks
+        self.verdict: Verdict | None = None  # the estimate's checks, once it is made
         self.position_accuracies_m: list[float] = []  # GPS_RAW_INT h_acc at each reading fed
         self.priming = False  # PX4: stream before OFFBOARD is ours
         self.setpoints_sent = 0
@@ -489,6 +517,13 @@ class MissionRunner:
                 f"second look {len(looks)}: to the stretch at ({x:.1f}, {y:.1f}) m, "
                 f"band {looks[-1]['stretch_band_before_m']:.2f} m"
             )
+        false: list[dict[str, Any]] = getattr(self.tracker, "false_closures", [])
+        if len(false) > self._false_closures_reported:
+            self._false_closures_reported = len(false)
+            self._event(
+                f"closure {len(false)} not believed ({false[-1]['why']}): flying on round the loop",
+                severity=mavlink.MAV_SEVERITY_WARNING,
+            )
         if status.state.terminal and (previous is None or not previous.state.terminal):
             self._event(f"tracker {status.state.value} {status.message}".strip())
 
@@ -501,6 +536,7 @@ class MissionRunner:
         return estimate
 
     async def _estimate(self) -> BoundaryEstimate | None:
+        """The tracker's estimate, if it passes its checks as it will be written; else None."""
         try:
             estimate = await self._compute(self.tracker.estimate, self.m.estimator)
         except ValueError as exc:
@@ -509,6 +545,17 @@ class MissionRunner:
         note = getattr(self.tracker, "estimate_note", "")
         if note:
             self._event(note, severity=mavlink.MAV_SEVERITY_WARNING)
+        if estimate is None:
+            return None
+        accuracy_m = np.median(self.position_accuracies_m) if self.position_accuracies_m else None
+        widen_by_m = position_band_m(self.mission, accuracy_m)
+        _, self.verdict = judge_estimate(self.tracker, estimate, widen_by_m=widen_by_m)
+        if not self.verdict.passed:
+            self._event(
+                f"the boundary failed its checks, not written as closed: {self.verdict.describe()}",
+                severity=mavlink.MAV_SEVERITY_WARNING,
+            )
+            return None
         return estimate
 
     async def _partial(self) -> PartialBoundary | None:
@@ -518,6 +565,9 @@ class MissionRunner:
         except (ValueError, np.linalg.LinAlgError) as exc:
             self._event(f"no partial boundary: {exc}")
             return None
+        if partial is None and self.verdict is not None and not self.verdict.passed:
+            points = self.tracker.boundary_points()  # a closed loop whose boundary failed
+            partial = PartialBoundary(points) if len(points) >= 2 else None
         if partial is not None:
             self._event(
                 f"no closed boundary: keeping the {partial.length_m:.1f} m of it measured "
@@ -578,6 +628,7 @@ class MissionRunner:
             flight_time_s=0.0 if self._flight_start_t is None else end - self._flight_start_t,
             counters=self._counters(),
             events=list(self.events),
+            quality=quality_record(self.tracker, self.verdict),
         )
         self.record.write("end", end, **outcome.summary())
         return outcome
@@ -1049,14 +1100,13 @@ def estimate_details(tracker: Tracker) -> dict[str, Any]:
     }
 
 
-def _position_band_m(mission: MissionFile, summary: dict[str, Any]) -> float:
+def position_band_m(mission: MissionFile, accuracy_m: float | None) -> float:
     """What the vehicle's position accuracy adds to a band's half-width [m].
 
     ``band_sigmas`` times the autopilot's reported horizontal accuracy
-    (``summary["position_accuracy_m"]``, GPS_RAW_INT ``h_acc``), for the
-    trackers whose estimate has a band; 0 where either is missing.
+    (``accuracy_m``: the median GPS_RAW_INT ``h_acc`` over the readings), for
+    the trackers whose estimate has a band; 0 where either is missing.
     """
-    accuracy_m = summary.get("position_accuracy_m")
     tracker = mission.mission.tracker
     sigmas = {"contour": tracker.contour.band_sigmas, "lawnmower": tracker.lawnmower.band_sigmas}
     if not accuracy_m or tracker.method not in sigmas:
@@ -1069,7 +1119,7 @@ class EstimateOutputs:
     """What a flight's files show of its boundary (:func:`estimate_outputs`)."""
 
     ring_m: FloatArray | None
-    band_m: tuple[FloatArray, FloatArray] | None  # (inner, outer)
+    band_m: tuple[FloatArray | None, FloatArray] | None  # (inner, outer); no inner: see clean_band
     partial: PartialBoundary | None
     title: str
 
@@ -1088,16 +1138,18 @@ def estimate_outputs(
     autopilot's position accuracy, the band (and the partial line's) is
     widened by it (:meth:`BoundaryEstimate.widened`), and the field's part
     alone is added to ``summary`` as ``band_field_half_width_mean_m``; the
-    band's mean half-width as ``band_half_width_mean_m``. The region's area
-    and perimeter, and the areas of the band's rings as written, go in
-    ``summary`` too (:func:`~companion.estimation.region_measures`).
+    band's mean half-width as ``band_half_width_mean_m``. The band's rings are
+    then made simple and nested (:func:`~companion.tracking.verify.clean_band`),
+    as :func:`~companion.tracking.verify.judge_estimate` judged them. The
+    region's area and perimeter, and the areas of the band's rings as
+    written, go in ``summary`` too (:func:`~companion.estimation.region_measures`).
     """
     if summary.get("estimate_from") == "level set":
         title += " + field model's level set"
     looks = summary.get("second_look", {}).get("looks", 0)
     if looks:
         title += f" after {looks} second look{'s' if looks > 1 else ''}"
-    widen_by_m = _position_band_m(mission, summary)
+    widen_by_m = position_band_m(mission, summary.get("position_accuracy_m"))
     if partial is not None:
         partial = partial.widened(widen_by_m)
     if estimate is None:
@@ -1109,10 +1161,14 @@ def estimate_outputs(
     half_width = estimate.half_width_m()
     if half_width is not None:
         summary["band_half_width_mean_m"] = float(half_width.mean())
-    summary.update(region_measures(estimate.ring_m, estimate.inner_m, estimate.outer_m))
     band = None
     if estimate.inner_m is not None and estimate.outer_m is not None:
-        band = (estimate.inner_m, estimate.outer_m)
+        band = clean_band(estimate.ring_m, estimate.inner_m, estimate.outer_m)
+    summary.update(
+        region_measures(
+            estimate.ring_m, None if band is None else band[0], None if band is None else band[1]
+        )
+    )
     return EstimateOutputs(estimate.ring_m, band, partial, title)
 
 

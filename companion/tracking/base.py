@@ -25,6 +25,7 @@ from companion.tracking.records import Measurement, TrackerState, TrackerStatus
 
 if TYPE_CHECKING:
     from companion.config import EstimatorConfig, MissionFile
+    from companion.tracking.verify import Check
 
 __all__ = ["BoundaryEstimate", "PartialBoundary", "Tracker", "make_tracker"]
 
@@ -142,6 +143,13 @@ class Tracker(Protocol):
 
     def partial_boundary(self) -> PartialBoundary | None:
         """The boundary followed so far, for a loop that has not closed; else None."""
+        ...
+
+    def loop_checks(self, ring_m: FloatArray) -> list[Check]:
+        """What the loop flown says of the closed ``ring_m`` (:mod:`companion.tracking.verify`).
+
+        A survey flies no loop: none.
+        """
         ...
 
 

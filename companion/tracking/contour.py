@@ -94,6 +94,7 @@ from companion.tracking.records import (
     TrackerState,
     TrackerStatus,
 )
+from companion.tracking.verify import Check, Verdict, judge_estimate, loop_checks
 
 __all__ = [
     "PLANNED_AT_EDGE",
@@ -119,6 +120,15 @@ MAX_STRETCH_GAP_M = 1.0  # a placed point nearer a stretch of path this far from
 SECOND_LOOK_JOIN_M = 0.25  # a second look's transit ends this near its entry ...
 SECOND_LOOK_TAIL_M = 0.6  # ... and the look this far past its stretch ...
 SECOND_LOOK_REJOIN_M = 0.3  # ... once the vehicle is this near the estimate there
+# closure is believed once the estimate rests on readings all the way round: no stretch
+# of it longer than GAP_WINDOWS fit windows (fit_window_s at cruise) is further than
+# COVER_WINDOWS of one from a placed reading (companion.tracking.verify, "coverage")
+GAP_WINDOWS = 3.0
+COVER_WINDOWS = 0.5
+# a closure whose loop fails these did not go round the region: fly on at once. The
+# others (a fit that crosses itself, a stretch with no reading) are what a second look
+# mends, so they are judged on the final estimate, after the looks (_close)
+CLOSURE_CHECKS = ("winds_once", "path_covers_perimeter")
 AT_COUNT_FLOOR = (
     f"beta = {{beta:g}} is at or under {COUNT_FLOOR:g} count, where the field model of ln "
     f"counts floors every reading: no boundary to follow there; give mission.threshold over "
@@ -276,6 +286,10 @@ class ContourTracker:
         self._level_sets: dict[tuple[int, EstimatorConfig, bool], BoundaryEstimate | None] = {}
         self._models: dict[tuple[int, int], LogFieldModel] = {}  # (start, stop) -> field model
         self.estimate_from = "fit"  # or "level set": see estimate()
+        self.verdict: Verdict | None = None  # the closed loop's checks (verify.py), once closed
+        self.closure_verdict: Verdict | None = None  # ... as they stood when the loop closed
+        self.false_closures: list[dict[str, Any]] = []  # closures that failed them, in order
+        self.last_false_verdict: Verdict | None = None  # the last of them's checks
         self.estimate_note = ""  # what the crew should know of how the estimate was made
         self._gradient = np.zeros(2)
         self._probe_centre = (start_m[0] - cfg.probe_radius_m, start_m[1])
@@ -343,7 +357,14 @@ class ContourTracker:
             over = self.path_m > self.cfg.max_path_m or elapsed_s > self.cfg.max_time_s
             if over and self.loop_end is not None:  # closed: a second look ends here
                 self.second_look["ended"] = "at the tracker's path and time budget"
-                self._finish(TrackerState.CLOSED, "")
+                self._close(last_chance=True)
+            elif over and self.false_closures:
+                self._finish(
+                    TrackerState.SUSPECT,
+                    f"no verified loop within {self.path_m:.1f} m and {elapsed_s:.0f} s: "
+                    f"{len(self.false_closures)} closure(s) failed their checks, the last "
+                    f"{self.false_closures[-1]['why']}",
+                )
             elif over:
                 self._finish(
                     TrackerState.BUDGET_EXHAUSTED,
@@ -815,7 +836,102 @@ class ContourTracker:
             return
         self.loop_end = len(self.readings) - 1
         self.anchor_index = self._closing_anchor
-        self._plan_second_look()
+        verdict = self._judge(self.estimate(EstimatorConfig()))
+        if any(c.name in CLOSURE_CHECKS for c in verdict.failed):
+            self._reopen(verdict)
+            return
+        self.closure_verdict = verdict
+        self._plan_second_look()  # which ends, once the looks are flown, in _close()
+
+    # -- is the closure true? ----------------------------------------------------
+
+    def loop_checks(self, ring_m: FloatArray) -> list[Check]:
+        """The loop flown against ``ring_m``: it winds round it, is no shorter, covers it.
+
+        The loop is the readings from its first to the one that closed it, or
+        to the last once a second look flew. A look runs over part of the loop
+        again, so the track then winds round some of the region twice and
+        some (a lobe the loop cut off) not at all: its winding is the
+        closure's, judged before the looks. ``coverage`` counts the readings
+        placed on the level set (:meth:`boundary_points`), within half a fit
+        window (``fit_window_s`` at cruise) of the ring, and allows a stretch
+        of three fit windows without one.
+        """
+        if self.loop_end is None:
+            return [Check("closed", False, "the loop has not closed")]
+        looked = any("flown_path_m" in look for look in self.second_looks)
+        stop = len(self.readings) if looked else self.loop_end + 1
+        window_m = self.cfg.fit_window_s * self.speed_m_s
+        checks = loop_checks(
+            ring_m,
+            loop_m=np.array([r.xy_m for r in self.readings[self.loop_start : stop]]),
+            boundary_points_m=self._placed_points(self.loop_start, stop),
+            gap_limit_m=GAP_WINDOWS * window_m,
+            cover_m=COVER_WINDOWS * window_m,
+        )
+        if looked and self.closure_verdict is not None:
+            closure = {c.name: c for c in self.closure_verdict.checks}
+            checks = [
+                Check(c.name, closure[c.name].passed, f"{closure[c.name].detail}, at closure")
+                if c.name == "winds_once"
+                else c
+                for c in checks
+            ]
+        return checks
+
+    def _judge(self, estimate: BoundaryEstimate | None) -> Verdict:
+        """:func:`~companion.tracking.verify.judge_estimate` of ``estimate``; failed if None."""
+        if estimate is None:
+            return Verdict((Check("estimate", False, "no closed curve could be made of it"),))
+        return judge_estimate(self, estimate)[1]
+
+    def _reopen(self, verdict: Verdict) -> None:
+        """A false closure: note it, and fly on round the loop (or give up after the retries).
+
+        The vehicle was back near one of the loop's first readings, going the
+        same way, but what it flew does not bound a region (``verdict`` says
+        how). It follows the boundary on, and closes again only once it has
+        been ``closure_away_m`` from an anchor since: the next closure is the
+        next time round, with every reading so far in its estimate.
+        """
+        assert self.loop_end is not None
+        self.last_false_verdict = verdict
+        self.false_closures.append(
+            {
+                "reading": self.loop_end,
+                "path_m": self.path_m,
+                "failed": [c.name for c in verdict.failed],
+                "why": verdict.describe(),
+            }
+        )
+        self.loop_end = None
+        self.first_pass = self.first_estimate = None
+        self.estimate_from, self.estimate_note = "fit", ""
+        self.phase = "follow"
+        self._target = self._target or self._ahead(self.readings[-1])
+        self._crossed_at_m = self.path_m
+        self._closest_m = math.inf
+        self._away = [0.0] * len(self._anchors)  # every anchor must be left again
+        if len(self.false_closures) > self.cfg.closure_retries:
+            self._finish(
+                TrackerState.SUSPECT,
+                f"the loop closed {len(self.false_closures)} times and failed its checks each "
+                f"time, the last {verdict.describe()}",
+            )
+
+    def _close(self, *, last_chance: bool = False) -> None:
+        """The final estimate's checks: closed if it passes, else fly on (or suspect)."""
+        verdict = self._judge(self.estimate(EstimatorConfig()))
+        if verdict.passed:
+            self.verdict = verdict
+            self._finish(TrackerState.CLOSED, "")
+            return
+        self._reopen(verdict)
+        if last_chance and not self.state.terminal:
+            self._finish(
+                TrackerState.SUSPECT,
+                f"the budget ended on a loop that failed its checks: {verdict.describe()}",
+            )
 
     def _travel_rad(self) -> float:
         """Direction of travel over the last few readings [rad]."""
@@ -859,7 +975,7 @@ class ContourTracker:
             planned_on = "fit"
         band = None if estimate is None else estimate.half_width_m()
         if estimate is None or band is None:
-            self._finish(TrackerState.CLOSED, "")
+            self._close()
             return
         ring, half = estimate.ring_m[:-1], band[:-1]
         s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(estimate.ring_m, axis=0).T))])
@@ -909,7 +1025,7 @@ class ContourTracker:
         if skipped is not None:
             if skipped and not self.second_looks:
                 self.second_look["skipped"] = skipped
-            self._finish(TrackerState.CLOSED, "")
+            self._close()
             return
         self._looked_at.append(ring[worst].copy())
         look.update(

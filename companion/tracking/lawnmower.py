@@ -36,6 +36,7 @@ from companion.evaluation import path_length_m
 from companion.tracking.base import BoundaryEstimate, PartialBoundary
 from companion.tracking.contour_estimate import COUNT_FLOOR, GRID_CELLS, LogFieldModel
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
+from companion.tracking.verify import Check
 
 __all__ = [
     "LawnmowerTracker",
@@ -277,6 +278,10 @@ class LawnmowerTracker:
             "runs out of the box (or is not in it); widen the box"
         )
         return found
+
+    def loop_checks(self, ring_m: FloatArray) -> list[Check]:
+        """A survey flies no loop: only the polygon's own checks judge its map's line."""
+        return []
 
     def partial_boundary(self) -> PartialBoundary | None:
         """The longest line of beta in the kriged map of the readings so far.

@@ -45,6 +45,7 @@ from companion.tracking.records import (
     TrackerState,
     TrackerStatus,
 )
+from companion.tracking.verify import Check, loop_checks
 
 __all__ = ["ExploredPoint", "PolarTracker"]
 
@@ -150,6 +151,24 @@ class PolarTracker:
         if self.state is not TrackerState.CLOSED or len(points) < 5:
             return None
         return BoundaryEstimate(estimate_boundary(points, self.reference_m, cfg))
+
+    def loop_checks(self, ring_m: NDArray[np.float64]) -> list[Check]:
+        """The explored points wind once round the estimate.
+
+        The estimate is fitted to the explored points themselves, so their
+        coverage of it is not in question, and they step along the boundary by
+        chords, so their path is a little shorter than its perimeter; their
+        winding is: a sweep of 2 pi round O_ref that did not go round the
+        region leaves a ring it does not wind round.
+        """
+        checks = loop_checks(
+            ring_m,
+            loop_m=self.boundary_points(),
+            boundary_points_m=self.boundary_points(),
+            gap_limit_m=math.inf,
+            cover_m=math.inf,
+        )
+        return [c for c in checks if c.name == "winds_once"]
 
     def partial_boundary(self) -> PartialBoundary | None:
         """The explored points of a loop that did not close (no band); else None."""

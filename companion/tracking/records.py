@@ -57,6 +57,7 @@ class TrackerState(enum.Enum):
     NO_REGION = "no_region"  # no point above beta found near the start (terminal)
     BUDGET_EXHAUSTED = "budget_exhausted"  # the step budget ran out first (terminal)
     LOST = "lost"  # the readings stopped crossing beta: the boundary is behind (terminal)
+    SUSPECT = "suspect"  # it closed, but the loop failed its checks every time (terminal)
 
     @property
     def terminal(self) -> bool:
@@ -65,6 +66,7 @@ class TrackerState(enum.Enum):
             TrackerState.NO_REGION,
             TrackerState.BUDGET_EXHAUSTED,
             TrackerState.LOST,
+            TrackerState.SUSPECT,
         )
 
 
