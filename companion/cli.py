@@ -84,6 +84,12 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", type=Path, required=True, help="directory for the output files")
     c = sub.add_parser("check", help="validate a mission file and print what it will do")
     c.add_argument("mission", type=Path, help="mission file (YAML)")
+    c.add_argument(
+        "--resolved", action="store_true", help="print the whole mission, defaults filled in"
+    )
+    c.add_argument(
+        "--simulate", action="store_true", help="price the loop by flying it offline (slower)"
+    )
     return parser
 
 
@@ -121,8 +127,8 @@ def _fly(args: argparse.Namespace) -> int:
             outcome, summary = fly(
                 mission, args.connect, args.out, speedup=args.speedup, truth_m=truth
             )
-        except LinkNotOpened as exc:
-            raise UsageError(f"--connect: cannot open the link: {exc}") from exc
+        except LinkNotOpened as exc:  # nothing flew: a wrong URL, or no autopilot on it
+            raise UsageError(f"--connect: {exc}") from exc
     print(f"  outcome: {outcome.label}" + (f" ({outcome.failsafe})" if outcome.failsafe else ""))
     for line in quality_lines(summary):
         print(f"  {line}")
@@ -148,9 +154,19 @@ def _fly(args: argparse.Namespace) -> int:
 
 
 def quality_lines(summary: dict[str, typing.Any]) -> list[str]:
-    """What the boundary's checks found, where any failed: the closures not believed, and why."""
+    """Why there is no boundary, where there is none: the highest reading of a flight that
+    found no region; the checks that failed, and the closures not believed."""
     quality = summary.get("quality") or {}
-    lines = [
+    high = summary.get("highest_reading")
+    lines = []
+    if summary.get("outcome") in ("no_region", "incomplete") and high is not None:
+        beta = summary.get("beta")
+        under = "" if beta is None else f" (beta {beta:g})"
+        lines.append(
+            f"highest reading: {high['value']:g} counts at ({high['x_east_m']:.1f}, "
+            f"{high['y_north_m']:.1f}) m{under}; {summary.get('message', '')}".rstrip("; ")
+        )
+    lines += [
         f"closure {k} at {c['path_m']:.1f} m not believed: {c['why']}"
         for k, c in enumerate(quality.get("false_closures", []), 1)
     ]
@@ -231,7 +247,7 @@ def _replay(args: argparse.Namespace) -> int:
 def _check(args: argparse.Namespace) -> int:
     from companion.flight import check
 
-    print(check(load_mission(args.mission)))
+    print(check(load_mission(args.mission), resolved=args.resolved, simulate_loop=args.simulate))
     return EXIT_OK
 
 
@@ -253,6 +269,8 @@ def _ready_out(out: Path) -> None:
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    from companion.mission.geofence import fence_ring_m
+    from companion.mission.record import utc_now
     from companion.outputs import write_outputs
     from companion.simulation import simulate
     from fakeautopilot.field import RadiationField
@@ -269,9 +287,13 @@ def _simulate(args: argparse.Namespace) -> int:
         f"simulate {args.mission}: method {m.tracker.method}, {estimator}, "
         f"field seed {mission.sim.field.seed}"
     )
+    utc_start = utc_now()
     result = simulate(mission)
-    summary = result.summary()
+    summary = {"mission_name": mission.name, **result.summary()}
     summary["mission"] = str(args.mission)
+    summary["utc_start"], summary["utc_end"] = utc_start, utc_now()
+    times = [t for t, _ in result.delta_theta]  # each reading's, in continuous mode
+    rows = [(t, "", m.altitude_m) for t in times] if len(times) == len(result.path) else None
     field = RadiationField.from_config(mission.sim.field)
     written = write_outputs(
         args.out,
@@ -291,6 +313,11 @@ def _simulate(args: argparse.Namespace) -> int:
         ),
         partial=result.partial,
         title=f"{args.mission.name}: {m.tracker.label} + {_estimate_label(summary, m)}",
+        fence_m=fence_ring_m(m.geofence),
+        home_m=mission.sim.vehicle.home_m,
+        path_rows=rows,
+        units=mission.sensor.units,
+        band_sigmas=m.band_sigmas,
     )
     status = result.status
     print(f"  beta = {result.beta:g} counts, O_ref = {_fmt(result.reference_m)}")

@@ -242,6 +242,13 @@ class MissionConfig(Frozen):
     altitude_limits: AltitudeLimits = AltitudeLimits()
     failsafes: FailsafeConfig = FailsafeConfig()
 
+    @property
+    def band_sigmas(self) -> float:
+        """The band's half-width in standard deviations, for the trackers that have one."""
+        if self.tracker.method == "lawnmower":
+            return self.tracker.lawnmower.band_sigmas
+        return self.tracker.contour.band_sigmas
+
     @model_validator(mode="after")
     def _consistent(self) -> MissionConfig:
         if isinstance(self.threshold, float) and self.threshold <= 0:
@@ -280,6 +287,7 @@ class MissionConfig(Frozen):
 class MissionFile(Frozen):
     """A whole mission file."""
 
+    name: str | None = None  # what the crew calls the survey; the file's name if not given
     origin: Origin = Origin(lat_deg=36.4440, lon_deg=136.5930, alt_m=0.0)
     sensor: SensorConfig = SensorConfig()
     mission: MissionConfig
@@ -302,6 +310,8 @@ class MissionFile(Frozen):
 def load_mission(path: str | Path, data: dict[str, Any] | None = None) -> MissionFile:
     """Load and validate a mission file; :class:`ConfigError` names file and field."""
     raw = read_yaml(path) if data is None else data
+    if isinstance(raw, dict) and "name" not in raw:
+        raw = {"name": Path(path).stem, **raw}
     try:
         return MissionFile.model_validate(raw)
     except ValidationError as exc:

@@ -10,14 +10,36 @@
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-__all__ = ["hausdorff_m", "mean_distance_m", "path_length_m", "resample_polyline"]
+__all__ = [
+    "hausdorff_m",
+    "highest_reading",
+    "mean_distance_m",
+    "path_length_m",
+    "resample_polyline",
+]
 
 FloatArray = NDArray[np.float64]
+
+
+def highest_reading(path: Sequence[tuple[float, float, float]]) -> dict[str, Any] | None:
+    """The highest of a flight's readings ``(x, y, value)`` and where it was taken; None if none.
+
+    What a crew asks of a flight that found no region: how high did it read, and where.
+
+    >>> highest_reading([(0.0, 0.0, 3.0), (5.0, 1.0, 40.0)])
+    {'value': 40.0, 'x_east_m': 5.0, 'y_north_m': 1.0}
+    """
+    if not path:
+        return None
+    x, y, value = max(path, key=lambda p: p[2])
+    return {"value": float(value), "x_east_m": float(x), "y_north_m": float(y)}
 
 
 def path_length_m(points_m: ArrayLike) -> float:

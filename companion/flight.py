@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import csv
+import json
 import math
 import signal
 import socket
@@ -31,6 +32,7 @@ from companion.config import ConfigError, MissionFile
 from companion.errors import LinkLost, LinkNotOpened
 from companion.mavlink.clock import ScaledClock
 from companion.mavlink.connection import MavLink
+from companion.mission.geofence import fence_ring_m
 from companion.mission.record import FlightRecord, read_records
 from companion.mission.runner import (
     MissionOutcome,
@@ -57,8 +59,10 @@ _SETTLE_ALLOWANCE_S = 1.0
 # about this long after its reading (docs/contour.md, "The link's delay") [s].
 _LINK_DELAY_S = 0.1
 # The contour follower's tracking time over perimeter / cruise through MAVLink,
-# rounded up from its 5x runs (1.6-2.3x, second looks and all).
+# rounded up from its 5x runs (1.6-2.3x, second looks and all), to plan on ...
 _CONTOUR_TIME_RATIO = 2.0
+# ... and their median (run 9: docs/results/contour_mavlink.md), to estimate with
+_CONTOUR_LOOP_RATIO = 1.8
 _CHILD_START_TIMEOUT_S = 60.0  # the fake autopilot's start-up [s, wall]
 
 
@@ -81,7 +85,7 @@ def _run_flight(mission: MissionFile, url: str, out: Path, speedup: float) -> Mi
                     MavLink.from_url(url, clock=ScaledClock(speedup))
                 )
             except LinkLost as exc:  # from the transport's open: the vehicle is untouched
-                raise LinkNotOpened(str(exc)) from exc
+                raise LinkNotOpened(f"cannot open the link: {exc}") from exc
             record_path.unlink(missing_ok=True)  # a last flight's record stays until this one's
             with FlightRecord(record_path) as record:
                 runner = MissionRunner(mission, link, record, progress_every_s=2.0 * speedup)
@@ -124,8 +128,18 @@ def fly(
     truth_m: FloatArray | None = None,
     title: str = "Isoline flight",
 ) -> tuple[MissionOutcome, dict[str, Any]]:
-    """Fly ``mission`` over the link at ``url`` and write the outputs into ``out``."""
+    """Fly ``mission`` over the link at ``url`` and write the outputs into ``out``.
+
+    A link on which no autopilot ever spoke is :class:`LinkNotOpened` (exit 2),
+    with only ``summary.json`` written to say so: nothing flew, nothing was
+    measured, and an empty map would look like a flight.
+    """
     outcome = _run_flight(mission, url, out, speedup)
+    if outcome.failsafe is not None and outcome.failsafe.kind == "connect":
+        (out / "flight.jsonl").unlink(missing_ok=True)
+        said = {"outcome": "no_link", "connect": url, "message": outcome.failsafe.message}
+        (out / "summary.json").write_text(json.dumps(said, indent=2) + "\n", encoding="utf-8")
+        raise LinkNotOpened(f"{outcome.failsafe.message} on {url} (nothing flew)")
     summary, written = write_flight_outputs(out, mission, outcome, truth_m=truth_m, title=title)
     summary["files"] = [str(p) for p in [*written, out / "flight.jsonl"]]
     return outcome, summary
@@ -238,7 +252,7 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
         raise format_validation_error(flight, exc) from exc
     tracker = make_tracker(mission)
     status = tracker.start()
-    path = []
+    path, rows = [], []
     for i, r in enumerate(records):
         if r.get("kind") != "measurement":
             continue
@@ -251,6 +265,7 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
                 flight, f"record {i + 1}", f"a measurement without t, xy_m and value: {exc!r}"
             ) from exc
         path.append((m.xy_m[0], m.xy_m[1], m.value))
+        rows.append((m.t, str(r.get("utc", "")), mission.mission.altitude_m))
         status = tracker.step(m)
     estimate = tracker.estimate(mission.mission.estimator)
     # the autopilot's position accuracy, as the flight's end record has it
@@ -259,6 +274,9 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
     widen_by_m = position_band_m(mission, end.get("position_accuracy_m"))
     estimate, quality, partial = judged_estimate(tracker, estimate, widen_by_m=widen_by_m)
     summary: dict[str, Any] = {
+        "mission_name": mission.name,
+        "utc_start": end.get("utc_start", ""),
+        "utc_end": end.get("utc_end", ""),
         "replayed_from": str(flight),
         "method": mission.mission.tracker.method,
         "outcome": outcome_label(status.state, quality, closed_boundary=estimate is not None),
@@ -282,16 +300,30 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
         band_m=shown.band_m,
         partial=shown.partial,
         title=shown.title,
+        fence_m=fence_ring_m(mission.mission.geofence),
+        home_m=None if end.get("home_m") is None else tuple(end["home_m"]),
+        path_rows=rows,
+        units=mission.sensor.units,
+        band_sigmas=mission.mission.band_sigmas,
     )
     return summary
 
 
-def check(mission: MissionFile) -> str:
-    """The resolved mission, its geofence and its estimated flight time, as text."""
+def check(mission: MissionFile, *, resolved: bool = False, simulate_loop: bool = False) -> str:
+    """What the mission will do and cost, and what looks wrong in it, as text.
+
+    ``resolved`` puts the whole mission, every default filled in, first.
+    The loop is priced from its boundary's length in the file's ``sim.field``
+    at the follower's measured rate, or with ``simulate_loop`` flown offline
+    (slower: seconds on the paper's scenes, a minute on a field 100 m across).
+    """
     m = mission.mission
-    lines = ["# resolved mission (every default filled in)"]
-    lines.append(yaml.safe_dump(mission.model_dump(mode="json"), sort_keys=False).rstrip())
-    lines.append("")
+    lines = []
+    if resolved:
+        lines.append("# resolved mission (every default filled in)")
+        lines.append(yaml.safe_dump(mission.model_dump(mode="json"), sort_keys=False).rstrip())
+        lines.append("")
+    lines.append(f"mission {mission.name or '(unnamed)'}: {m.tracker.label}, {_threshold(mission)}")
     if m.geofence is None:
         lines.append("geofence: none (targets are not limited)")
     elif m.geofence.kind == "circle":
@@ -301,39 +333,48 @@ def check(mission: MissionFile) -> str:
     else:
         lines.append(f"geofence: polygon of {len(m.geofence.vertices_m)} vertices")
     vehicle = mission.sim.vehicle  # PX4's defaults unless the file's sim section says otherwise
+    speed_m_s = flown_speed_m_s(mission)
     cost = overheads(mission)
     transit_s, back_s = cost.transit_s, cost.back_s
     lines.append(
         f"take-off: about {cost.climb_s:.0f} s to {m.altitude_m:g} m "
         "(the budget's clock starts after it)"
     )
-    lines.append(f"transit to the start: about {transit_s:.0f} s")
+    home = _home_m(mission)
+    lines.append(
+        f"transit to the start: about {transit_s:.0f} s, "
+        + (
+            f"from the simulated vehicle's home {home}"
+            if home is not None
+            else "from the origin (for a real flight: from wherever the vehicle takes off)"
+        )
+    )
     loop_s: float | None = None
+    perimeter = math.nan
     if m.tracker.method == "lawnmower":
         # the survey's length is the box's and the spacing's, whatever the field
         survey_m, loop_s, rows, end_m = _survey_estimate(mission)
         # it ends at the box's far corner, not back at the start: home is from there
-        back_s = _return_estimate(mission, math.hypot(*end_m) / m.cruise_speed_m_s)
+        back_s = _return_estimate(mission, math.dist(end_m, home or (0.0, 0.0)) / speed_m_s)
         lines.append(
             f"survey: {rows} lines {m.tracker.lawnmower.line_spacing_m:g} m apart, "
             f"{survey_m:.0f} m from the start, about {loop_s:.0f} s to fly (cruise, slowing "
             "at each end of a line)"
         )
-    elif (loop := _loop_estimate(mission)) is None:
+    elif (loop := _loop_estimate(mission, simulate_loop=simulate_loop)) is None:
         line = "loop: its length is unknown until flown (the file has no sim.field to fly it on)"
         if m.tracker.method == "contour":
             line += (
-                f"; plan on about {_CONTOUR_TIME_RATIO / m.cruise_speed_m_s:.1f} s per metre of "
-                f"boundary at {m.cruise_speed_m_s:g} m/s (the contour follower through MAVLink: "
+                f"; plan on about {_CONTOUR_TIME_RATIO / speed_m_s:.1f} s per metre of "
+                f"boundary at {speed_m_s:g} m/s (the contour follower through MAVLink: "
                 "docs/results/contour_mavlink.md)"
             )
         lines.append(line)
     else:
-        perimeter, loop_s = loop
+        perimeter, loop_s, how = loop
         lines.append(
             f"loop: simulated boundary {perimeter:.1f} m long, about {loop_s:.0f} s to fly "
-            f"({m.tracker.method}, {loop_s / (perimeter / m.cruise_speed_m_s):.1f}x "
-            "perimeter / cruise)"
+            f"({how}, {loop_s / (perimeter / speed_m_s):.1f}x perimeter / speed)"
         )
     default = "" if "vehicle" in mission.sim.model_fields_set else " (PX4's default)"
     lines.append(
@@ -347,11 +388,16 @@ def check(mission: MissionFile) -> str:
             f"estimated flight: {total:.0f} s, {verdict} the budget of {m.time_budget_s:g} s"
         )
         contour = m.tracker.contour
-        if m.tracker.method == "contour" and contour.second_look and contour.second_look_count:
+        if (
+            m.tracker.method == "contour"
+            and contour.second_look
+            and contour.second_look_count
+            and math.isfinite(perimeter)
+        ):
             # each look: a transit of at most half the loop, then at most
             # second_look_max_fraction of it at second_look_speed_fraction of cruise
-            slow_m_s = contour.second_look_speed_fraction * m.cruise_speed_m_s
-            look_s = 0.5 * perimeter / m.cruise_speed_m_s
+            slow_m_s = contour.second_look_speed_fraction * speed_m_s
+            look_s = 0.5 * perimeter / speed_m_s
             look_s += contour.second_look_max_fraction * perimeter / slow_m_s
             most = total + contour.second_look_count * look_s
             verdict = "fits in" if most <= m.time_budget_s else "EXCEEDS"
@@ -360,7 +406,75 @@ def check(mission: MissionFile) -> str:
                 f"something off; with all of them at their longest {most:.0f} s, {verdict} "
                 "the budget"
             )
+    lines.extend(f"warning: {w}" for w in mission_warnings(mission))
     return "\n".join(lines)
+
+
+def _threshold(mission: MissionFile) -> str:
+    m = mission.mission
+    if m.threshold == "start":
+        return "threshold: the first reading at the start (beta = z(x0))"
+    return f"threshold {m.threshold:g} {mission.sensor.units}"
+
+
+def _coarse_m(the_field: Any) -> float:
+    """A grid spacing for ``check``: 3 cm, or 300 cells across the field if coarser [m]."""
+    x0, x1, y0, y1 = the_field.extent_m()
+    return float(max(0.03, max(x1 - x0, y1 - y0) / 300.0))
+
+
+def _home_m(mission: MissionFile) -> tuple[float, float] | None:
+    """Where the simulated vehicle takes off, if the file says; None for a real flight's."""
+    if "vehicle" in mission.sim.model_fields_set:
+        return tuple(mission.sim.vehicle.home_m)  # type: ignore[return-value]
+    return None
+
+
+def flown_speed_m_s(mission: MissionFile) -> float:
+    """The speed the loop is flown at: cruise, held to the simulated vehicle's limit [m/s]."""
+    return min(mission.mission.cruise_speed_m_s, mission.sim.vehicle.max_speed_horizontal_m_s)
+
+
+def mission_warnings(mission: MissionFile) -> list[str]:
+    """What in a valid mission would surprise the crew in flight: each a sentence.
+
+    A cruise speed over the vehicle's limit (the autopilot holds it there);
+    with a ``sim.field``: a start where the field reads background, and a
+    threshold over the field's peak (no region to find).
+    """
+    m = mission.mission
+    out = []
+    limit = mission.sim.vehicle.max_speed_horizontal_m_s
+    if m.cruise_speed_m_s > limit:
+        out.append(
+            f"mission.cruise_speed_m_s {m.cruise_speed_m_s:g} is over the simulated vehicle's "
+            f"limit of {limit:g} m/s (sim.vehicle.max_speed_horizontal_m_s): it flies at "
+            f"{limit:g} m/s, and a real autopilot holds it to its own (PX4 MPC_XY_VEL_MAX, "
+            "ArduPilot WPNAV_SPEED)"
+        )
+    if "field" not in mission.sim.model_fields_set:
+        return out
+    from companion.tracking.contour_estimate import COUNT_FLOOR
+    from fakeautopilot.field import RadiationField
+
+    the_field = RadiationField.from_config(mission.sim.field)
+    at_start = float(the_field.expected(np.asarray(m.start_m)))
+    xs, ys, z = the_field.grid(_coarse_m(the_field))
+    peak_m = np.array([xs[int(np.argmax(z)) % len(xs)], ys[int(np.argmax(z)) // len(xs)]])
+    peak = float(the_field.expected(peak_m))
+    if at_start <= COUNT_FLOOR:
+        out.append(
+            f"the field reads background at mission.start_m {tuple(m.start_m)} "
+            f"(expected {at_start:.2g} {mission.sensor.units}; its peak is {peak:.3g} at "
+            f"{tuple(round(float(v), 1) for v in peak_m)}): the tracker will "
+            "find no gradient to follow and end no_region; start on or near the boundary"
+        )
+    if m.threshold != "start" and float(m.threshold) > peak:
+        out.append(
+            f"mission.threshold {float(m.threshold):g} is over the field's peak of {peak:.3g} "
+            f"{mission.sensor.units}: there is no region to find (the flight ends no_region)"
+        )
+    return out
 
 
 @dataclass(frozen=True)
@@ -379,7 +493,8 @@ def overheads(mission: MissionFile) -> Overheads:
     """
     m = mission.mission
     climb_s = m.altitude_m / mission.sim.vehicle.max_speed_up_m_s
-    transit_s = math.hypot(*m.start_m) / m.cruise_speed_m_s
+    home = _home_m(mission) or (0.0, 0.0)
+    transit_s = math.dist(m.start_m, home) / flown_speed_m_s(mission)
     return Overheads(climb_s, transit_s, _return_estimate(mission, transit_s))
 
 
@@ -402,7 +517,17 @@ def _survey_estimate(
     return path_m, seconds, len(waypoints) // 2, waypoints[-1]
 
 
-def _loop_estimate(mission: MissionFile) -> tuple[float, float] | None:
+def _loop_estimate(
+    mission: MissionFile, *, simulate_loop: bool = False
+) -> tuple[float, float, str] | None:
+    """The loop's boundary length [m], its time [s] and how the time was found; None unknown.
+
+    Step mode is flown offline (cheap: the polar trackers do little per
+    step); the contour follower's loop at its measured rate through MAVLink,
+    ``_CONTOUR_LOOP_RATIO`` times the perimeter over the speed, unless
+    ``simulate_loop`` flies it offline (second looks and all: exact for the
+    offline follower, but seconds to a minute of compute).
+    """
     from companion.evaluation import path_length_m
     from companion.simulation import SensorTiming, simulate
     from fakeautopilot.field import RadiationField
@@ -416,24 +541,31 @@ def _loop_estimate(mission: MissionFile) -> tuple[float, float] | None:
         if m.threshold == "start"
         else float(m.threshold)
     )
-    try:
-        truth = the_field.truth_boundary(beta, near_m=m.start_m)
+    try:  # a coarse grid: the perimeter to a per cent, in a fraction of a second
+        truth = the_field.truth_boundary(beta, near_m=m.start_m, spacing_m=_coarse_m(the_field))
     except ValueError:
         return None
     perimeter = path_length_m(truth)
+    speed_m_s = flown_speed_m_s(mission)
     if make_tracker(mission).mode == "step":
         # every target costs its leg, coming to rest there and the dwell: count
         # them by flying the mission offline (the legs are short: settling rules)
         flown = simulate(mission, score=False)
         legs = [(x, y) for x, y, _ in flown.path]
-        loop_s = path_length_m(legs) / m.cruise_speed_m_s + len(legs) * (
+        loop_s = path_length_m(legs) / speed_m_s + len(legs) * (
             _SETTLE_ALLOWANCE_S + m.sample_dwell_s
         )
-    else:
+        return perimeter, loop_s, f"{m.tracker.method}, flown offline point to point"
+    if simulate_loop:
         # fly it offline with the link's delay, second looks and all
         flown = simulate(mission, score=False, timing=SensorTiming(command_delay_s=_LINK_DELAY_S))
-        loop_s = flown.flight_time_s
-    return perimeter, loop_s
+        return perimeter, flown.flight_time_s, f"{m.tracker.method}, flown offline"
+    rate = "the contour follower's" if m.tracker.method == "contour" else "the follower's"
+    return (
+        perimeter,
+        _CONTOUR_LOOP_RATIO * perimeter / speed_m_s,
+        f"{rate} median rate through MAVLink; --simulate flies it offline",
+    )
 
 
 def _return_estimate(mission: MissionFile, transit_s: float) -> float:

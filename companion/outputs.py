@@ -13,6 +13,7 @@ through pymap3d's ENU conversions from the mission's ``origin``.
 from __future__ import annotations
 
 import csv
+import importlib.metadata
 import json
 import textwrap
 from collections.abc import Sequence
@@ -29,12 +30,58 @@ from matplotlib.patches import PathPatch
 from matplotlib.path import Path as MplPath
 from numpy.typing import NDArray
 
+from companion.mission.record import PathRow
 from companion.tracking.base import PartialBoundary
 from fakeautopilot.config import Origin
 
-__all__ = ["local_to_wgs84", "write_outputs"]
+__all__ = ["EVALUATION_KEYS", "PathRow", "as_written", "local_to_wgs84", "write_outputs"]
 
 FloatArray = NDArray[np.float64]
+# scores against a simulation's ground truth: summary.json's "evaluation", never the
+# polygon's properties (a GIS user would take them for measurements)
+EVALUATION_KEYS = (
+    "hausdorff_m",
+    "mean_distance_m",
+    "true_area_m2",
+    "true_perimeter_m",
+    "perimeter_ratio",
+    "band_coverage",
+)
+
+
+def _version() -> str:
+    try:
+        return importlib.metadata.version("isoline")
+    except importlib.metadata.PackageNotFoundError:  # run from a source tree, not installed
+        return "unknown"
+
+
+def as_written(summary: dict[str, Any], origin: Origin, units: str) -> dict[str, Any]:
+    """summary.json as the crew reads it: ``summary`` with what a record must say of itself.
+
+    The software's version, the site (the mission's origin), the threshold
+    with its units, and the ground-truth scores (``EVALUATION_KEYS``) moved
+    into an ``evaluation`` block of their own (only a simulation has them).
+    docs/outputs.md has every key.
+    """
+    out = {k: v for k, v in summary.items() if k not in EVALUATION_KEYS}
+    evaluation = {k: summary[k] for k in EVALUATION_KEYS if k in summary}
+    if evaluation:
+        out["evaluation"] = {"against": "the simulation's ground truth", **evaluation}
+    out["isoline_version"] = _version()
+    out["site"] = {"lat_deg": origin.lat_deg, "lon_deg": origin.lon_deg, "alt_m": origin.alt_m}
+    out["threshold"] = {"value": summary.get("beta"), "units": units}
+    return out
+
+
+def _properties(written: dict[str, Any]) -> dict[str, Any]:
+    """A GeoJSON feature's properties: the record's plain values, flattened where a GIS needs."""
+    props = {k: v for k, v in written.items() if isinstance(v, str | int | float | None)}
+    props["threshold_value"] = written["threshold"]["value"]
+    props["threshold_units"] = written["threshold"]["units"]
+    props["site_lat_deg"] = written["site"]["lat_deg"]
+    props["site_lon_deg"] = written["site"]["lon_deg"]
+    return props
 
 
 def local_to_wgs84(points_m: FloatArray, origin: Origin) -> FloatArray:
@@ -69,13 +116,22 @@ def _geojson(
     ring_lonlat: FloatArray,
     properties: dict[str, Any],
     band_lonlat: tuple[FloatArray | None, FloatArray] | None,
+    band_sigmas: float,
 ) -> dict[str, Any]:
     features = [_feature(ring_lonlat, {"role": "estimate", **properties})]
     if band_lonlat is not None:
         inner, outer = band_lonlat
+        k = f"{band_sigmas:g}-sigma"
+        common = {"mission_name": properties.get("mission_name"), "band_sigmas": band_sigmas}
         if inner is not None:  # none where the band is wider than the region
-            features.append(_feature(inner, {"role": "band_inner"}))
-        features.append(_feature(outer, {"role": "band_outer"}))
+            description = f"inner ring of the boundary's {k} band: the boundary runs outside it"
+            features.append(
+                _feature(inner, {"role": "band_inner", "description": description, **common})
+            )
+        description = f"outer ring of the boundary's {k} band: the boundary runs inside it"
+        features.append(
+            _feature(outer, {"role": "band_outer", "description": description, **common})
+        )
     return {"type": "FeatureCollection", "features": features}
 
 
@@ -124,8 +180,19 @@ def write_outputs(
     band_m: tuple[FloatArray | None, FloatArray] | None = None,
     partial: PartialBoundary | None = None,
     title: str = "Isoline mission",
+    fence_m: FloatArray | None = None,
+    home_m: tuple[float, float] | None = None,
+    path_rows: Sequence[PathRow] | None = None,
+    units: str = "counts",
+    band_sigmas: float = 2.0,
 ) -> list[Path]:
     """Write every output file into ``out_dir``; return the paths written.
+
+    ``summary`` is written as :func:`as_written` makes it (version, site,
+    threshold and units, ``evaluation``); the GeoJSON's properties are its
+    plain values, never the evaluation. ``path_rows`` gives each reading of
+    ``path`` its time [s, the autopilot's], UTC and height above home [m]
+    for ``path_local.csv`` (empty where not known: offline there is no UTC).
 
     ``band_m`` is the estimate's uncertainty band as (inner, outer) rings,
     where the estimator gives one: written to ``boundary_band_local.csv``,
@@ -136,17 +203,21 @@ def write_outputs(
     ``boundary_partial.geojson`` and ``boundary_partial.kml`` (never the
     ``boundary.*`` files, which are always a closed region), drawn, and its
     length added to ``summary`` as
-    ``partial_boundary_length_m``.
+    ``partial_boundary_length_m``. ``fence_m`` (the geofence as a closed
+    ring) and ``home_m`` (where the vehicle took off) are drawn where given:
+    a flight that stops at the fence says why on the map.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
     p = out / "path_local.csv"
-    _write_csv(p, ["x_east_m", "y_north_m", "reading"], path)
+    _write_path(p, path, path_rows, origin)
     written.append(p)
     if partial is not None and estimate_m is None:
         summary["partial_boundary_length_m"] = partial.length_m
-        written.extend(_write_partial(out, partial, origin, summary))
+    record = as_written(summary, origin, units)
+    if partial is not None and estimate_m is None:
+        written.extend(_write_partial(out, partial, origin, _properties(record)))
     else:
         partial = None
     if estimate_m is not None:
@@ -154,7 +225,7 @@ def write_outputs(
         _write_csv(p, ["x_east_m", "y_north_m"], [(float(x), float(y)) for x, y in estimate_m])
         written.append(p)
         ring = local_to_wgs84(estimate_m, origin)
-        props = {k: v for k, v in summary.items() if isinstance(v, str | int | float | None)}
+        props = _properties(record)
         band_lonlat = None
         if band_m is not None:
             inner, outer = band_m
@@ -169,14 +240,14 @@ def write_outputs(
             )
             written.append(p)
         p = out / "boundary.geojson"
-        geo = _geojson(ring, props, band_lonlat)
+        geo = _geojson(ring, props, band_lonlat, band_sigmas)
         p.write_text(json.dumps(geo, indent=1) + "\n", encoding="utf-8")
         written.append(p)
         p = out / "boundary.kml"
         p.write_text(_kml(ring, title), encoding="utf-8")
         written.append(p)
     p = out / "summary.json"
-    p.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    p.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     written.append(p)
     p = out / "mission.png"
     plot_mission(
@@ -191,13 +262,44 @@ def write_outputs(
         partial=partial,
         title=title,
         summary=summary,
+        fence_m=fence_m,
+        home_m=home_m,
     )
     written.append(p)
     return written
 
 
+def _write_path(
+    p: Path,
+    path: Sequence[tuple[float, float, float]],
+    rows: Sequence[PathRow] | None,
+    origin: Origin,
+) -> None:
+    """``path_local.csv``: each reading's time, UTC, place (local and WGS84), height, value."""
+    xy = np.array([(x, y) for x, y, _ in path], dtype=np.float64).reshape(-1, 2)
+    lonlat = local_to_wgs84(xy, origin)
+    meta: Sequence[PathRow] = rows if rows is not None else [(None, "", None)] * len(path)
+    _write_csv(
+        p,
+        ["t_s", "utc", "x_east_m", "y_north_m", "lat_deg", "lon_deg", "height_m", "reading"],
+        [
+            (
+                "" if t is None else float(t),
+                utc,
+                float(x),
+                float(y),
+                f"{lat:.8f}",
+                f"{lon:.8f}",
+                "" if height is None else float(height),
+                float(value),
+            )
+            for (x, y, value), (lon, lat), (t, utc, height) in zip(path, lonlat, meta, strict=True)
+        ],
+    )
+
+
 def _write_partial(
-    out: Path, partial: PartialBoundary, origin: Origin, summary: dict[str, Any]
+    out: Path, partial: PartialBoundary, origin: Origin, props: dict[str, Any]
 ) -> list[Path]:
     """``boundary_partial_local.csv``, ``boundary_partial.geojson`` and ``boundary_partial.kml``."""
     half = partial.half_width_m
@@ -210,7 +312,6 @@ def _write_partial(
             for i, (x, y) in enumerate(partial.line_m)
         ],
     )
-    props = {k: v for k, v in summary.items() if isinstance(v, str | int | float | None)}
     line = partial.line_m
     closed = len(line) > 2 and float(np.hypot(*(line[-1] - line[0]))) < 1e-6  # [m]
     lonlat = local_to_wgs84(line, origin)
@@ -252,7 +353,7 @@ def title_lines(title: str, summary: dict[str, Any]) -> list[str]:
         )
     outcome = summary.get("outcome")
     if outcome not in (None, "done"):
-        why = summary.get("failsafe")
+        why = summary.get("failsafe") or summary.get("message")
         ended = f"{str(outcome).upper()}: {why}" if why else str(outcome).upper()
         lines.extend(textwrap.wrap(ended, 80))
     return lines
@@ -271,9 +372,15 @@ def plot_mission(
     summary: dict[str, Any],
     band_m: tuple[FloatArray | None, FloatArray] | None = None,
     partial: PartialBoundary | None = None,
+    fence_m: FloatArray | None = None,
+    home_m: tuple[float, float] | None = None,
 ) -> None:
-    """The field's contours, the truth, the visited points by reading, the estimate."""
+    """The field's contours, the truth, the visited points by reading, the estimate, the fence."""
     fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=110)
+    if fence_m is not None:
+        ax.plot(fence_m[:, 0], fence_m[:, 1], color="#b00", lw=1.2, ls="-.", label="geofence")
+    if home_m is not None:
+        ax.plot(*home_m, marker="^", color="k", ms=9, ls="none", label="home")
     if field_grid is not None:
         xs, ys, z = field_grid
         cs = ax.contour(xs, ys, z, levels=10, colors="#9ab", linewidths=0.6)
@@ -329,8 +436,13 @@ def plot_mission(
     ax.grid(True, lw=0.3, alpha=0.5)
     ax.legend(loc="upper right", fontsize=7)
     if len(pts):
-        span = np.vstack([pts] + ([truth_m] if truth_m is not None else []))
-        pad = 0.6
+        # the flight, the truth and home in view; the fence where it is near them
+        span = np.vstack(
+            [pts]
+            + ([truth_m] if truth_m is not None else [])
+            + ([np.asarray(home_m, dtype=float)[None, :]] if home_m is not None else [])
+        )
+        pad = max(0.6, 0.05 * float(np.ptp(span, axis=0).max()))
         ax.set_xlim(span[:, 0].min() - pad, span[:, 0].max() + pad)
         ax.set_ylim(span[:, 1].min() - pad, span[:, 1].max() + pad)
     fig.tight_layout()

@@ -33,7 +33,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from companion.config import MissionConfig, MissionFile
 from companion.estimation import region_measures, signed_area
-from companion.evaluation import hausdorff_m, mean_distance_m, path_length_m, resample_polyline
+from companion.evaluation import (
+    hausdorff_m,
+    highest_reading,
+    mean_distance_m,
+    path_length_m,
+    resample_polyline,
+)
 from companion.tracking.base import PartialBoundary, Tracker, make_tracker
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 from companion.tracking.verify import judged_estimate, outcome_label
@@ -103,6 +109,7 @@ class SimulationResult:
             "path_length_m": self.path_length_m,
             "tracked_path_length_m": self.path_length_m,  # offline the whole flight tracks
             "flight_time_s": self.flight_time_s,
+            "highest_reading": highest_reading(self.path),
             **(
                 {}
                 if self.estimate_m is None

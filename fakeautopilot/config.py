@@ -77,6 +77,7 @@ class SensorConfig(Frozen):
     component_id: int = Field(default=158, ge=1, le=255)
     rate_hz: PositiveFloat = 5.0
     valid_range: Vec2 = (0.0, 1.0e7)
+    units: str = Field(default="counts", min_length=1)  # what a reading is in, for the crew
 
     @field_validator("valid_range")
     @classmethod

@@ -50,6 +50,8 @@ FloatArray = NDArray[np.float64]
 # the trapezoid rule in angle (spectrally accurate for periodic integrands).
 _RADIAL_NODES = 5
 _ANGULAR_NODES = 10
+GRID_SPACING_M = 0.03  # the ground truth's finest grid [m] ...
+GRID_CELLS_ACROSS = 800  # ... or this many cells across the field's span, if coarser
 
 
 def _unit_disk_rule() -> tuple[FloatArray, FloatArray]:
@@ -204,12 +206,26 @@ class RadiationField:
         low, high = np.min(lows, axis=0), np.max(highs, axis=0)
         return float(low[0]), float(high[0]), float(low[1]), float(high[1])
 
-    def grid(self, spacing_m: float = 0.03) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def grid_spacing_m(self) -> float:
+        """The ground truth's grid spacing [m]: 3 cm, or 1/800 of the field's span if coarser.
+
+        3 cm is the paper's scenes' (a few metres across, 1 % of their
+        boundaries' radius); a field tens of metres across gets the same
+        number of cells, not the same spacing (a hotspot 40 m across at 3 cm
+        took minutes and gigabytes, at 10 cm a second).
+        """
+        x0, x1, y0, y1 = self.extent_m()
+        return max(GRID_SPACING_M, max(x1 - x0, y1 - y0) / GRID_CELLS_ACROSS)
+
+    def grid(self, spacing_m: float | None = None) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Expected reading on a regular grid: x (nx,), y (ny,), z (ny, nx).
 
-        Computed once per spacing and kept: every ground truth of this field
-        (one per threshold) reuses it.
+        ``spacing_m`` defaults to :meth:`grid_spacing_m`. Computed once per
+        spacing and kept: every ground truth of this field (one per
+        threshold) reuses it.
         """
+        if spacing_m is None:
+            spacing_m = self.grid_spacing_m()
         if spacing_m not in self._grids:
             x0, x1, y0, y1 = self.extent_m()
             xs = np.arange(x0, x1 + spacing_m, spacing_m)
@@ -225,7 +241,7 @@ class RadiationField:
         iy, ix = np.unravel_index(int(np.argmax(z)), z.shape)
         return np.array([xs[ix], ys[iy]])
 
-    def closed_contours(self, beta: float, spacing_m: float = 0.03) -> list[FloatArray]:
+    def closed_contours(self, beta: float, spacing_m: float | None = None) -> list[FloatArray]:
         """Every closed level-set ring ``{E[z] = beta}`` (M, 2) [m], counter-clockwise."""
         xs, ys, z = self.grid(spacing_m)
         rings = []
@@ -241,7 +257,7 @@ class RadiationField:
         interior_m: ArrayLike | None = None,
         *,
         near_m: ArrayLike | None = None,
-        spacing_m: float = 0.03,
+        spacing_m: float | None = None,
     ) -> FloatArray:
         """The closed level set ``{E[z] = beta}`` that holds ``interior_m``.
 

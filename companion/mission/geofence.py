@@ -21,9 +21,14 @@ from matplotlib.path import Path as PolygonPath
 
 from companion.config import CircleFence, PolygonFence
 
-__all__ = ["Geofence"]
+__all__ = ["Geofence", "fence_ring_m"]
 
 _MARGIN_M = 0.1  # clamped targets sit this far inside the fence [m]
+
+
+def fence_ring_m(cfg: CircleFence | PolygonFence | None) -> np.ndarray | None:
+    """A mission's geofence as a closed ring [m] for a map, or None without one."""
+    return None if cfg is None else Geofence.from_config(cfg).ring_m()
 
 
 class Geofence:
@@ -46,6 +51,15 @@ class Geofence:
         if isinstance(cfg, CircleFence):
             return cls(center_m=cfg.center_m, radius_m=cfg.radius_m)
         return cls(vertices_m=cfg.vertices_m)
+
+    def ring_m(self, samples: int = 180) -> np.ndarray:
+        """The fence as a closed ring (K, 2) [m], first point repeated last: for a map."""
+        if self.center_m is not None and self.radius_m is not None:
+            t = np.linspace(0.0, 2.0 * math.pi, samples + 1)
+            cx, cy = self.center_m
+            return np.c_[cx + self.radius_m * np.cos(t), cy + self.radius_m * np.sin(t)]
+        assert self.vertices is not None
+        return np.vstack([self.vertices, self.vertices[:1]])
 
     def contains(self, xy_m: tuple[float, float]) -> bool:
         """Whether ``xy_m`` is inside the fence."""

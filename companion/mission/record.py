@@ -11,6 +11,7 @@ Record kinds: ``mission``, ``phase``, ``measurement`` (a tracker input),
 
 from __future__ import annotations
 
+import datetime
 import json
 import math
 from collections.abc import Iterator
@@ -20,7 +21,14 @@ from typing import Any, TextIO
 
 from companion.tracking.records import Measurement, TrackerStatus
 
-__all__ = ["FlightRecord", "read_records"]
+__all__ = ["FlightRecord", "PathRow", "read_records", "utc_now"]
+
+PathRow = tuple[float | None, str, float | None]  # a reading's (t [s], UTC, height [m])
+
+
+def utc_now() -> str:
+    """The wall clock's UTC, ISO 8601 to the second: when a crew's record says it happened."""
+    return datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
 
 
 def _clean(value: Any) -> Any:
@@ -63,7 +71,7 @@ class FlightRecord:
         self._fh.flush()
 
     def measurement(self, m: Measurement) -> None:
-        self.write("measurement", m.t, xy_m=list(m.xy_m), value=m.value)
+        self.write("measurement", m.t, xy_m=list(m.xy_m), value=m.value, utc=utc_now())
 
     def status(self, t: float, s: TrackerStatus) -> None:
         self.write(

@@ -43,7 +43,7 @@ from companion.errors import (
     StateTimeout,
 )
 from companion.estimation import region_measures, signed_area
-from companion.evaluation import path_length_m
+from companion.evaluation import highest_reading, path_length_m
 from companion.mavlink.autopilot import Autopilot
 from companion.mavlink.command import Commander
 from companion.mavlink.connection import MavLink
@@ -52,10 +52,10 @@ from companion.mavlink.setpoint import global_position_target, local_position_ta
 from companion.mavlink.state import Alert
 from companion.mavlink.vehicle import Vehicle
 from companion.mission.frame import MissionFrame
-from companion.mission.geofence import Geofence
+from companion.mission.geofence import Geofence, fence_ring_m
 from companion.mission.intake import RawReading, Reading, ReadingIntake
 from companion.mission.phases import MissionPhase, PhaseMachine
-from companion.mission.record import FlightRecord
+from companion.mission.record import FlightRecord, PathRow, utc_now
 from companion.tracking.base import BoundaryEstimate, PartialBoundary, Tracker, make_tracker
 from companion.tracking.records import Measurement, TrackerState, TrackerStatus
 from companion.tracking.verify import (
@@ -126,6 +126,9 @@ class MissionOutcome:
     reference_m: tuple[float, float] | None
     partial: PartialBoundary | None = None  # the stretch followed, where no estimate was made
     path: list[tuple[float, float, float]] = field(default_factory=list)  # measured points
+    path_rows: list[PathRow] = field(default_factory=list)  # their (t, UTC, height)
+    utc_start: str = ""
+    utc_end: str = ""
     track_m: list[tuple[float, float]] = field(default_factory=list)  # vehicle positions
     flight_time_s: float = 0.0
     counters: dict[str, Any] = field(default_factory=dict)
@@ -166,7 +169,10 @@ class MissionOutcome:
             # the measured points': the path the tracker flew, as offline
             "tracked_path_length_m": path_length_m([(x, y) for x, y, _ in self.path]),
             "flight_time_s": self.flight_time_s,
+            "utc_start": self.utc_start,
+            "utc_end": self.utc_end,
             "swept_fraction": 0.0 if s is None else s.swept_fraction,
+            "highest_reading": highest_reading(self.path),
             "quality": self.quality,
             **self.counters,
         }
@@ -222,6 +228,8 @@ class MissionRunner:
         self.intake: ReadingIntake | None = None
         self.readings: asyncio.Queue[tuple[float, Reading]] = asyncio.Queue()  # (arrival, r)
         self.path: list[tuple[float, float, float]] = []
+        self.path_rows: list[PathRow] = []  # each reading's (t [s], UTC, height above home [m])
+        self.utc_start = utc_now()
         self.track: list[tuple[float, float]] = []
         self.events: list[str] = []
         self.fence_clamps = 0
@@ -244,6 +252,8 @@ class MissionRunner:
         self._abort: str | None = None  # abort(): why, until the guard acts on it
         self._silence: tuple[float, float] | None = None  # the last silence: (ended, lasted) [s]
         self._control_mode = ""
+        self._waiting = ""  # what a pause waits for, for the progress line ("" while flying)
+        self._shown_fraction = 0.0  # the loop's fraction as last shown: it never goes back
 
     # -- entry -----------------------------------------------------------------
 
@@ -479,6 +489,9 @@ class MissionRunner:
         if accuracy is not None:
             self.position_accuracies_m.append(accuracy)
         self.path.append((m.xy_m[0], m.xy_m[1], m.value))
+        position = self._vehicle.state.global_position
+        height_m = None if position is None else position.relative_alt_m
+        self.path_rows.append((m.t, utc_now(), height_m))
         before = self.compute_s
         status = await self._compute(self.tracker.step, m)
         self.step_compute_s += self.compute_s - before
@@ -529,7 +542,9 @@ class MissionRunner:
 
     async def _estimate_and_return(self) -> BoundaryEstimate | None:
         self._phase(MissionPhase.ESTIMATE)
+        self._waiting = "computing the boundary's estimate and its checks"
         estimate = await self._estimate()
+        self._waiting = ""
         self._phase(MissionPhase.RETURN)
         await self._return()
         self._phase(MissionPhase.DONE)
@@ -624,6 +639,9 @@ class MissionRunner:
             beta=self.tracker.beta,
             reference_m=self.tracker.reference_m,
             path=list(self.path),
+            path_rows=list(self.path_rows),
+            utc_start=self.utc_start,
+            utc_end=utc_now(),
             track_m=list(self.track),
             flight_time_s=0.0 if self._flight_start_t is None else end - self._flight_start_t,
             counters=self._counters(),
@@ -640,6 +658,8 @@ class MissionRunner:
             "readings_rejected": {} if intake is None else dict(intake.rejected),
             "messages_ignored": {} if intake is None else dict(intake.ignored),
             "geofence_clamps": self.fence_clamps,
+            # where the vehicle took off, in the mission's frame [m] (None: never heard)
+            "home_m": self._home_or_none(),
             "setpoints_sent": self.setpoints_sent,
             **estimate_details(self.tracker),
             "compute_s": self.compute_s,
@@ -786,6 +806,7 @@ class MissionRunner:
         f = self.m.failsafes
         held, self.setpoint_m = self.setpoint_m, None
         self._event("link lost: stopped streaming, keeping the data, waiting")
+        self._waiting = "waiting for the autopilot's link"
         lost_at = self.clock.now()
         while True:
             heard_t = self._last_heard_t()
@@ -811,6 +832,7 @@ class MissionRunner:
             raise FailsafeTriggered(
                 "link_lost", f"the autopilot left {self._control_mode} (now {mode})", returns=False
             )
+        self._waiting = ""
         self.setpoint_m = held
         self._last_reading_t = self.clock.now()
 
@@ -819,6 +841,7 @@ class MissionRunner:
         target = self.setpoint_m
         self._set_target(self._position_m())
         self._event("sensor silent: holding position")
+        self._waiting = "holding position, waiting for the sensor"
         silent_at = self.clock.now()
         while self.readings.empty():
             heard_t = self._last_heard_t()
@@ -833,6 +856,7 @@ class MissionRunner:
                 )
             await self.clock.sleep(_POLL_S)
         self._event("sensor back: resuming")
+        self._waiting = ""
         if target is not None:
             self._set_target(target)
 
@@ -980,16 +1004,54 @@ class MissionRunner:
                 last_text = now
 
     def _progress_line(self) -> str:
-        s = self.status
-        swept = 0.0 if s is None else s.swept_fraction
         left = ""
         if self._flight_start_t is not None:
             remaining = self.m.time_budget_s - (self.clock.now() - self._flight_start_t)
             left = f", {remaining:.0f} s of budget left"
         return (
-            f"[{self.phases.phase.value:8s}] loop {100 * swept:3.0f} %, "
+            f"[{self.phases.phase.value:8s}] {self._doing()}, "
             f"{len(self.path)} samples, path {path_length_m(self.track):.1f} m{left}"
         )
+
+    def _doing(self) -> str:
+        """What the progress line says the vehicle is doing, or what it waits for.
+
+        The loop's fraction is the heading's turn over 2 pi, which a weaving
+        loop turns back and forth: it is shown as the most it has been, so it
+        never goes back. Past 100 % the loop is round and looks for its start.
+        """
+        if self._waiting:
+            return self._waiting
+        phase = self.phases.phase
+        state = None if self.status is None else self.status.state
+        if phase not in (MissionPhase.ACQUIRE, MissionPhase.TRACK):
+            return {
+                MissionPhase.PREFLIGHT: "waiting for the autopilot: armable, home set",
+                MissionPhase.ARM: "arming",
+                MissionPhase.TAKEOFF: f"climbing to {self.m.altitude_m:g} m",
+                MissionPhase.TRANSIT: "flying to the start",
+                MissionPhase.RETURN: "going home"
+                + ("" if state is None else f", the tracker {state.value}"),
+            }.get(phase, phase.value)
+        tracker = self.tracker
+        step = getattr(tracker, "phase", "")  # the contour follower's: probe, seek, follow, ...
+        looks = len(getattr(tracker, "second_looks", []))
+        laps = 1 + len(getattr(tracker, "false_closures", []))
+        if step == "probe":
+            return "probing the field round the start for its gradient"
+        if step == "seek":
+            return "searching along the gradient for the threshold"
+        if step in ("transit", "second_look"):
+            return f"second look {looks} ({'on the way' if step == 'transit' else 'flying it'})"
+        if phase is MissionPhase.ACQUIRE:
+            return "looking for the region from the start"
+        swept = 0.0 if self.status is None else self.status.swept_fraction
+        self._shown_fraction = max(self._shown_fraction, swept)
+        if laps > 1:
+            return f"lap {laps} (closure {laps - 1} not believed)"
+        if self._shown_fraction >= 1.0:
+            return "loop 100 %, closing: looking for its first readings"
+        return f"loop {100 * self._shown_fraction:3.0f} %"
 
     # -- small things -------------------------------------------------------------
 
@@ -1023,6 +1085,11 @@ class MissionRunner:
         if p is None:
             raise StateTimeout("a position fix", 0.0)
         return self.frame.to_local(p.lat_deg, p.lon_deg)
+
+    def _home_or_none(self) -> list[float] | None:
+        if self.vehicle is None or self.vehicle.state.home is None:
+            return None
+        return list(self._home_m())
 
     def _home_m(self) -> tuple[float, float]:
         home = self._vehicle.state.home
@@ -1185,7 +1252,7 @@ def write_flight_outputs(
     from companion.evaluation import hausdorff_m, mean_distance_m
     from companion.outputs import write_outputs
 
-    summary = outcome.summary()
+    summary = {"mission_name": mission.name, **outcome.summary()}
     summary["method"] = mission.mission.tracker.method
     if mission.mission.tracker.method == "contour":
         summary["steering"] = mission.mission.tracker.contour.steering
@@ -1213,5 +1280,10 @@ def write_flight_outputs(
         band_m=shown.band_m,
         partial=shown.partial,
         title=shown.title,
+        fence_m=fence_ring_m(mission.mission.geofence),
+        home_m=None if summary.get("home_m") is None else tuple(summary["home_m"]),
+        path_rows=outcome.path_rows,
+        units=mission.sensor.units,
+        band_sigmas=mission.mission.band_sigmas,
     )
     return summary, written

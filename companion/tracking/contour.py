@@ -125,10 +125,12 @@ SECOND_LOOK_REJOIN_M = 0.3  # ... once the vehicle is this near the estimate the
 # COVER_WINDOWS of one from a placed reading (companion.tracking.verify, "coverage")
 GAP_WINDOWS = 3.0
 COVER_WINDOWS = 0.5
-# a closure whose loop fails these did not go round the region: fly on at once. The
-# others (a fit that crosses itself, a stretch with no reading) are what a second look
-# mends, so they are judged on the final estimate, after the looks (_close)
-CLOSURE_CHECKS = ("winds_once", "path_covers_perimeter")
+# a closure whose loop is shorter than its estimate did not go round it: fly on at once.
+# The other checks (a fit that crosses itself, a loop that does not wind round its
+# estimate, a stretch with no reading) fail too where the loop cut a lobe off, which
+# is what a second look mends, so they are judged on the final estimate (_close)
+CLOSURE_CHECKS = ("path_covers_perimeter",)
+SEEK_TIME_FACTOR = 3.0  # the search along the gradient ends after this x its length at cruise
 AT_COUNT_FLOOR = (
     f"beta = {{beta:g}} is at or under {COUNT_FLOOR:g} count, where the field model of ln "
     f"counts floors every reading: no boundary to follow there; give mission.threshold over "
@@ -285,9 +287,12 @@ class ContourTracker:
         self._fits: dict[tuple[int, EstimatorConfig], BandedFit | None] = {}  # (stop, cfg) -> fit
         self._level_sets: dict[tuple[int, EstimatorConfig, bool], BoundaryEstimate | None] = {}
         self._models: dict[tuple[int, int], LogFieldModel] = {}  # (start, stop) -> field model
+        # (start, stop, loop_end) -> the placed points, their std and path (_placed)
+        self._placed_kept: dict[
+            tuple[int, int, int | None], tuple[FloatArray, FloatArray, FloatArray]
+        ] = {}
         self.estimate_from = "fit"  # or "level set": see estimate()
         self.verdict: Verdict | None = None  # the closed loop's checks (verify.py), once closed
-        self.closure_verdict: Verdict | None = None  # ... as they stood when the loop closed
         self.false_closures: list[dict[str, Any]] = []  # closures that failed them, in order
         self.last_false_verdict: Verdict | None = None  # the last of them's checks
         self.estimate_note = ""  # what the crew should know of how the estimate was made
@@ -298,6 +303,7 @@ class ContourTracker:
         self._seek_sign = 0.0
         self._crossed_at_m = 0.0  # path [m] at the loop's last crossing of beta
         self._seek_start_path_m = 0.0
+        self._seek_start_t = 0.0
         self._closest_m = math.inf
         self._closing_anchor = 0
         self.anchor_index = 0  # the reading the loop closed on (s = 0 of the estimate)
@@ -545,7 +551,17 @@ class ContourTracker:
         the boundary the path follows later, and the flight order would put
         those points in the wrong place of the closed fit (which then spikes
         across the region); the later pass has them in its own place.
+
+        Kept: the estimate, the band and the closure's checks each ask for the
+        same readings' points (seconds of compute on a long loop).
         """
+        key = (start, stop, self.loop_end)
+        if key not in self._placed_kept:
+            self._placed_kept[key] = self._place(start, stop)
+        return self._placed_kept[key]
+
+    def _place(self, start: int, stop: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`_placed`, computed."""
         assert self.beta is not None
         window = self.readings[start:stop]
         if len(window) < 3:
@@ -620,7 +636,14 @@ class ContourTracker:
         g = self._gradient
         self.state = TrackerState.TRACKING
         if float(np.hypot(*g)) == 0.0:
-            g = np.array([1.0, 0.0])
+            # every probe reading at the floor of ln max(z, 1): background, nothing to
+            # climb; a heading picked blind would fly off the site (or sit at the fence)
+            self._finish(
+                TrackerState.NO_REGION,
+                f"every reading round the start is background (at most {COUNT_FLOOR:g} "
+                "count): no gradient to climb towards a region; start nearer it",
+            )
+            return
         value, _ = self._local_model(m)
         error = math.exp(value) / self.beta - 1.0
         if self._beta_from_start or abs(error) < 0.05:
@@ -631,6 +654,7 @@ class ContourTracker:
             self._seek_sign = 1.0 if error < 0 else -1.0
             self.heading_rad = math.atan2(self._seek_sign * g[1], self._seek_sign * g[0])
             self._seek_start_path_m = self.path_m
+            self._seek_start_t = m.t
             self._target = self._ahead(m)
 
     def _seek(self, m: Measurement, value: float, gradient: FloatArray, dt: float) -> None:
@@ -645,6 +669,17 @@ class ContourTracker:
                 TrackerState.NO_REGION,
                 f"no crossing of beta={self.beta:g} within {self.cfg.search_max_m:g} m "
                 "along the gradient",
+            )
+            return
+        # the search's time, too: a vehicle held back (a target the geofence moves
+        # inside, a speed limit) covers no path, and would search until its battery ran low
+        search_s = SEEK_TIME_FACTOR * self.cfg.search_max_m / self.speed_m_s
+        if m.t - self._seek_start_t > search_s:
+            self._finish(
+                TrackerState.NO_REGION,
+                f"no crossing of beta={self.beta:g} in {search_s:.0f} s of search along the "
+                f"gradient ({self.path_m - self._seek_start_path_m:.1f} m flown of "
+                f"{self.cfg.search_max_m:g} m: held back, by the geofence or a speed limit?)",
             )
             return
         self._turn_towards(
@@ -840,7 +875,6 @@ class ContourTracker:
         if any(c.name in CLOSURE_CHECKS for c in verdict.failed):
             self._reopen(verdict)
             return
-        self.closure_verdict = verdict
         self._plan_second_look()  # which ends, once the looks are flown, in _close()
 
     # -- is the closure true? ----------------------------------------------------
@@ -849,10 +883,10 @@ class ContourTracker:
         """The loop flown against ``ring_m``: it winds round it, is no shorter, covers it.
 
         The loop is the readings from its first to the one that closed it, or
-        to the last once a second look flew. A look runs over part of the loop
-        again, so the track then winds round some of the region twice and
-        some (a lobe the loop cut off) not at all: its winding is the
-        closure's, judged before the looks. ``coverage`` counts the readings
+        to the last once a second look flew. A look runs over part of the
+        loop again and goes round a lobe the loop cut off, so the track then
+        winds round some of the region twice and some once: ``winds_once`` is
+        judged only without one. ``coverage`` counts the readings
         placed on the level set (:meth:`boundary_points`), within half a fit
         window (``fit_window_s`` at cruise) of the ring, and allows a stretch
         of three fit windows without one.
@@ -869,14 +903,8 @@ class ContourTracker:
             gap_limit_m=GAP_WINDOWS * window_m,
             cover_m=COVER_WINDOWS * window_m,
         )
-        if looked and self.closure_verdict is not None:
-            closure = {c.name: c for c in self.closure_verdict.checks}
-            checks = [
-                Check(c.name, closure[c.name].passed, f"{closure[c.name].detail}, at closure")
-                if c.name == "winds_once"
-                else c
-                for c in checks
-            ]
+        if looked:  # a look re-flies part of the loop and goes where it did not
+            checks = [c for c in checks if c.name != "winds_once"]
         return checks
 
     def _judge(self, estimate: BoundaryEstimate | None) -> Verdict:

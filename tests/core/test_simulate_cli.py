@@ -17,11 +17,15 @@ def test_simulate_writes_every_output(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "Hausdorff" in printed
     summary = json.loads((out / "summary.json").read_text())
-    for key in ("hausdorff_m", "mean_distance_m", "path_length_m", "samples", "perimeter_ratio"):
+    for key in ("path_length_m", "samples"):
         assert summary[key] > 0
+    # the ground truth's scores in a block of their own, never in the polygon's properties
+    evaluation = summary["evaluation"]
+    for key in ("hausdorff_m", "mean_distance_m", "perimeter_ratio", "true_area_m2"):
+        assert evaluation[key] > 0 and key not in summary
     # the region as a crew asks of it first, printed and in the summary
     assert "region: area" in printed
-    assert summary["boundary_area_m2"] == pytest.approx(summary["true_area_m2"], rel=0.15)
+    assert summary["boundary_area_m2"] == pytest.approx(evaluation["true_area_m2"], rel=0.15)
     assert summary["method"] == "adaptive_ekf"
     assert summary["beta"] > 0
     with (out / "boundary_local.csv").open() as fh:
@@ -35,7 +39,11 @@ def test_simulate_writes_every_output(tmp_path, capsys):
     assert np.all(np.abs(coords[:, 0] - 136.593) < 1e-3)
     assert np.all(np.abs(coords[:, 1] - 36.444) < 1e-3)
     assert (out / "mission.png").stat().st_size > 10_000
-    assert (out / "path_local.csv").read_text().startswith("x_east_m,y_north_m,reading")
+    assert (
+        (out / "path_local.csv")
+        .read_text()
+        .startswith("t_s,utc,x_east_m,y_north_m,lat_deg,lon_deg,height_m,reading")
+    )
     assert "<coordinates>" in (out / "boundary.kml").read_text()
 
 
@@ -57,7 +65,7 @@ def test_second_looks_find_the_lobes_the_loop_cut_off_and_say_so(tmp_path, capsy
     summary = json.loads((out / "summary.json").read_text())
     look = summary["second_look"]
     assert look["hausdorff_first_pass_m"] > 1.0
-    assert summary["hausdorff_m"] < 0.15
+    assert summary["evaluation"]["hausdorff_m"] < 0.15
     for stretch in look["stretches"]:
         assert stretch["stretch_band_after_m"] < 0.5 * stretch["stretch_band_before_m"]
     assert summary["estimate_from"] == "level set"

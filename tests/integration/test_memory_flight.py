@@ -139,6 +139,9 @@ def test_check_prints_the_resolved_mission_and_a_fair_flight_time(
     flight: Flight, capsys: pytest.CaptureFixture[str]
 ) -> None:
     assert main(["check", str(flight.mission_path)]) == 0
+    short = capsys.readouterr().out
+    assert "# resolved mission" not in short and len(short.splitlines()) < 12
+    assert main(["check", str(flight.mission_path), "--resolved"]) == 0
     text = capsys.readouterr().out
     assert text.startswith("# resolved mission (every default filled in)")
     assert "settle_tolerance_m: 0.1" in text and "method: adaptive_ekf" in text  # defaults

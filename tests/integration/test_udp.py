@@ -59,7 +59,8 @@ def test_px4_over_udp_via_companion_demo(
     summary = json.loads((out / "summary.json").read_text())
     assert summary["outcome"] == "done" and summary["status"] == "closed"
     offline = offline_hausdorff_m(load_mission(path))
-    assert summary["hausdorff_m"] <= WORSE_AT_MOST * offline, (summary["hausdorff_m"], offline)
+    flown = summary["evaluation"]["hausdorff_m"]
+    assert flown <= WORSE_AT_MOST * offline, (flown, offline)
     assert summary["messages_ignored"]["echo"] > 0  # PX4 re-emitted the sensor; not used
     assert "Hausdorff" in capsys.readouterr().out
     assert (out / "flight.jsonl").stat().st_size > 0
