@@ -270,6 +270,47 @@ class Vehicle:
             mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0, _FORCE_ARM_MAGIC if force else 0.0
         )
 
+    async def read_param(
+        self, name: str, *, timeout_s: float = 1.0, attempts: int = 3
+    ) -> float | None:
+        """The autopilot's parameter ``name`` (PARAM_REQUEST_READ), or None if it never says.
+
+        Each attempt waits ``timeout_s`` [s, clock] for the PARAM_VALUE of that
+        name from the autopilot; a lost request or answer is asked again.
+        """
+        system_id, component_id = self.target
+        wanted = name.encode()
+        with self.link.subscribe(
+            "PARAM_VALUE", system_id=system_id, component_id=component_id
+        ) as replies:
+            for _ in range(attempts):
+                self.link.send(
+                    mavlink.MAVLink_param_request_read_message(system_id, component_id, wanted, -1)
+                )
+                try:
+                    async with self.link.clock.timeout(timeout_s):
+                        while True:
+                            msg = await replies.get()
+                            param_id = msg.param_id
+                            if isinstance(param_id, bytes):
+                                param_id = param_id.decode(errors="replace")
+                            if param_id.rstrip("\x00") == name:
+                                return float(msg.param_value)
+                except TimeoutError:
+                    continue
+        return None
+
+    async def speed_limit_m_s(self) -> tuple[float | None, str]:
+        """The autopilot's horizontal speed limit [m/s] and the parameter it is read from.
+
+        PX4 ``MPC_XY_VEL_MAX`` [m/s]; ArduPilot ``WPNAV_SPEED`` [cm/s] (its
+        GUIDED mode's position targets are flown at it).
+        """
+        if self.autopilot.autopilot is Autopilot.PX4:
+            return await self.read_param("MPC_XY_VEL_MAX"), "MPC_XY_VEL_MAX"
+        cm_s = await self.read_param("WPNAV_SPEED")
+        return (None if cm_s is None else cm_s / 100.0), "WPNAV_SPEED"
+
     async def request_telemetry(
         self, rates_hz: Mapping[str, float] | None = None
     ) -> dict[str, CommandAck | CommandError]:

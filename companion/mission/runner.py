@@ -253,6 +253,7 @@ class MissionRunner:
         self._silence: tuple[float, float] | None = None  # the last silence: (ended, lasted) [s]
         self._control_mode = ""
         self._waiting = ""  # what a pause waits for, for the progress line ("" while flying)
+        self.speed_limit_m_s: float | None = None  # the autopilot's, as read at preflight
         self._shown_fraction = 0.0  # the loop's fraction as last shown: it never goes back
 
     # -- entry -----------------------------------------------------------------
@@ -310,6 +311,7 @@ class MissionRunner:
             _PREFLIGHT_TIMEOUT_S,
             guarded=False,
         )
+        await self._say_the_speed()
         self._phase(MissionPhase.ARM)
         if self.m.takeoff == "manual":
             await self._await_handover()
@@ -326,6 +328,22 @@ class MissionRunner:
         else:
             await self._track_continuously(status)
         return await self._estimate_and_return()
+
+    async def _say_the_speed(self) -> None:
+        """Say the speed the loop will be flown at: cruise, or the autopilot's limit if lower."""
+        limit_m_s, param = await self._vehicle.speed_limit_m_s()
+        cruise = self.m.cruise_speed_m_s
+        self.speed_limit_m_s = limit_m_s
+        if limit_m_s is None:
+            self._event(f"speed: cruise {cruise:g} m/s (the autopilot did not say its {param})")
+        elif cruise > limit_m_s:
+            self._event(
+                f"speed: cruise {cruise:g} m/s is over the autopilot's {param} of "
+                f"{limit_m_s:g} m/s: the vehicle flies at {limit_m_s:g} m/s",
+                severity=mavlink.MAV_SEVERITY_WARNING,
+            )
+        else:
+            self._event(f"speed: cruise {cruise:g} m/s (the autopilot's {param}: {limit_m_s:g})")
 
     async def _arm_and_take_off(self) -> None:
         v = self._vehicle
@@ -361,6 +379,12 @@ class MissionRunner:
                 )
                 break
             except (CommandError, StateTimeout) as exc:
+                position = v.state.global_position
+                if position is not None and position.relative_alt_m > 0.3:
+                    # an earlier send took and its ack was lost: the vehicle climbs, and
+                    # ArduPilot refuses the repeat once it is off the ground
+                    self._event(f"takeoff: climbing (the repeat was refused: {exc})")
+                    break
                 # ArduPilot accepts a takeoff before its EKF is settled and then
                 # does not climb: check, wait, retry.
                 self._event(f"takeoff attempt {attempt} failed: {exc}")

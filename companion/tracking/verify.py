@@ -16,8 +16,8 @@ check                         a correct loop's boundary ...
                               ring round it, neither crossing itself
 ``area_in_band``              encloses an area between its band rings' areas
 ``winds_once``                is gone round by the loop the vehicle flew: the
-                              track, closed, winds +1 (or more, flown on past a
-                              false closure) about its interior
+                              track, closed, winds at least once round most of
+                              its area (``WOUND_FRACTION``)
 ``path_covers_perimeter``     is no longer than the path flown to draw it
 ``coverage``                  rests on readings all the way round: no stretch
                               longer than ``gap_limit_m`` is further than
@@ -51,8 +51,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import shapely
 from numpy.typing import ArrayLike, NDArray
-from shapely.geometry import LinearRing, Point, Polygon
-from shapely.ops import polylabel
+from shapely.geometry import LinearRing, Polygon
 
 from companion.estimation import resample_ring, signed_area
 from companion.evaluation import path_length_m
@@ -74,11 +73,14 @@ __all__ = [
     "quality_record",
     "verify",
     "winding_number",
+    "wound_fraction",
 ]
 
 FloatArray = NDArray[np.float64]
 COVER_SAMPLES = 400  # the ring is judged for coverage at this many even points
 LOOP_CHECKS = ("winds_once", "path_covers_perimeter", "coverage")
+WOUND_FRACTION = 0.5  # "winds_once": the loop winds round at least this share of the region
+WOUND_SAMPLES = 2000  # ... judged at about this many points inside it
 
 
 @dataclass(frozen=True)
@@ -197,17 +199,41 @@ def winding_number(path_m: ArrayLike, point_m: Sequence[float]) -> int:
     return round(float(turns.sum()) / (2 * math.pi))
 
 
-def _interior_point(ring_m: FloatArray) -> tuple[float, float] | None:
-    """A point well inside the ring: the pole of inaccessibility of its polygon."""
-    polygon = shapely.make_valid(Polygon(_open(ring_m)))
-    parts = [g for g in getattr(polygon, "geoms", [polygon]) if isinstance(g, Polygon)]
-    if not parts:
-        return None
-    largest = max(parts, key=lambda g: g.area)
-    if largest.area <= 0.0:
-        return None
-    point: Point = polylabel(largest, tolerance=0.01 * math.sqrt(largest.area))
-    return float(point.x), float(point.y)
+def wound_fraction(path_m: ArrayLike, ring_m: ArrayLike, samples: int = WOUND_SAMPLES) -> float:
+    """The share of the ring's area that the closed ``path_m`` winds round at least once.
+
+    Judged at about ``samples`` points of a grid inside the ring (shapely
+    makes a ring that crosses itself valid first). A loop round the region,
+    weaving either side of its boundary, winds round nearly all of it; one
+    that came back to its start without going round, little of it. One
+    point alone would not do: a weaving loop round a clover can pass inside
+    one lobe early and round it later, and wind 0 times round its middle.
+
+    >>> t = np.linspace(0.0, 2 * np.pi, 201)
+    >>> circle = np.c_[np.cos(t), np.sin(t)]
+    >>> round(wound_fraction(1.1 * circle, circle), 2)
+    1.0
+    >>> round(wound_fraction(0.5 * circle, circle), 2)
+    0.25
+    """
+    polygon = _largest_polygon(shapely.make_valid(Polygon(_open(ring_m))))
+    if polygon is None:
+        return 0.0
+    x0, y0, x1, y1 = polygon.bounds
+    step = math.sqrt((x1 - x0) * (y1 - y0) / samples)
+    xs, ys = np.meshgrid(np.arange(x0 + step / 2, x1, step), np.arange(y0 + step / 2, y1, step))
+    inside = shapely.contains_xy(polygon, xs.ravel(), ys.ravel())
+    points = np.c_[xs.ravel()[inside], ys.ravel()[inside]]
+    if len(points) == 0:
+        return 0.0
+    path = np.asarray(path_m, dtype=np.float64)
+    closed = np.vstack([path, path[:1]])
+    angles = np.arctan2(
+        closed[None, :, 1] - points[:, None, 1], closed[None, :, 0] - points[:, None, 0]
+    )
+    turns = (np.diff(angles, axis=1) + math.pi) % (2 * math.pi) - math.pi
+    windings = np.rint(turns.sum(axis=1) / (2 * math.pi))
+    return float(np.mean(windings >= 1))
 
 
 def _longest_gap_m(ring_m: FloatArray, points_m: FloatArray, cover_m: float) -> float:
@@ -250,19 +276,15 @@ def loop_checks(
     loop = np.asarray(loop_m, dtype=np.float64)
     points = np.asarray(boundary_points_m, dtype=np.float64).reshape(-1, 2)
     checks = []
-    interior = _interior_point(ring)
-    if interior is None or len(loop) < 3:
-        checks.append(Check("winds_once", False, "no interior to wind round"))
-    else:
-        # once for a loop flown once; a loop flown on past a false closure goes round again
-        turns = winding_number(loop, interior)
-        checks.append(
-            Check(
-                "winds_once",
-                turns >= 1,
-                f"the track winds {turns}x round ({interior[0]:.2f}, {interior[1]:.2f}) m",
-            )
+    wound = wound_fraction(loop, ring) if len(loop) >= 3 else 0.0
+    checks.append(
+        Check(
+            "winds_once",
+            wound >= WOUND_FRACTION,
+            f"the track winds at least once round {100 * wound:.0f} % of the region "
+            f"(at least {100 * WOUND_FRACTION:.0f} %)",
         )
+    )
     flown_m, perimeter_m = path_length_m(loop), path_length_m(ring)
     checks.append(
         Check(

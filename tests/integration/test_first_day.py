@@ -212,3 +212,12 @@ def test_a_link_on_which_no_autopilot_speaks_exits_2_and_writes_only_that(
     assert len(err) == 1 and err[0].startswith("error: --connect: no autopilot heartbeat")
     assert sorted(p.name for p in out.iterdir()) == ["summary.json"]
     assert json.loads((out / "summary.json").read_text())["outcome"] == "no_link"
+
+
+def test_the_flight_says_the_speed_it_will_fly(hotspot: Flight, tmp_path: Path) -> None:
+    assert "speed: cruise 1 m/s (the autopilot's MPC_XY_VEL_MAX: 1.5)" in hotspot.lines
+    fast = _fly(tmp_path, {"mission": {"cruise_speed_m_s": 3.0}})
+    assert (
+        "speed: cruise 3 m/s is over the autopilot's MPC_XY_VEL_MAX of 1.5 m/s: "
+        "the vehicle flies at 1.5 m/s"
+    ) in fast.lines
