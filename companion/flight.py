@@ -33,16 +33,16 @@ from companion.config import ConfigError, MissionFile
 from companion.errors import LinkLost, LinkNotOpened
 from companion.mavlink.clock import ScaledClock
 from companion.mavlink.connection import MavLink
-from companion.mission.geofence import fence_ring_m
-from companion.mission.record import FlightRecord, read_records
-from companion.mission.runner import (
-    MissionOutcome,
-    MissionRunner,
+from companion.mission.flight_outputs import (
     estimate_details,
     estimate_outputs,
     position_band_m,
     write_flight_outputs,
 )
+from companion.mission.geofence import fence_ring_m
+from companion.mission.outcome import MissionOutcome
+from companion.mission.record import FlightRecord, read_records
+from companion.mission.runner import MissionRunner
 from companion.tracking.base import make_tracker
 from companion.tracking.records import Measurement
 from companion.tracking.verify import judged_estimate, outcome_label

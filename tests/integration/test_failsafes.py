@@ -29,8 +29,8 @@ from harness import (
 )
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.mission.flight_outputs import write_flight_outputs
 from companion.mission.phases import MissionPhase
-from companion.mission.runner import write_flight_outputs
 from fakeautopilot.modes import Flavour, FlightMode
 
 DEG_E7_M = 0.012  # a degE7 on the wire, in metres (latitude)

@@ -20,7 +20,7 @@ from harness import Flight, assert_done, flight_hausdorff_m, fly_in_memory, writ
 from companion.cli import main
 from companion.config import load_mission
 from companion.flight import outcome_exit_code
-from companion.mission.runner import write_flight_outputs
+from companion.mission.flight_outputs import write_flight_outputs
 from fakeautopilot.modes import Flavour
 
 SEED2 = {

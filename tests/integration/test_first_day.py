@@ -23,7 +23,7 @@ import companion.mission.runner as runner_module
 from companion.cli import main
 from companion.config import load_mission
 from companion.flight import check, outcome_exit_code
-from companion.mission.runner import write_flight_outputs
+from companion.mission.flight_outputs import write_flight_outputs
 from companion.tracking import ContourTracker, Measurement, TrackerState
 from fakeautopilot.modes import Flavour
 

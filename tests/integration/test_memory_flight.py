@@ -22,8 +22,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from companion.cli import main
 from companion.flight import outcome_exit_code
 from companion.mavlink.setpoint import POSITION_ONLY_TYPE_MASK
+from companion.mission.flight_outputs import write_flight_outputs
 from companion.mission.phases import MissionPhase
-from companion.mission.runner import write_flight_outputs
 from fakeautopilot.modes import Flavour
 
 

@@ -17,7 +17,7 @@ import pytest
 from harness import Flight, assert_done, fly_in_memory, write_mission
 
 from companion.cli import main
-from companion.mission.runner import write_flight_outputs
+from companion.mission.flight_outputs import write_flight_outputs
 from fakeautopilot.modes import Flavour
 
 
