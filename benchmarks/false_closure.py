@@ -78,7 +78,8 @@ def starts_round(ring_m: np.ndarray, count: int, rng: np.random.Generator) -> li
 def plan(scenes: list[str], seeds: int, starts: int) -> list[dict[str, Any]]:
     """Every flight of the sweep: scene, field seed and start, in a fixed order."""
     flights = []
-    for k, name in enumerate(scenes):
+    for name in scenes:
+        k = list(SCENES).index(name)  # the scene's own: the same starts in a run of one scene
         base = load_mission(SCENES[name])
         the_field = RadiationField.from_config(base.sim.field)
         beta = float(the_field.expected(np.asarray(base.mission.start_m)))
