@@ -146,9 +146,17 @@ def _logging(verbose: int) -> None:
 
 
 async def _until_terminated(run: Any) -> None:
-    """Await ``run``; SIGTERM (like SIGINT, through asyncio.run) cancels it cleanly."""
+    """Await ``run``; SIGTERM and SIGINT cancel it cleanly.
+
+    SIGINT is handled here too, not left to asyncio.run: a process started
+    in the background by a non-interactive shell (``cmd &``, as CI scripts
+    and service managers do) inherits SIGINT ignored, and asyncio.run then
+    leaves it ignored, so Ctrl-C or ``kill -INT`` would not stop the fake.
+    """
     task = asyncio.ensure_future(run)
-    asyncio.get_running_loop().add_signal_handler(signal.SIGTERM, task.cancel)
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        loop.add_signal_handler(sig, task.cancel)
     with contextlib.suppress(asyncio.CancelledError):
         await task
 
