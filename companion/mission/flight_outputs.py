@@ -20,7 +20,7 @@ from companion.evaluation import path_length_m
 from companion.mission.geofence import fence_ring_m
 from companion.mission.outcome import MissionOutcome
 from companion.tracking.base import BoundaryEstimate, PartialBoundary, Tracker
-from companion.tracking.verify import clean_band
+from companion.tracking.verify import written_band
 
 __all__ = [
     "EstimateOutputs",
@@ -84,7 +84,7 @@ def estimate_outputs(
     widened by it (:meth:`BoundaryEstimate.widened`), and the field's part
     alone is added to ``summary`` as ``band_field_half_width_mean_m``; the
     band's mean half-width as ``band_half_width_mean_m``. The band's rings are
-    then made simple and nested (:func:`~companion.tracking.verify.clean_band`),
+    then made simple and nested (:func:`~companion.tracking.verify.written_band`),
     as :func:`~companion.tracking.verify.judge_estimate` judged them. The
     region's area and perimeter, and the areas of the band's rings as
     written, go in ``summary`` too (:func:`~companion.estimation.region_measures`).
@@ -106,15 +106,10 @@ def estimate_outputs(
     half_width = estimate.half_width_m()
     if half_width is not None:
         summary["band_half_width_mean_m"] = float(half_width.mean())
-    band = None
-    if estimate.inner_m is not None and estimate.outer_m is not None:
-        band = clean_band(estimate.ring_m, estimate.inner_m, estimate.outer_m)
-    summary.update(
-        region_measures(
-            estimate.ring_m, None if band is None else band[0], None if band is None else band[1]
-        )
-    )
-    return EstimateOutputs(estimate.ring_m, band, partial, title)
+    written = written_band(estimate)
+    summary.update(region_measures(written.ring_m, written.inner_m, written.outer_m))
+    band = None if written.outer_m is None else (written.inner_m, written.outer_m)
+    return EstimateOutputs(written.ring_m, band, partial, title)
 
 
 def write_flight_outputs(

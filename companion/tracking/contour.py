@@ -292,7 +292,6 @@ class ContourTracker:
             tuple[int, int, int | None], tuple[FloatArray, FloatArray, FloatArray]
         ] = {}
         self.estimate_from = "fit"  # or "level set": see estimate()
-        self.verdict: Verdict | None = None  # the closed loop's checks (verify.py), once closed
         self.false_closures: list[dict[str, Any]] = []  # closures that failed them, in order
         self.last_false_verdict: Verdict | None = None  # the last of them's checks
         self.estimate_note = ""  # what the crew should know of how the estimate was made
@@ -951,7 +950,6 @@ class ContourTracker:
         """The final estimate's checks: closed if it passes, else fly on (or suspect)."""
         verdict = self._judge(self.estimate(EstimatorConfig()))
         if verdict.passed:
-            self.verdict = verdict
             self._finish(TrackerState.CLOSED, "")
             return
         self._reopen(verdict)

@@ -2,7 +2,7 @@
 
 A tracker that says "closed" has only come back near where it began. That
 is not proof that it went round the region: through MAVLink on paper scene
-1 the follower has closed a figure-eight after 14 m of a 25 m boundary, and
+1 the follower has closed a figure-eight after 9 m of an 18 m boundary, and
 a loop that cut across a lobe has drawn the region a lobe short (issue 19).
 Each check here is a property every correct boundary has, tested on what
 the flight itself measured, so that none needs the ground truth:
@@ -44,7 +44,6 @@ True
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -61,7 +60,6 @@ if TYPE_CHECKING:
     from companion.tracking.base import BoundaryEstimate, PartialBoundary, Tracker
 
 __all__ = [
-    "LOOP_CHECKS",
     "Check",
     "Verdict",
     "clean_band",
@@ -72,13 +70,13 @@ __all__ = [
     "polygon_checks",
     "quality_record",
     "verify",
-    "winding_number",
+    "winding_numbers",
     "wound_fraction",
+    "written_band",
 ]
 
 FloatArray = NDArray[np.float64]
 COVER_SAMPLES = 400  # the ring is judged for coverage at this many even points
-LOOP_CHECKS = ("winds_once", "path_covers_perimeter", "coverage")
 WOUND_FRACTION = 0.5  # "winds_once": the loop winds round at least this share of the region
 WOUND_SAMPLES = 2000  # ... judged at about this many points inside it
 
@@ -182,21 +180,21 @@ def polygon_checks(
     return checks
 
 
-def winding_number(path_m: ArrayLike, point_m: Sequence[float]) -> int:
-    """How many times the closed ``path_m`` (last point joined to the first) turns round a point.
+def winding_numbers(path_m: ArrayLike, points_m: ArrayLike) -> NDArray[np.int64]:
+    """How many times the closed ``path_m`` (last point joined to the first) turns round each point.
 
-    Counter-clockwise counts +1.
+    Counter-clockwise counts +1; ``points_m`` is (M, 2), the answer (M,).
 
-    >>> winding_number([(1, 0), (0, 1), (-1, 0), (0, -1)], (0, 0))
-    1
-    >>> winding_number([(1, 0), (0, 1), (-1, 0), (0, -1)], (5, 0))
-    0
+    >>> square = [(1, 0), (0, 1), (-1, 0), (0, -1)]
+    >>> winding_numbers(square, [(0, 0), (5, 0)]).tolist()
+    [1, 0]
     """
-    p = np.asarray(path_m, dtype=np.float64) - np.asarray(point_m, dtype=np.float64)
-    angles = np.arctan2(p[:, 1], p[:, 0])
-    turns = np.diff(np.concatenate([angles, angles[:1]]))
-    turns = (turns + math.pi) % (2 * math.pi) - math.pi
-    return round(float(turns.sum()) / (2 * math.pi))
+    path = np.asarray(path_m, dtype=np.float64)
+    closed = np.vstack([path, path[:1]])
+    offsets = closed[None, :, :] - np.asarray(points_m, dtype=np.float64).reshape(-1, 2)[:, None]
+    angles = np.arctan2(offsets[..., 1], offsets[..., 0])  # (points, path)
+    turns = (np.diff(angles, axis=1) + math.pi) % (2 * math.pi) - math.pi
+    return np.rint(turns.sum(axis=1) / (2 * math.pi)).astype(np.int64)
 
 
 def wound_fraction(path_m: ArrayLike, ring_m: ArrayLike, samples: int = WOUND_SAMPLES) -> float:
@@ -226,14 +224,7 @@ def wound_fraction(path_m: ArrayLike, ring_m: ArrayLike, samples: int = WOUND_SA
     points = np.c_[xs.ravel()[inside], ys.ravel()[inside]]
     if len(points) == 0:
         return 0.0
-    path = np.asarray(path_m, dtype=np.float64)
-    closed = np.vstack([path, path[:1]])
-    angles = np.arctan2(
-        closed[None, :, 1] - points[:, None, 1], closed[None, :, 0] - points[:, None, 0]
-    )
-    turns = (np.diff(angles, axis=1) + math.pi) % (2 * math.pi) - math.pi
-    windings = np.rint(turns.sum(axis=1) / (2 * math.pi))
-    return float(np.mean(windings >= 1))
+    return float(np.mean(winding_numbers(path_m, points) >= 1))
 
 
 def _longest_gap_m(ring_m: FloatArray, points_m: FloatArray, cover_m: float) -> float:
@@ -366,6 +357,21 @@ def clean_band(
     return (None if shrunk is None else _ring_of(shrunk)), _ring_of(grown or region)
 
 
+def written_band(estimate: BoundaryEstimate) -> BoundaryEstimate:
+    """``estimate`` with its band's rings as they are written (:func:`clean_band`).
+
+    The rings no longer match the ring point for point: take the band's
+    half-width (:meth:`BoundaryEstimate.half_width_m`) before.
+    """
+    from companion.tracking.base import BoundaryEstimate
+
+    if estimate.inner_m is None or estimate.outer_m is None:
+        return estimate
+    return BoundaryEstimate(
+        estimate.ring_m, *clean_band(estimate.ring_m, estimate.inner_m, estimate.outer_m)
+    )
+
+
 def judge_estimate(
     tracker: Tracker, estimate: BoundaryEstimate, *, widen_by_m: float = 0.0
 ) -> tuple[BoundaryEstimate, Verdict]:
@@ -376,13 +382,8 @@ def judge_estimate(
     polygon checks judge the rings as written, and the tracker's own
     ``loop_checks`` judge its loop against the ring.
     """
-    from companion.tracking.base import BoundaryEstimate
-
-    wider = estimate.widened(widen_by_m)
-    inner, outer = wider.inner_m, wider.outer_m
-    if inner is not None and outer is not None:
-        inner, outer = clean_band(wider.ring_m, inner, outer)
-    written = BoundaryEstimate(wider.ring_m, inner, outer)
+    written = written_band(estimate.widened(widen_by_m))
+    inner, outer = written.inner_m, written.outer_m
     if inner is None and outer is not None:
         checks = [*polygon_checks(written.ring_m), _no_inner_ring(written.ring_m, outer)]
     else:

@@ -14,7 +14,7 @@ from companion.tracking.verify import (
     judged_estimate,
     polygon_checks,
     verify,
-    winding_number,
+    winding_numbers,
 )
 
 
@@ -73,8 +73,8 @@ def test_a_track_that_never_went_round_fails_winds_once():
     there_and_back = np.r_[np.c_[np.linspace(1, 2, 50), np.zeros(50)], [[1.5, 0.1]]]
     verdict = verify(ring, loop_m=there_and_back, boundary_points_m=ring, gap_limit_m=9, cover_m=9)
     assert "winds_once" in failed(verdict)
-    assert winding_number(circle(), (0.0, 0.0)) == 1
-    assert winding_number(circle()[::-1], (0.0, 0.0)) == -1
+    assert winding_numbers(circle(), [(0.0, 0.0)])[0] == 1
+    assert winding_numbers(circle()[::-1], [(0.0, 0.0)])[0] == -1
 
 
 def test_a_boundary_longer_than_the_path_flown_fails():
