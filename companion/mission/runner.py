@@ -57,11 +57,7 @@ from companion.mission.phases import MissionPhase, PhaseMachine
 from companion.mission.record import FlightRecord, PathRow, utc_now
 from companion.tracking.base import BoundaryEstimate, PartialBoundary, Tracker, make_tracker
 from companion.tracking.records import Measurement, TrackerState, TrackerStatus
-from companion.tracking.verify import (
-    Verdict,
-    judge_estimate,
-    quality_record,
-)
+from companion.tracking.verify import judged_estimate, quality_record
 
 __all__ = ["MissionOutcome", "MissionRunner"]
 
@@ -162,7 +158,9 @@ class MissionRunner:
         self.setpoint_speed_m_s: float | None = None  # the tracker's cap on the speed towards it
         self._looks_reported = 0  # the contour tracker's second looks announced so far
         self._false_closures_reported = 0  # ... and its closures that failed their checks
-        self.verdict: Verdict | None = None  # the estimate's checks, once it is made
+        self.quality: dict[str, Any] | None = None  # the estimate's checks, once judged
+        self._measured: PartialBoundary | None = None  # ... and the line kept where none passed
+        self._judged = False
         self.position_accuracies_m: list[float] = []  # GPS_RAW_INT h_acc at each reading fed
         self.priming = False  # PX4: stream before OFFBOARD is ours
         self.setpoints_sent = 0
@@ -509,29 +507,34 @@ class MissionRunner:
         note = getattr(self.tracker, "estimate_note", "")
         if note:
             self._event(note, severity=mavlink.MAV_SEVERITY_WARNING)
-        if estimate is None:
-            return None
         accuracy_m = np.median(self.position_accuracies_m) if self.position_accuracies_m else None
         widen_by_m = position_band_m(self.mission, accuracy_m)
-        _, self.verdict = judge_estimate(self.tracker, estimate, widen_by_m=widen_by_m)
-        if not self.verdict.passed:
-            self._event(
-                f"the boundary failed its checks, not written as closed: {self.verdict.describe()}",
-                severity=mavlink.MAV_SEVERITY_WARNING,
+        try:  # the checks and, where there is no boundary, the line measured: off the loop
+            judged = await self._compute(
+                lambda found: judged_estimate(self.tracker, found, widen_by_m=widen_by_m), estimate
             )
-            return None
-        return estimate
-
-    async def _partial(self) -> PartialBoundary | None:
-        """What the tracker measured of a boundary it did not close; None if nothing."""
-        try:
-            partial = await self._compute(lambda _: self.tracker.partial_boundary(), None)
         except (ValueError, np.linalg.LinAlgError) as exc:
             self._event(f"no partial boundary: {exc}")
             return None
-        if partial is None and self.verdict is not None and not self.verdict.passed:
-            points = self.tracker.boundary_points()  # a closed loop whose boundary failed
-            partial = PartialBoundary(points) if len(points) >= 2 else None
+        written, self.quality, self._measured = judged
+        self._judged = True
+        if estimate is not None and written is None and self.quality is not None:
+            failed = [name for name, v in self.quality["checks"].items() if v == "fail"]
+            self._event(
+                f"the boundary failed its checks ({', '.join(failed)}): not written as closed",
+                severity=mavlink.MAV_SEVERITY_WARNING,
+            )
+        return written
+
+    async def _partial(self) -> PartialBoundary | None:
+        """What the tracker measured of a boundary it did not close; None if nothing."""
+        partial = self._measured
+        if not self._judged:  # the estimate was never judged: a tracker that raised
+            try:
+                partial = await self._compute(lambda _: self.tracker.partial_boundary(), None)
+            except (ValueError, np.linalg.LinAlgError) as exc:
+                self._event(f"no partial boundary: {exc}")
+                return None
         if partial is not None:
             self._event(
                 f"no closed boundary: keeping the {partial.length_m:.1f} m of it measured "
@@ -595,7 +598,7 @@ class MissionRunner:
             flight_time_s=0.0 if self._flight_start_t is None else end - self._flight_start_t,
             counters=self._counters(),
             events=list(self.events),
-            quality=quality_record(self.tracker, self.verdict),
+            quality=self.quality if self._judged else quality_record(self.tracker, None),
         )
         self.record.write("end", end, **outcome.summary())
         return outcome
