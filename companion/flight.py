@@ -64,6 +64,15 @@ _LINK_DELAY_S = 0.1
 _CONTOUR_TIME_RATIO = 2.0
 # ... and their median (run 9: docs/results/contour_mavlink.md), to estimate with
 _CONTOUR_LOOP_RATIO = 1.8
+# A mouth narrower than the follower's look-ahead is cut across, and the bay
+# behind it re-flown in a second look: its way there and the bay at half
+# cruise, measured at 1.2-1.3x the bay's length over cruise (the neck's and
+# the lobes' looks, docs/results/first_day.md); priced at this x the bay's
+# boundary over cruise.
+_SECOND_LOOK_RATIO = 1.5
+# A mouth: two points of the boundary at least this many times their distance
+# apart along it (a bay at least about as deep as it is wide).
+_MOUTH_DEPTH_RATIO = 3.0
 _CHILD_START_TIMEOUT_S = 60.0  # the fake autopilot's start-up [s, wall]
 
 
@@ -572,11 +581,61 @@ def _loop_estimate(
         flown = simulate(mission, score=False, timing=SensorTiming(command_delay_s=_LINK_DELAY_S))
         return perimeter, flown.flight_time_s, f"{m.tracker.method}, flown offline"
     rate = "the contour follower's" if m.tracker.method == "contour" else "the follower's"
-    return (
-        perimeter,
-        _CONTOUR_LOOP_RATIO * perimeter / speed_m_s,
-        f"{rate} median rate through MAVLink; --simulate flies it offline",
-    )
+    loop_s = _CONTOUR_LOOP_RATIO * perimeter / speed_m_s
+    how = f"{rate} median rate through MAVLink"
+    contour = m.tracker.contour
+    if m.tracker.method == "contour" and contour.second_look and contour.second_look_count:
+        mouths = narrow_mouths(truth, contour.lookahead_m, contour.second_look_count)
+        loop_s += sum(_SECOND_LOOK_RATIO * bay_m / speed_m_s for _, bay_m in mouths)
+        if mouths:
+            widths = " and ".join(f"{w:.2g} m" for w, _ in mouths)
+            bays = " and ".join(f"{b:.1f} m" for _, b in mouths)
+            how += (
+                f", and {len(mouths)} second look{'s' if len(mouths) > 1 else ''} at "
+                f"{'mouths' if len(mouths) > 1 else 'a mouth'} {widths} wide, narrower than "
+                f"the {contour.lookahead_m:g} m look-ahead (the loop cuts across; the "
+                f"{bays} of boundary behind re-flown)"
+            )
+    return perimeter, loop_s, how + "; --simulate flies it offline"
+
+
+def narrow_mouths(
+    boundary: FloatArray, narrower_than_m: float, most: int
+) -> list[tuple[float, float]]:
+    """The narrowest mouths of a closed boundary: (width, the bay's length behind it) [m].
+
+    A mouth is two of the boundary's points closer than ``narrower_than_m``
+    whose shorter way round between them is at least ``_MOUTH_DEPTH_RATIO``
+    times that: a neck between two lobes, or the entrance to a bay. At most
+    ``most`` of them, narrowest first, each with a bay apart from the others'.
+    """
+    along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(boundary, axis=0).T))])
+    length = float(along[-1])
+    if length <= 0.0:
+        return []
+    s = np.linspace(0.0, length, 400, endpoint=False)
+    pts = np.column_stack([np.interp(s, along, boundary[:, i]) for i in (0, 1)])
+    width = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
+    apart = np.abs(s[:, None] - s[None, :])
+    bay = np.minimum(apart, length - apart)
+    width[(bay <= 0.0) | (bay < _MOUTH_DEPTH_RATIO * width) | (width >= narrower_than_m)] = np.inf
+    found: list[tuple[float, float]] = []
+    while len(found) < most and np.isfinite(width).any():
+        i, j = np.unravel_index(int(np.argmin(width)), width.shape)
+        found.append((float(width[i, j]), float(bay[i, j])))
+        # the same bay's other mouths, and pairs astride this one, are the same look
+        lo, hi = sorted((int(i), int(j)))
+        inside = np.zeros(len(s), dtype=bool)
+        if hi - lo <= len(s) // 2:
+            inside[lo : hi + 1] = True
+        else:
+            inside[hi:] = inside[: lo + 1] = True
+        for end in (s[i], s[j]):
+            gap = np.abs(s - end)
+            inside |= np.minimum(gap, length - gap) < _MOUTH_DEPTH_RATIO * narrower_than_m
+        width[inside, :] = np.inf
+        width[:, inside] = np.inf
+    return found
 
 
 def _return_estimate(mission: MissionFile, transit_s: float) -> float:

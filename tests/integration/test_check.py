@@ -10,36 +10,54 @@ import asyncio
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
+import shapely
 import yaml
-from harness import Flight, assert_done, fly_in_memory, write_mission
+from harness import MISSIONS, assert_done, fly_in_memory, write_mission
 
 from companion.cli import main
 from companion.config import load_mission
+from companion.flight import check, narrow_mouths
 from companion.simulation import simulate
 from fakeautopilot.modes import Flavour
 
 
-@pytest.fixture(scope="module")
-def flight(tmp_path_factory: pytest.TempPathFactory) -> Flight:
-    directory = tmp_path_factory.mktemp("contour")
-    path = write_mission(directory, base="demo.yaml")
-    return asyncio.run(fly_in_memory(path, Flavour.PX4, out=directory))
-
-
-def test_check_prices_a_contour_flight_within_a_fifth(
-    flight: Flight, capsys: pytest.CaptureFixture[str]
+@pytest.mark.parametrize("name", sorted(p.name for p in MISSIONS.glob("*.yaml")))
+def test_checks_estimate_is_within_15_percent_of_every_bundled_missions_flight(
+    name: str, tmp_path: Path
 ) -> None:
-    assert_done(flight)
-    assert main(["check", str(flight.mission_path)]) == 0
-    text = capsys.readouterr().out
+    """Each mission in ``missions/`` flown whole: transit, loop (second looks and all), return."""
+    text = check(load_mission(MISSIONS / name))
     found = re.search(r"estimated flight: (\d+) s, fits in", text)
     assert found is not None, text
+    flight = asyncio.run(fly_in_memory(MISSIONS / name, Flavour.PX4, out=tmp_path))
+    assert_done(flight)
     flown_s = flight.outcome.flight_time_s  # from the end of the climb to disarmed
-    assert 0.8 < float(found.group(1)) / flown_s < 1.2, (found.group(1), flown_s)
+    assert float(found.group(1)) == pytest.approx(flown_s, rel=0.15), text
     # the parts it adds up, each said
     for part in ("take-off: about", "transit to the start: about", "return and landing (rtl)"):
         assert part in text
+
+
+def test_a_mouth_narrower_than_the_look_ahead_is_found_once_with_its_bay() -> None:
+    """A dumbbell's neck is one mouth (a look), a circle has none."""
+    turn = np.linspace(0.0, 2.0 * np.pi, 400, endpoint=False)
+    circle = np.column_stack([np.cos(turn), np.sin(turn)])
+    assert narrow_mouths(np.vstack([circle, circle[:1]]), 1.0, 2) == []
+    # two unit circles 2.6 m apart, joined by a neck 0.4 m wide and 0.6 m long
+    left = circle[np.abs(circle[:, 1]) > 0.2 * 1.0] - [1.3, 0.0]
+    ring = (
+        shapely.Polygon(left)
+        .union(shapely.Polygon(left * [-1, 1]))
+        .union(shapely.box(-0.4, -0.2, 0.4, 0.2))
+    )
+    outline = np.asarray(ring.exterior.coords)
+    (mouth,) = narrow_mouths(outline, 1.0, 2)
+    width_m, bay_m = mouth
+    assert width_m == pytest.approx(0.4, abs=0.05)
+    assert bay_m == pytest.approx(ring.length / 2.0, rel=0.15)  # one lobe: half the outline
+    assert narrow_mouths(outline, 0.3, 2) == []  # wider than a shorter look-ahead
 
 
 def test_check_does_not_price_a_loop_on_a_field_the_file_does_not_give(
