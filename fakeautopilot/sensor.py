@@ -143,6 +143,7 @@ class AutopilotTracker:
     def __init__(self, frame: LocalFrame) -> None:
         self.frame = frame
         self.system_id: int | None = None
+        self.autopilot: int | None = None  # the HEARTBEAT's MAV_AUTOPILOT
         self.fix: AutopilotFix | None = None
         self._boot_offset_s: float | None = None  # local t - autopilot boot time
 
@@ -152,6 +153,7 @@ class AutopilotTracker:
         if kind == "HEARTBEAT":
             if self.system_id is None and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID:
                 self.system_id = msg.get_srcSystem()
+                self.autopilot = msg.autopilot
             return
         if (
             self.system_id is None
@@ -169,7 +171,8 @@ class AutopilotTracker:
                 or offset > self._boot_offset_s + 5.0
             ):
                 self._boot_offset_s = offset
-        if kind == "GLOBAL_POSITION_INT":
+        if kind == "GLOBAL_POSITION_INT" and (msg.lat, msg.lon) != (0, 0):
+            # lat = lon = 0 is no position: ArduPilot's before its GPS fix
             east, north, _ = self.frame.from_geodetic(
                 msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3
             )

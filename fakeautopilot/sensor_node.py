@@ -9,6 +9,11 @@ and against a real SITL's spare MAVLink port alike.
 
 Until it has heard the autopilot it sends heartbeats as system
 ``system_id`` (so a ``udpin`` autopilot port learns it) but no readings.
+Once it has, it asks for the position and the clock it needs on its port,
+every ``REQUEST_EVERY_S`` until GLOBAL_POSITION_INT arrives: ArduPilot
+streams nothing on a port until that port asks (REQUEST_DATA_STREAM, or
+MAV_CMD_SET_MESSAGE_INTERVAL per message, which PX4 honours too). It says
+on stderr (logging, INFO) what it has heard and what it sent.
 It reads the field where the autopilot says the vehicle is: it cannot know
 the estimate's GNSS error, which the in-process sensor of the fake
 autopilot reads past (``FakeVehicle.true_xy_m``).
@@ -33,6 +38,10 @@ from fakeautopilot.sensor import AutopilotTracker, FieldModel, RadiationSensor
 __all__ = ["SensorNode"]
 
 logger = logging.getLogger(__name__)
+
+REQUEST_EVERY_S = 2.0  # ask again this often [s, sim] while no position comes
+POSITION_HZ = 10.0  # GLOBAL_POSITION_INT asked for at this rate [Hz]
+CLOCK_HZ = 1.0  # SYSTEM_TIME [Hz]
 
 
 class SensorNode:
@@ -78,6 +87,10 @@ class SensorNode:
         self.hub = LinkHub(self._on_message, lambda link: None, lambda link: None)
         self._start = 0.0
         self._task: asyncio.Task[None] | None = None
+        self._asked_t: float | None = None  # when the stream requests last went out [s]
+        self.requests_sent = 0
+        self._heard: bool = False  # the autopilot's heartbeat, said once
+        self._publishing: bool | None = None  # readings going out, said on each change
 
     def _local_t(self) -> float:
         return (time.monotonic() - self._start) * self.speedup
@@ -117,6 +130,62 @@ class SensorNode:
         xy = self.tracker.position_xy_m(t)
         boot_ms = self.tracker.time_boot_ms(t)
         known = xy is not None and boot_ms is not None
+        if self.tracker.system_id is not None:
+            self._ask(link, t, known)
+        if known != self._publishing:
+            self._say_publishing(known)
         messages = self.sensor.tick(t, xy if known else None, boot_ms or 0)
         for msg in messages:
             link.send(link.encode(msg, system_id, self.sensor.component_id))
+
+    def _ask(self, link: Link, t: float, known: bool) -> None:
+        """Ask the autopilot for its position and clock, until they come."""
+        target = self.tracker.system_id
+        assert target is not None
+        if not self._heard:
+            self._heard = True
+            kind = _AUTOPILOT_NAMES.get(self.tracker.autopilot or 0, "an autopilot")
+            logger.info("heard %s, system %d, on %s", kind, target, self.endpoint)
+        if known or (self._asked_t is not None and t - self._asked_t < REQUEST_EVERY_S):
+            return
+        self._asked_t = t
+        own = (target, self.sensor.component_id)
+        for message_id, hz in (
+            (mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, POSITION_HZ),
+            (mavlink.MAVLINK_MSG_ID_SYSTEM_TIME, CLOCK_HZ),
+        ):
+            ask = mavlink.MAVLink_command_long_message(
+                target, 1, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+                float(message_id), 1e6 / hz, 0, 0, 0, 0, 0,
+            )  # fmt: skip
+            link.send(link.encode(ask, *own))
+        asked = f"GLOBAL_POSITION_INT at {POSITION_HZ:g} Hz and SYSTEM_TIME at {CLOCK_HZ:g} Hz"
+        if self.tracker.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA:
+            for stream in (mavlink.MAV_DATA_STREAM_POSITION, mavlink.MAV_DATA_STREAM_EXTRA3):
+                rate = POSITION_HZ if stream == mavlink.MAV_DATA_STREAM_POSITION else CLOCK_HZ
+                ask = mavlink.MAVLink_request_data_stream_message(target, 1, stream, int(rate), 1)
+                link.send(link.encode(ask, *own))
+            asked += " (MAV_CMD_SET_MESSAGE_INTERVAL and REQUEST_DATA_STREAM)"
+        else:
+            asked += " (MAV_CMD_SET_MESSAGE_INTERVAL)"
+        self.requests_sent += 1
+        logger.info("no position from the autopilot yet: asked for %s", asked)
+
+    def _say_publishing(self, known: bool) -> None:
+        if known:
+            logger.info(
+                "the autopilot's position and clock are here: publishing %s at %g Hz as "
+                "component %d",
+                self.sensor.config.name,
+                self.sensor.config.rate_hz,
+                self.sensor.component_id,
+            )
+        elif self._publishing is not None:
+            logger.info("no GLOBAL_POSITION_INT for 1 s: readings held until it comes back")
+        self._publishing = known
+
+
+_AUTOPILOT_NAMES = {
+    mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA: "ArduPilot",
+    mavlink.MAV_AUTOPILOT_PX4: "PX4",
+}

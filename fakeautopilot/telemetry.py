@@ -22,7 +22,6 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from fakeautopilot.modes import Flavour
 
 __all__ = [
-    "ARDUPILOT_DEFAULT_GROUP_RATES_HZ",
     "ARDUPILOT_STREAM_GROUPS",
     "MESSAGE_IDS",
     "PX4_GCS_RATES_HZ",
@@ -92,25 +91,18 @@ ARDUPILOT_STREAM_GROUPS: dict[int, tuple[str, ...]] = {
     mavlink.MAV_DATA_STREAM_EXTRA2: ("VFR_HUD",),
     mavlink.MAV_DATA_STREAM_EXTRA3: ("BATTERY_STATUS", "EKF_STATUS_REPORT", "SYSTEM_TIME"),
 }
-# SITL-like SRn_* defaults [Hz]; HOME_POSITION is not in a group, sent at 0.5 Hz.
-ARDUPILOT_DEFAULT_GROUP_RATES_HZ: dict[int, float] = {
-    mavlink.MAV_DATA_STREAM_EXTENDED_STATUS: 2.0,
-    mavlink.MAV_DATA_STREAM_POSITION: 5.0,
-    mavlink.MAV_DATA_STREAM_EXTRA1: 10.0,
-    mavlink.MAV_DATA_STREAM_EXTRA2: 4.0,
-    mavlink.MAV_DATA_STREAM_EXTRA3: 1.0,
-}
 
 
 def default_rates_hz(flavour: Flavour, onboard: bool) -> dict[str, float]:
-    """A new link's stream rates [Hz] (HEARTBEAT is separate, always 1 Hz)."""
+    """A new link's stream rates [Hz] (HEARTBEAT is separate, always 1 Hz).
+
+    ArduPilot streams nothing but its heartbeat on a port until that port
+    asks (REQUEST_DATA_STREAM or MAV_CMD_SET_MESSAGE_INTERVAL), as ArduCopter
+    SITL does.
+    """
     if flavour is Flavour.PX4:
         return dict(PX4_ONBOARD_RATES_HZ if onboard else PX4_GCS_RATES_HZ)
-    rates = {"HOME_POSITION": 0.5}
-    for group, names in ARDUPILOT_STREAM_GROUPS.items():
-        for name in names:
-            rates[name] = ARDUPILOT_DEFAULT_GROUP_RATES_HZ[group]
-    return rates
+    return {}
 
 
 class StreamTable:
@@ -337,6 +329,11 @@ def _local_position_ned(s: Snapshot) -> mavlink.MAVLink_message:
 
 def _global_position_int(s: Snapshot) -> mavlink.MAVLink_message:
     vn, ve, vd = s.velocity_ned_m_s
+    if s.flavour is Flavour.ARDUPILOT and not s.estimator_ready:
+        # ArduPilot: lat = lon = 0 (and alt 0) until its EKF has a position
+        return mavlink.MAVLink_global_position_int_message(
+            s.time_boot_ms, 0, 0, 0, round(s.height_above_home_m * 1000.0), 0, 0, 0, UINT16_MAX
+        )
     return mavlink.MAVLink_global_position_int_message(
         s.time_boot_ms,
         _e7(s.lat_deg),

@@ -62,7 +62,9 @@ class VehicleConfig(BaseModel):
     disarm_landed_s
         Delay between touchdown and disarm [s] (PX4 ``COM_DISARM_LAND``).
     offboard_stream_min_s
-        PX4: setpoints must have streamed this long before OFFBOARD is accepted.
+        PX4: setpoints must have streamed this long before OFFBOARD is accepted
+        (0: one setpoint within ``COM_OF_LOSS_T`` is enough, as PX4 v1.17 SIH
+        accepts MAVSDK's ``set_position_ned`` then at once ``offboard.start()``).
     offboard_loss_timeout_s
         PX4 ``COM_OF_LOSS_T``: setpoint gap that triggers the offboard failsafe.
     offboard_loss_action
@@ -106,7 +108,7 @@ class VehicleConfig(BaseModel):
     estimator_warmup_s: NonNegative = 3.0
     disarm_unflown_s: Positive = 10.0
     disarm_landed_s: NonNegative = 2.0
-    offboard_stream_min_s: NonNegative = 1.0
+    offboard_stream_min_s: NonNegative = 0.0
     offboard_loss_timeout_s: Positive = 1.0
     offboard_loss_action: Literal["land", "return", "hold"] = "land"
     failsafe_hold_s: NonNegative = 5.0

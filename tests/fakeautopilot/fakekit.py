@@ -52,10 +52,21 @@ def wire(msg: mavlink.MAVLink_message, system: int = 255, component: int = 190) 
 
 
 class Gcs:
-    """A ground station wired straight to a pure vehicle; time is data."""
+    """A ground station wired straight to a pure vehicle; time is data.
+
+    Of ArduPilot it asks for every stream group at 4 Hz, as MAVProxy does on
+    connecting: ArduPilot streams nothing on a port that has not asked
+    (``ask_streams=False`` keeps it so).
+    """
 
     def __init__(
-        self, vehicle: FakeVehicle, link: str = "gcs", system: int = 255, component: int = 190
+        self,
+        vehicle: FakeVehicle,
+        link: str = "gcs",
+        system: int = 255,
+        component: int = 190,
+        *,
+        ask_streams: bool = True,
     ) -> None:
         self.vehicle = vehicle
         self.link = link
@@ -64,6 +75,10 @@ class Gcs:
         self.t = 0.0
         self.inbox: list[Outgoing] = []
         vehicle.add_link(link)
+        if ask_streams and vehicle.flavour is Flavour.ARDUPILOT:
+            self.send(
+                mavlink.MAVLink_request_data_stream_message(1, 1, mavlink.MAV_DATA_STREAM_ALL, 4, 1)
+            )
 
     def send(self, msg: mavlink.MAVLink_message) -> list[Outgoing]:
         out = self.vehicle.handle(wire(msg, self.system, self.component), self.t, self.link)
@@ -322,9 +337,10 @@ async def fly_with_pymavlink(client: MavClient, flavour: Flavour, speedup: float
         beat = tasks.create_task(heartbeats(client))
         hb = await client.wait("HEARTBEAT", lambda m: m.get_srcComponent() == 1)
         assert hb.autopilot == flavour.mav_autopilot
+        if flavour is Flavour.ARDUPILOT:  # it streams nothing on a port that has not asked
+            client.send(mavlink.MAVLink_request_data_stream_message(1, 1, 0, 10, 1))
         await client.wait("SYS_STATUS", lambda m: m.onboard_control_sensors_health & PREARM)
         if flavour is Flavour.ARDUPILOT:
-            client.send(mavlink.MAVLink_request_data_stream_message(1, 1, 0, 10, 1))
             assert await client.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 4) == 0  # GUIDED
         assert await client.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
         if flavour is Flavour.PX4:

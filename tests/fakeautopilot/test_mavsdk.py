@@ -17,6 +17,7 @@ from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
 from mavsdk.asyncio.plugins.offboard import OffboardAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+from mavsdk.plugins.mavlink_direct import MavlinkMessage
 from mavsdk.plugins.offboard import PositionNedYaw, VelocityNedYaw
 from mavsdk.plugins.telemetry import LandedState
 
@@ -51,6 +52,10 @@ async def test_mavsdk_flies_the_fake(flavour: Flavour) -> None:
 
 
 async def _fly(fake, flavour, telemetry, action, offboard, direct) -> None:
+    if flavour is Flavour.ARDUPILOT:
+        # ArduPilot streams nothing on a port until it asks, and MAVSDK asks for
+        # no stream: its user does, as for ArduCopter SITL (docs/mavlink.md)
+        await direct.send_message(_request_all_streams(4))
     async with asyncio.timeout(15):
         async for health in telemetry.subscribe_health():
             flags = vars(health)
@@ -69,11 +74,8 @@ async def _fly(fake, flavour, telemetry, action, offboard, direct) -> None:
     if flavour is Flavour.PX4:
         assert fake.vehicle.params.get("MIS_TAKEOFF_ALT") == 2.5
 
+    # MAVSDK's offboard example: a first setpoint, then at once start (PX4 v1.17 accepts it)
     await offboard.set_position_ned(PositionNedYaw(*TARGET, 0.0))
-    started = fake.clock.t
-    async with asyncio.timeout(5):
-        while fake.clock.t - started < 1.3:  # PX4 wants ~1 s of setpoints before OFFBOARD
-            await asyncio.sleep(0.02)
     async with asyncio.timeout(10):
         await offboard.start()
     expected = FlightMode.OFFBOARD if flavour is Flavour.PX4 else FlightMode.GUIDED
@@ -118,3 +120,14 @@ async def _fly(fake, flavour, telemetry, action, offboard, direct) -> None:
             if landed == LandedState.ON_GROUND:
                 break
     assert fake.vehicle.kinematics.on_ground and not fake.vehicle.armed
+
+
+def _request_all_streams(rate_hz: int) -> MavlinkMessage:
+    fields = {
+        "target_system": 1,
+        "target_component": 1,
+        "req_stream_id": 0,  # MAV_DATA_STREAM_ALL
+        "req_message_rate": rate_hz,
+        "start_stop": 1,
+    }
+    return MavlinkMessage("REQUEST_DATA_STREAM", 245, 190, 1, 1, json.dumps(fields))

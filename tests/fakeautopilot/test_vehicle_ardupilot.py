@@ -113,10 +113,23 @@ def test_global_int_target_in_relative_alt_frame() -> None:
     assert math.dist(gcs.vehicle.kinematics.position_ned_m, (0.5, 1.5, -3.0)) < 0.05
 
 
-def test_request_data_stream_sets_group_rates_per_link() -> None:
-    gcs = Gcs(make_vehicle(AP))
+def test_nothing_but_heartbeats_streams_on_a_port_until_it_asks() -> None:
+    """As ArduCopter SITL: a port that sends no REQUEST_DATA_STREAM gets heartbeats only."""
+    gcs = Gcs(make_vehicle(AP), ask_streams=False)
+    out = gcs.run(3.0)
+    assert {m.get_type() for m in (o.message for o in out)} == {"HEARTBEAT"}
+    gcs.command(
+        mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 1e5
+    )
     out = gcs.run(2.0)
-    assert 9 <= len(gcs.messages("GLOBAL_POSITION_INT", out)) <= 11  # SITL-like 5 Hz default
+    assert 19 <= len(gcs.messages("GLOBAL_POSITION_INT", out)) <= 21
+    assert not gcs.messages("ATTITUDE", out)  # only what was asked for
+
+
+def test_request_data_stream_sets_group_rates_per_link() -> None:
+    gcs = Gcs(make_vehicle(AP))  # asks for every group at 4 Hz
+    out = gcs.run(2.0)
+    assert 7 <= len(gcs.messages("GLOBAL_POSITION_INT", out)) <= 9
     assert gcs.messages("EKF_STATUS_REPORT", out)
     gcs.send(
         mavlink.MAVLink_request_data_stream_message(1, 1, mavlink.MAV_DATA_STREAM_POSITION, 10, 1)
@@ -126,7 +139,7 @@ def test_request_data_stream_sets_group_rates_per_link() -> None:
     assert 19 <= len(gcs.messages("LOCAL_POSITION_NED", out)) <= 21
     gcs.send(mavlink.MAVLink_request_data_stream_message(1, 1, mavlink.MAV_DATA_STREAM_ALL, 0, 0))
     out = gcs.run(2.0)
-    assert {m.get_type() for m in (o.message for o in out)} == {"HEARTBEAT", "HOME_POSITION"}
+    assert {m.get_type() for m in (o.message for o in out)} == {"HEARTBEAT"}
 
 
 def test_ekf_status_report_follows_warmup() -> None:

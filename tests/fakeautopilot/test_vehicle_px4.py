@@ -68,19 +68,31 @@ def test_takeoff_with_nan_params_climbs_to_mis_takeoff_alt_then_holds() -> None:
     assert abs(rel - 3500) < 60  # [mm]
 
 
-def test_offboard_is_rejected_until_setpoints_have_streamed_for_a_second() -> None:
+def test_offboard_needs_a_recent_setpoint_as_px4_does() -> None:
+    """No setpoint: refused. One setpoint, then at once OFFBOARD: accepted (PX4 v1.17 SIH)."""
     gcs = flying(PX4)
     setpoint = position_target_local(1.0, 2.0, -2.5)
     assert gcs.set_mode_px4(OFFBOARD_MAIN) == mavlink.MAV_RESULT_TEMPORARILY_REJECTED
-    gcs.run_streaming(0.5, setpoint)
+    assert "Switching to Offboard is currently not available" in gcs.texts()
+    gcs.send(setpoint)
+    gcs.run(1.2)  # older than COM_OF_LOSS_T (1 s): stale
     assert gcs.set_mode_px4(OFFBOARD_MAIN) == mavlink.MAV_RESULT_TEMPORARILY_REJECTED
-    gcs.run_streaming(0.6, setpoint)
+    gcs.send(setpoint)
     assert gcs.set_mode_px4(OFFBOARD_MAIN) == ACCEPTED
     gcs.run_streaming(1.0, setpoint)  # the next heartbeat shows the mode
     assert decode_custom_mode(PX4, gcs.last("HEARTBEAT").custom_mode) is FlightMode.OFFBOARD
     gcs.run_streaming(5.0, setpoint)
     n, e, d = gcs.vehicle.kinematics.position_ned_m
     assert math.dist((n, e, d), (1.0, 2.0, -2.5)) < 0.05
+
+
+def test_offboard_can_ask_for_a_longer_stream_first() -> None:
+    gcs = flying(PX4, offboard_stream_min_s=1.0)
+    setpoint = position_target_local(1.0, 2.0, -2.5)
+    gcs.run_streaming(0.5, setpoint)
+    assert gcs.set_mode_px4(OFFBOARD_MAIN) == mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+    gcs.run_streaming(0.6, setpoint)
+    assert gcs.set_mode_px4(OFFBOARD_MAIN) == ACCEPTED
 
 
 def _in_offboard(setpoint: mavlink.MAVLink_message, seconds: float) -> Gcs:
