@@ -48,7 +48,7 @@ from compare import SCENES, configure  # the sibling script: same scenes, same s
 from companion.config import MissionFile, Steering, load_mission
 from companion.evaluation import hausdorff_m, path_length_m
 from companion.flight import overheads
-from companion.mavlink.clock import ScaledClock
+from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.connection import MavLink
 from companion.mission.record import FlightRecord
 from companion.mission.runner import MissionOutcome, MissionRunner
@@ -68,7 +68,9 @@ async def fly(mission: MissionFile, flavour: Flavour, speedup: float, tmp: Path)
         load_sim_mission(path), flavour=flavour, listen=[url], speedup=speedup
     ) as fake:
         _, port = fake.address(url)
-        async with MavLink.from_url(f"udpout:127.0.0.1:{port}", clock=ScaledClock(speedup)) as link:
+        async with MavLink.from_url(
+            f"udpout:127.0.0.1:{port}", clock=AutopilotClock(speedup)
+        ) as link:
             with FlightRecord(tmp / "flight.jsonl") as record:
                 return await MissionRunner(mission, link, record, say=lambda line: None).run()
 

@@ -31,7 +31,7 @@ from pydantic import ValidationError
 
 from companion.config import ConfigError, MissionFile
 from companion.errors import LinkLost, LinkNotOpened
-from companion.mavlink.clock import ScaledClock
+from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.connection import MavLink
 from companion.mission.flight_outputs import (
     estimate_details,
@@ -83,8 +83,14 @@ def read_truth(path: Path) -> FloatArray:
     return np.array(rows[1:], dtype=float)
 
 
-def _run_flight(mission: MissionFile, url: str, out: Path, speedup: float) -> MissionOutcome:
-    """Fly over the link at ``url``, recording into ``out/flight.jsonl``."""
+def _run_flight(
+    mission: MissionFile, url: str, out: Path, speedup: float, *, lockstep: bool = False
+) -> MissionOutcome:
+    """Fly over the link at ``url``, recording into ``out/flight.jsonl``.
+
+    On the autopilot's clock; in ``lockstep``, reporting its progress to the
+    fake autopilot (`companion.mavlink.lockstep`).
+    """
     out.mkdir(parents=True, exist_ok=True)
     record_path = out / "flight.jsonl"
 
@@ -92,13 +98,15 @@ def _run_flight(mission: MissionFile, url: str, out: Path, speedup: float) -> Mi
         async with contextlib.AsyncExitStack() as stack:
             try:
                 link = await stack.enter_async_context(
-                    MavLink.from_url(url, clock=ScaledClock(speedup))
+                    MavLink.from_url(url, clock=AutopilotClock(speedup, lockstep=lockstep))
                 )
             except LinkLost as exc:  # from the transport's open: the vehicle is untouched
                 raise LinkNotOpened(f"cannot open the link: {exc}") from exc
             record_path.unlink(missing_ok=True)  # a last flight's record stays until this one's
             with FlightRecord(record_path) as record:
-                runner = MissionRunner(mission, link, record, progress_every_s=2.0 * speedup)
+                runner = MissionRunner(
+                    mission, link, record, progress_every_s=2.0 * speedup, lockstep=lockstep
+                )
                 with _interrupts_abort(runner):
                     return await runner.run()
 
@@ -177,6 +185,7 @@ def fake_autopilot(
         flavour,
         "--speedup",
         f"{speedup:g}",
+        "--lockstep",
         "--no-status",
     ]
     with log.open("wb") as fh:
@@ -228,7 +237,7 @@ def demo(
     with fake_autopilot(
         resolved, flavour=flavour, speedup=speedup, port=port, log=out / "fakeautopilot.log"
     ):
-        outcome = _run_flight(mission, f"udpout:127.0.0.1:{port}", out, speedup)
+        outcome = _run_flight(mission, f"udpout:127.0.0.1:{port}", out, speedup, lockstep=True)
     truth = None
     if outcome.beta is not None:
         with contextlib.suppress(ValueError):

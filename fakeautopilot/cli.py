@@ -3,7 +3,7 @@
 ::
 
     fakeautopilot MISSION.yaml --listen URL [--listen URL ...] --flavour px4|ardupilot
-                  [--speedup N] [--tlog FILE] [--no-sensor] [fault flags]
+                  [--speedup N] [--lockstep] [--tlog FILE] [--no-sensor] [fault flags]
     fakeautopilot sensor MISSION.yaml --attach URL [--speedup N]
     fakeautopilot truth MISSION.yaml --beta B --out FILE.csv [--interior X Y | --near X Y]
 
@@ -71,6 +71,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--flavour", "--flavor", choices=[f.value for f in Flavour], required=True)
     p.add_argument("--speedup", type=float, default=1.0, help="sim seconds per wall second")
+    p.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="never run ahead of a companion that reports its progress (at most --speedup)",
+    )
     p.add_argument("--tlog", type=Path, help="write a .tlog of every frame")
     p.add_argument(
         "--no-sensor", action="store_true", help="do not run the radiation sensor in-process"
@@ -170,6 +175,7 @@ async def _serve(args: argparse.Namespace, mission: SimMissionFile) -> None:
         flavour=Flavour(args.flavour),
         listen=args.listen,
         speedup=args.speedup,
+        lockstep=args.lockstep,
         tlog=args.tlog,
         with_sensor=not args.no_sensor,
         status=status,
@@ -206,7 +212,7 @@ def _main_sensor(argv: Sequence[str]) -> int:
     p.add_argument("--system-id", type=int, default=1, help="until the autopilot's is known")
     p.add_argument("-v", "--verbose", action="count", default=0)
     args = p.parse_args(argv)
-    _logging(args.verbose)
+    _logging(args.verbose + 1)  # what it heard and sent, on stderr
     mission = load_sim_mission(args.mission)
 
     async def run() -> None:

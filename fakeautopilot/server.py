@@ -53,6 +53,7 @@ from fakeautopilot.clock import SimClock
 from fakeautopilot.config import SimMissionFile
 from fakeautopilot.faults import FaultPlan, FaultRecord
 from fakeautopilot.links import Endpoint, Link, LinkHub, parse_endpoint
+from fakeautopilot.lockstep import Lockstep
 from fakeautopilot.modes import Flavour
 from fakeautopilot.router import Router
 from fakeautopilot.sensor import FieldModel, RadiationSensor
@@ -123,6 +124,10 @@ class FakeAutopilot:
         Run the tick loop on wall time (``speedup``). ``False``: the caller
         steps the sim with `run_until`, and ``listen`` may be empty (links
         come from `attach`).
+    lockstep
+        Never step more than ``Lockstep.lead_s`` past what a lockstep client
+        (a companion that says how far it has got, `fakeautopilot.lockstep`)
+        has taken in: a flight at any ``speedup`` is then the same flight.
     """
 
     def __init__(
@@ -139,6 +144,7 @@ class FakeAutopilot:
         status: Any = None,
         system_id: int = 1,
         ticking: bool = True,
+        lockstep: bool = False,
     ) -> None:
         self.mission = mission
         self.flavour = flavour
@@ -178,6 +184,8 @@ class FakeAutopilot:
         self._last_mode: tuple[str, bool] | None = None
         self.ticks = 0
         self.handler_errors = 0
+        self.lockstep = Lockstep() if lockstep else None
+        self._reported = asyncio.Event()  # a lockstep client said how far it has got
 
     # -- lifetime ----------------------------------------------------------------
 
@@ -278,10 +286,25 @@ class FakeAutopilot:
     async def _tick_loop(self) -> None:
         for k in itertools.count(1):
             t = k * self.tick_s
+            if self.lockstep is not None:
+                await self._wait_for_clients(self.lockstep, t)
             delay = self.clock.deadline_s(t) - time.monotonic()
             await asyncio.sleep(delay if delay > 0 else 0)
             self.clock.advance(t)
             self._step(t)
+
+    async def _wait_for_clients(self, lock: Lockstep, t: float) -> None:
+        """Hold step ``t`` until every live lockstep client is within its lead of it."""
+        started = time.monotonic()
+        while not lock.may_step(t, wall_s=(now := time.monotonic())):
+            left = lock.waiting_for(t, wall_s=now)
+            self._reported.clear()
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._reported.wait(), left)
+        waited = time.monotonic() - started
+        if waited > 0:
+            lock.waited_wall_s += waited
+            self.clock.wall_start_s += waited  # the schedule waits too: no rush to catch up
 
     async def _status_loop(self) -> None:
         while True:
@@ -315,6 +338,12 @@ class FakeAutopilot:
             for msg in self.sensor.tick(t, xy, self.vehicle.time_boot_ms(t)):
                 self._from_internal_sensor(msg, t)
         self._emit(self.vehicle.tick(t), t)
+        if self.lockstep is not None and self.lockstep.clients:
+            # the sim's time at the sim's resolution, for the clients to answer to
+            time_msg = mavlink.MAVLink_system_time_message(
+                round((self.vehicle.epoch_unix_s + t) * 1e6), self.vehicle.time_boot_ms(t)
+            )
+            self._emit([Outgoing(time_msg, client) for client in self.lockstep.clients], t)
         self._log_faults()
         self._log_state(t)
 
@@ -329,9 +358,16 @@ class FakeAutopilot:
         self.links.pop(link.link_id, None)
         self.vehicle.remove_link(link.link_id)
         self.router.forget(link.link_id)
+        if self.lockstep is not None:
+            self.lockstep.forget(link.link_id)
+            self._reported.set()
         logger.info("link %s closed", link.link_id)
 
     def _on_message(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+        if self.lockstep is not None and _is_lockstep_report(msg):
+            self.lockstep.report(link.link_id, int(msg.time_boot_ms), wall_s=time.monotonic())
+            self._reported.set()
+            return  # the sim's own business, not the vehicle's
         now = self.clock.t
         for delay in self.faults.uplink(now):
             if delay <= 0:
@@ -412,3 +448,10 @@ class FakeAutopilot:
         if key != self._last_mode:
             self._last_mode = key
             logger.info("t=%.2f s: %s, %s", t, key[0], "armed" if key[1] else "disarmed")
+
+
+def _is_lockstep_report(msg: mavlink.MAVLink_message) -> bool:
+    """A companion's SYSTEM_TIME saying how far it has got (no wall time: ``time_unix_usec`` 0)."""
+    return (
+        msg.get_type() == "SYSTEM_TIME" and msg.time_unix_usec == 0 and msg.get_srcComponent() != 1
+    )

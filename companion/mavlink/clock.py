@@ -1,9 +1,17 @@
-"""Time sources for the asyncio shell: real, sped-up, and fake.
+"""Time sources for the asyncio shell: the autopilot's, real, sped-up, and fake.
 
 Every rate, wait and timeout in the link layer goes through a `Clock`, never
 through ``time`` or bare ``asyncio.sleep``, so the companion can fly a
-simulator that runs N times faster than real time (`ScaledClock`) and tests
-can step time by hand (`FakeClock`) without sleeping.
+simulator that runs N times faster than real time, and tests can step time
+by hand (`FakeClock`) without sleeping.
+
+In flight the companion runs on `AutopilotClock`: the autopilot's own time,
+read from the ``time_boot_ms`` of the messages it streams. A lockstep SITL
+(PX4's lockstep scheduler, ArduPilot's ``--speedup``) or the fake autopilot
+on a host that cannot keep up runs slower than asked, and a companion on a
+sped-up wall clock (`ScaledClock`) would see its timeouts, budgets and rates
+run early by as much. The autopilot's clock changes no outcome: ``--speedup``
+is only its first guess, until the autopilot is heard.
 
 A clock has three operations, all in clock seconds:
 
@@ -28,11 +36,15 @@ import asyncio
 import heapq
 import itertools
 import time
-from collections.abc import AsyncIterator
+from collections import deque
+from collections.abc import AsyncIterator, Callable
 from contextlib import AbstractAsyncContextManager, asynccontextmanager
-from typing import Protocol
+from typing import Any, Protocol
 
-__all__ = ["Clock", "FakeClock", "ScaledClock"]
+__all__ = ["AutopilotClock", "Clock", "FakeClock", "ScaledClock"]
+
+# lockstep: time moves only with messages; a sleep looks again this often [s, wall]
+_MIN_WAIT_S = 0.0005
 
 
 class Clock(Protocol):
@@ -83,6 +95,162 @@ class ScaledClock:
         return asyncio.timeout(None if dt is None else max(dt, 0.0) / self.speedup)
 
 
+class AutopilotClock:
+    """The autopilot's time [s], from the ``time_boot_ms`` of the messages it streams.
+
+    `observe` is given every message received. Those of the autopilot
+    (component 1 of the system `follow` names, or of the first system heard)
+    that carry its boot time (``TIMED``) set the clock; between them it runs
+    on at the rate measured over the last ``window_s`` of wall time, so a
+    link that goes quiet still times out. Before the autopilot is heard it
+    runs at ``speedup_hint`` x wall time. Time never goes back: it starts at
+    0, stays continuous when the autopilot is first heard and when it reboots
+    (its boot time restarting), and holds rather than step back when a
+    message says it ran ahead.
+
+    In ``lockstep`` with the fake autopilot (`fakeautopilot.lockstep`), the
+    sim waits for the companion, so the clock does not run on between
+    messages: it is the autopilot's last time, and runs on at the measured
+    rate only after ``stall_s`` of wall time with nothing heard (the fake
+    stopped, or the link was lost: the link failsafe must still fire).
+
+    Parameters
+    ----------
+    speedup_hint
+        The simulator's speed-up as asked for (1 for a real vehicle).
+    window_s
+        Wall time over which the autopilot's rate is measured [s].
+    lockstep
+        Hold between messages (above).
+    stall_s
+        Lockstep: wall time without a message after which the clock runs on [s].
+    wall
+        The wall clock (``time.monotonic``; tests pass their own).
+    """
+
+    TIMED = frozenset({"ATTITUDE", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "SYSTEM_TIME"})
+    """Messages whose ``time_boot_ms`` is the autopilot's clock when sent."""
+
+    REBOOT_JUMP_S = 1.0  # boot time going back by more than this: the autopilot rebooted
+
+    def __init__(
+        self,
+        speedup_hint: float = 1.0,
+        *,
+        window_s: float = 1.0,
+        lockstep: bool = False,
+        stall_s: float = 3.0,
+        wall: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if not speedup_hint > 0:
+            raise ValueError(f"speedup_hint must be > 0, got {speedup_hint}")
+        self.speedup_hint = float(speedup_hint)
+        self.window_s = window_s
+        self.lockstep = lockstep
+        self.stall_s = stall_s
+        self.heard = asyncio.Event()  # set by each timed message of the autopilot's
+        self._wall = wall
+        self._origin = wall()
+        self._system_id: int | None = None
+        self._offset_s: float | None = None  # our time - the autopilot's boot time [s]
+        self._boot_s: float | None = None  # its latest boot time [s] ...
+        self._boot_wall: float = 0.0  # ... and when it came [s, wall]
+        self._rate = self.speedup_hint  # autopilot seconds per wall second
+        self._samples: deque[tuple[float, float]] = deque()  # (wall, boot time) [s]
+        self._last = 0.0
+        self.reboots = 0
+
+    @property
+    def rate(self) -> float:
+        """Autopilot seconds per wall second, as measured (the hint until it is heard)."""
+        return self._rate
+
+    @property
+    def latest_boot_ms(self) -> int | None:
+        """The autopilot's latest ``time_boot_ms`` heard; None until it is heard."""
+        return None if self._boot_s is None else round(self._boot_s * 1000.0)
+
+    @property
+    def following(self) -> bool:
+        """Whether the autopilot's time has been heard."""
+        return self._boot_s is not None
+
+    def follow(self, system_id: int) -> None:
+        """Take the time of this system's autopilot only (discovery found it)."""
+        if system_id != self._system_id:
+            self._system_id = system_id
+            self._samples.clear()  # its time, not another's, from here
+
+    def observe(self, msg: Any) -> None:
+        """Take one received message: the autopilot's timed ones set the clock."""
+        if msg.get_srcComponent() != 1 or msg.get_type() not in self.TIMED:
+            return
+        if self._system_id is None:
+            self._system_id = msg.get_srcSystem()
+        elif msg.get_srcSystem() != self._system_id:
+            return
+        boot_s = int(msg.time_boot_ms) / 1000.0
+        wall = self._wall()
+        if self._boot_s is None or self._offset_s is None:
+            self._offset_s = self._scaled(wall) - boot_s  # continuous with the hint's time
+        elif boot_s < self._boot_s - self.REBOOT_JUMP_S:
+            self._offset_s = self.now() - boot_s  # rebooted: carry on from where we are
+            self._samples.clear()
+            self.reboots += 1
+        elif boot_s < self._boot_s:
+            return  # an older message, reordered
+        self._boot_s, self._boot_wall = boot_s, wall
+        self._measure(wall, boot_s)
+        self.heard.set()
+
+    def _measure(self, wall: float, boot_s: float) -> None:
+        samples = self._samples
+        samples.append((wall, boot_s))
+        while len(samples) > 2 and wall - samples[1][0] >= self.window_s:
+            samples.popleft()
+        first_wall, first_boot = samples[0]
+        if wall - first_wall >= 0.2 * self.window_s and boot_s > first_boot:
+            self._rate = (boot_s - first_boot) / (wall - first_wall)
+
+    def _scaled(self, wall: float) -> float:
+        return (wall - self._origin) * self.speedup_hint
+
+    def now(self) -> float:
+        """Our time [s]: the autopilot's boot time plus a fixed offset, once it is heard."""
+        wall = self._wall()
+        if self._boot_s is None or self._offset_s is None:
+            t = self._scaled(wall)
+        else:
+            quiet = wall - self._boot_wall
+            if self.lockstep:
+                quiet = max(0.0, quiet - self.stall_s)
+            t = self._boot_s + self._offset_s + quiet * self._rate
+        self._last = max(self._last, t)
+        return self._last
+
+    def autopilot_ms(self, t: float | None = None) -> int | None:
+        """The autopilot's ``time_boot_ms`` at our time ``t`` (now); None until it is heard."""
+        if self._offset_s is None:
+            return None
+        return max(0, int(((self.now() if t is None else t) - self._offset_s) * 1000.0))
+
+    async def sleep(self, dt: float) -> None:
+        """Wait until our time has moved on by `dt` [s]; rechecked as the rate changes."""
+        if dt <= 0:
+            await asyncio.sleep(0)
+            return
+        deadline = self.now() + dt
+        while (left := deadline - self.now()) > 0:
+            await asyncio.sleep(max(left / self._rate, _MIN_WAIT_S if self.lockstep else 0.0))
+
+    def timeout(self, dt: float | None) -> AbstractAsyncContextManager[object]:
+        """Raise ``TimeoutError`` in the block once our time passes ``now + dt``."""
+        return self._timeout(dt)
+
+    def _timeout(self, dt: float | None) -> AbstractAsyncContextManager[None]:
+        return _expiring(None if dt is None else lambda: asyncio.ensure_future(self.sleep(dt)))
+
+
 class FakeClock:
     """A clock that moves only when told to, for deterministic tests.
 
@@ -130,26 +298,10 @@ class FakeClock:
         """Raise ``TimeoutError`` in the block once fake time passes ``now + dt``."""
         return self._timeout(dt)
 
-    @asynccontextmanager
-    async def _timeout(self, dt: float | None) -> AsyncIterator[None]:
-        async with asyncio.timeout(None) as scope:
-            if dt is None:
-                yield
-                return
-            loop = asyncio.get_running_loop()
-            if dt <= 0:
-                scope.reschedule(loop.time())
-            future = self._timer(dt)
-
-            def expire(done: asyncio.Future[None]) -> None:
-                if not done.cancelled():
-                    scope.reschedule(loop.time())
-
-            future.add_done_callback(expire)
-            try:
-                yield
-            finally:
-                future.cancel()
+    def _timeout(self, dt: float | None) -> AbstractAsyncContextManager[None]:
+        if dt is None:
+            return _expiring(None)
+        return _expiring(lambda: self._timer(dt), at_once=dt <= 0)
 
     @property
     def pending(self) -> int:
@@ -176,3 +328,33 @@ class FakeClock:
             await self.settle()
         self._now = target
         await self.settle()
+
+
+@asynccontextmanager
+async def _expiring(
+    start: Callable[[], asyncio.Future[None]] | None, *, at_once: bool = False
+) -> AsyncIterator[None]:
+    """``asyncio.timeout`` that fires when the future ``start()`` makes is done (None: never).
+
+    A clock's timeout: the future is its wait for the deadline, on its own time.
+    """
+    async with asyncio.timeout(None) as scope:
+        if start is None:
+            yield
+            return
+        loop = asyncio.get_running_loop()
+        if at_once:
+            scope.reschedule(loop.time())
+        timer = start()
+        inside = True  # the callback runs soon after the wait ends: the block may be done
+
+        def expire(done: asyncio.Future[None]) -> None:
+            if inside and not done.cancelled():
+                scope.reschedule(loop.time())
+
+        timer.add_done_callback(expire)
+        try:
+            yield
+        finally:
+            inside = False
+            timer.cancel()

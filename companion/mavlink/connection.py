@@ -27,7 +27,7 @@ from types import TracebackType
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.errors import LinkClosed, LinkError, LinkLost
-from companion.mavlink.clock import Clock, ScaledClock
+from companion.mavlink.clock import AutopilotClock, Clock, ScaledClock
 from companion.mavlink.codec import DEFAULT_COMPONENT_ID, DEFAULT_SYSTEM_ID, Codec, Message
 from companion.mavlink.fanout import DEFAULT_QUEUE_SIZE, MessageFilter, Subscription
 from companion.mavlink.transport import Transport, open_transport
@@ -100,6 +100,7 @@ class MavLink:
         self.transport = transport
         self.codec = Codec(system_id, component_id)
         self.clock: Clock = clock or ScaledClock()
+        self._observe = self.clock.observe if isinstance(self.clock, AutopilotClock) else None
         self.heartbeat_rate_hz = heartbeat_rate_hz
         self.failure: LinkLost | None = None
         self._state = LinkState.UNOPENED
@@ -150,7 +151,16 @@ class MavLink:
 
     @property
     def time_boot_ms(self) -> int:
-        """Our clock time in [ms], for the ``time_boot_ms`` of messages we send (wraps at 2**32)."""
+        """The ``time_boot_ms`` of messages we send [ms] (wraps at 2**32).
+
+        On an `AutopilotClock` that has heard the autopilot, the autopilot's
+        own boot time: a setpoint says when on the vehicle's clock it was
+        sent. Otherwise our clock's time.
+        """
+        if isinstance(self.clock, AutopilotClock):
+            ms = self.clock.autopilot_ms()
+            if ms is not None:
+                return ms & 0xFFFFFFFF
         return int(self.clock.now() * 1000.0) & 0xFFFFFFFF
 
     async def __aenter__(self) -> MavLink:
@@ -300,8 +310,12 @@ class MavLink:
         try:
             while True:
                 data = await self.transport.recv()
+                messages = self.codec.receive_data(data)
+                if self._observe is not None:  # the clock follows the autopilot's time
+                    for msg in messages:
+                        self._observe(msg)
                 t = self.clock.now()
-                for msg in self.codec.receive_data(data):
+                for msg in messages:
                     self._dispatch(msg, t)
         except LinkClosed:
             return

@@ -358,6 +358,8 @@ class VehicleStateTracker:
         `History` of LOCAL_POSITION_NED and GLOBAL_POSITION_INT samples.
     applied, ignored
         Messages that changed the state, and those from other sources.
+    before_fix
+        GLOBAL_POSITION_INT messages from before a fix (`_has_fix`), not taken.
     """
 
     def __init__(self, autopilot: AutopilotInfo, *, history_len: int = 6000) -> None:
@@ -367,6 +369,22 @@ class VehicleStateTracker:
         self.global_history: History[GlobalPosition] = History(history_len)
         self.applied = 0
         self.ignored = 0
+        self.before_fix = 0  # GLOBAL_POSITION_INT from before a fix, not taken
+
+    def _has_fix(self, msg: Message) -> bool:
+        """Whether a GLOBAL_POSITION_INT is a position: not one from before a fix.
+
+        ArduPilot sends lat = lon = 0 until its GPS has a fix; a GPS_RAW_INT
+        fix below 3D, or ArduPilot's EKF not using an absolute position
+        (EKF_STATUS_REPORT), means the position is not one to fly or map by.
+        """
+        if msg.lat == 0 and msg.lon == 0:
+            return False
+        fix = self.state.gps_fix_type
+        if fix is not None and fix < mavlink.GPS_FIX_TYPE_3D_FIX:
+            return False
+        ardupilot = self.autopilot.autopilot is Autopilot.ARDUPILOT
+        return not (ardupilot and self.state.ekf_ready is False)
 
     def position_at(self, time_boot_ms: int) -> LocalPosition | None:
         """Local NED position at autopilot time `time_boot_ms` [ms]; None if not known."""
@@ -405,6 +423,9 @@ class VehicleStateTracker:
                 "last_heartbeat_t": t,
             }
         if kind == "GLOBAL_POSITION_INT":
+            if not self._has_fix(msg):
+                self.before_fix += 1
+                return None
             position = GlobalPosition(
                 int(msg.time_boot_ms),
                 msg.lat * _DEG_E7,

@@ -22,6 +22,7 @@ ArduPilot), so the first heartbeat of another mode ends it.
 from __future__ import annotations
 
 import asyncio
+import collections
 import contextlib
 import logging
 import math
@@ -42,9 +43,11 @@ from companion.errors import (
 )
 from companion.evaluation import path_length_m
 from companion.mavlink.autopilot import Autopilot
+from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.command import Commander
 from companion.mavlink.connection import MavLink
 from companion.mavlink.discovery import discover_autopilot
+from companion.mavlink.lockstep import report_progress
 from companion.mavlink.setpoint import global_position_target, local_position_target
 from companion.mavlink.state import Alert
 from companion.mavlink.vehicle import Vehicle
@@ -114,12 +117,18 @@ class MissionRunner:
     say
         Where progress lines go (default: ``print``).
     progress_every_s
-        Mission-clock seconds between progress lines.
+        Mission-clock seconds between progress lines (on an `AutopilotClock`,
+        scaled by the speed the autopilot is measured to run at over the one
+        its hint asked for).
     offload_compute
         Run the tracker's steps and the estimate in a worker thread, so a
         slow fit never stalls the setpoint stream or the heartbeat (PX4 leaves
         OFFBOARD after ``COM_OF_LOSS_T`` without setpoints). Tests on a fake
         clock turn it off to stay deterministic.
+    lockstep
+        Say how far in the autopilot's time the runner has got, for the fake
+        autopilot's lockstep (`companion.mavlink.lockstep`); the link's clock
+        must be an `AutopilotClock`.
     """
 
     def __init__(
@@ -131,6 +140,7 @@ class MissionRunner:
         say: Callable[[str], None] = print,
         progress_every_s: float = _PROGRESS_EVERY_S,
         offload_compute: bool = True,
+        lockstep: bool = False,
     ) -> None:
         self.mission = mission
         self.m = mission.mission
@@ -140,6 +150,9 @@ class MissionRunner:
         self.say = say
         self.progress_every_s = progress_every_s
         self.offload_compute = offload_compute
+        if lockstep and not isinstance(link.clock, AutopilotClock):
+            raise ValueError("lockstep needs the link on an AutopilotClock")
+        self.lockstep = lockstep
         self.frame = MissionFrame(mission.origin)
         self.fence = None if self.m.geofence is None else Geofence.from_config(self.m.geofence)
         self.phases = PhaseMachine()
@@ -169,8 +182,13 @@ class MissionRunner:
         self.step_compute_s = 0.0  # ... of which the tracker's steps, while tracking
         self._fed_arrival_t: float | None = None
         self._target_changed = asyncio.Event()
+        self._target_set_t = 0.0  # when the target not yet streamed was set [s, clock]
+        self._computing_from: float | None = None  # a compute under way since [s, clock]
+        self._queued_t: collections.deque[float] = collections.deque()  # readings' arrivals
+        self._awaiting_reading = False  # the tracking loop waits on the readings queue
         self._flight_start_t: float | None = None
         self._last_reading_t: float | None = None
+        self._sensor_needed_t: float | None = None  # the phase that needs readings began [s]
         self._silent_since: float | None = None  # the autopilot is silent since [s, clock]
         self._abort: str | None = None  # abort(): why, until the guard acts on it
         self._silence: tuple[float, float] | None = None  # the last silence: (ended, lasted) [s]
@@ -192,6 +210,8 @@ class MissionRunner:
         except IsolineError as exc:
             return self._finish(FailsafeTriggered("connect", str(exc), returns=False), None)
         self.say(f"autopilot: {found.autopilot.name}, system {found.system_id}")
+        if isinstance(self.clock, AutopilotClock):
+            self.clock.follow(found.system_id)  # its time, not another system's
         commander = Commander(self.link, max_attempts=_COMMAND_ATTEMPTS)
         vehicle = Vehicle(self.link, found, commander=commander)
         async with vehicle, asyncio.TaskGroup() as tasks:
@@ -203,6 +223,11 @@ class MissionRunner:
                 tasks.create_task(self._stream()),
                 tasks.create_task(self._report()),
             ]
+            if self.lockstep:
+                assert isinstance(self.clock, AutopilotClock)
+                helpers.append(
+                    tasks.create_task(report_progress(self.link, self.clock, self._held_t))
+                )
             try:
                 estimate = await self._fly()
             except FailsafeTriggered as exc:
@@ -245,6 +270,7 @@ class MissionRunner:
         self._flight_start_t = self.clock.now()
         await self._go_to(self.m.start_m, "the start")
         self._phase(MissionPhase.ACQUIRE)
+        self._sensor_needed_t = self.clock.now()  # a sensor never heard is silent from here
         status = self._tracker_start()
         if self.tracker.mode == "step":
             await self._track_in_steps(status)
@@ -452,12 +478,27 @@ class MissionRunner:
         sim speed-up k it is k times the wall time, which a benchmark may take out.
         """
         started = self.clock.now()
+        self._computing_from = started
         try:
             if self.offload_compute:
                 return await asyncio.to_thread(function, argument)
             return function(argument)
         finally:
+            self._computing_from = None
             self.compute_s += self.clock.now() - started
+
+    def _held_t(self) -> float | None:
+        """The arrival [s, clock] of the oldest thing not yet answered; None if none (lockstep).
+
+        A compute under way, a reading queued for the tracking loop that waits
+        for it, a new target the setpoint stream has not sent yet.
+        """
+        held = [] if self._computing_from is None else [self._computing_from]
+        if self._queued_t and self._awaiting_reading:  # queued, and about to be taken
+            held.append(self._queued_t[0])
+        if self._target_changed.is_set():
+            held.append(self._target_set_t)
+        return min(held) if held else None
 
     def _note_status(self, status: TrackerStatus) -> None:
         previous = self.status
@@ -610,6 +651,8 @@ class MissionRunner:
             "readings_rejected": {} if intake is None else dict(intake.rejected),
             "messages_ignored": {} if intake is None else dict(intake.ignored),
             "geofence_clamps": self.fence_clamps,
+            # GLOBAL_POSITION_INT from before a GPS fix (lat = lon = 0 and the like): not taken
+            "positions_before_fix": 0 if self.vehicle is None else self.vehicle.tracker.before_fix,
             # where the vehicle took off, in the mission's frame [m] (None: never heard)
             "home_m": self._home_or_none(),
             "setpoints_sent": self.setpoints_sent,
@@ -618,6 +661,11 @@ class MissionRunner:
             "step_compute_s": self.step_compute_s,
             "reading_to_setpoint_median_s": (
                 float(np.median(self.latencies_s)) if self.latencies_s else None
+            ),
+            # the autopilot's time per wall second, as the companion's clock measured it
+            # (a simulator's achieved speed-up; None: not on the autopilot's clock)
+            "autopilot_time_rate": (
+                round(self.clock.rate, 3) if isinstance(self.clock, AutopilotClock) else None
             ),
             # the autopilot's own horizontal accuracy over the readings (None: not reported)
             "position_accuracy_m": (
@@ -647,13 +695,20 @@ class MissionRunner:
             await self._guard()
             with contextlib.suppress(TimeoutError):
                 async with self.clock.timeout(_POLL_S):  # wake on arrival, guard meanwhile
-                    arrival_t, reading = await self.readings.get()
+                    self._awaiting_reading = True
+                    try:
+                        arrival_t, reading = await self.readings.get()
+                    finally:
+                        self._awaiting_reading = False
+                    if self._queued_t:
+                        self._queued_t.popleft()
                     self._fed_arrival_t = arrival_t
                     return reading
 
     def _drain_readings(self) -> None:
         while not self.readings.empty():
             self.readings.get_nowait()
+        self._queued_t.clear()
 
     def abort(self, why: str) -> None:
         """End the mission at the next check, as a failsafe that returns (the operator's)."""
@@ -701,9 +756,12 @@ class MissionRunner:
             await self._ride_out_link_loss()
         # the sensor: silent for sensor_timeout_s while the autopilot is heard (its
         # readings come over the same link: a quiet link is the link failsafe's)
+        last_reading_t = (
+            self._last_reading_t if self._last_reading_t is not None else self._sensor_needed_t
+        )
         if (
-            self._last_reading_t is not None
-            and now - self._last_reading_t > f.sensor_timeout_s
+            last_reading_t is not None
+            and now - last_reading_t > f.sensor_timeout_s
             and self._link_alive()
         ):
             await self._hold_for_sensor()
@@ -792,7 +850,13 @@ class MissionRunner:
         f = self.m.failsafes
         target = self.setpoint_m
         self._set_target(self._position_m())
-        self._event("sensor silent: holding position")
+        never = self._last_reading_t is None
+        self._event(
+            f"sensor: no reading in {f.sensor_timeout_s:g} s since {self.phases.phase} began: "
+            "holding position"
+            if never
+            else "sensor silent: holding position"
+        )
         self._waiting = "holding position, waiting for the sensor"
         silent_at = self.clock.now()
         while self.readings.empty():
@@ -801,9 +865,13 @@ class MissionRunner:
                 await self._ride_out_link_loss()  # raises unless the vehicle is still ours
                 silent_at = self.clock.now()
             if self.clock.now() - silent_at > f.sensor_hold_s:
+                waited_s = f.sensor_timeout_s + f.sensor_hold_s
                 raise FailsafeTriggered(
                     "sensor_silent",
-                    f"no valid reading for {f.sensor_timeout_s + f.sensor_hold_s:g} s",
+                    f"sensor: no reading in {waited_s:g} s (check the sensor's link and "
+                    f"component id {self.mission.sensor.component_id})"
+                    if never
+                    else f"no valid reading for {waited_s:g} s",
                     returns=True,
                 )
             await self.clock.sleep(_POLL_S)
@@ -870,6 +938,7 @@ class MissionRunner:
                     if isinstance(placed, Reading):
                         self._last_reading_t = self.clock.now()
                         self.readings.put_nowait((arrival_t, placed))
+                        self._queued_t.append(arrival_t)
                     elif placed is not None:
                         still.append((arrival_t, placed))
                 pending = still
@@ -947,7 +1016,11 @@ class MissionRunner:
     async def _report(self) -> None:
         last_text = -math.inf
         while True:
-            await self.clock.sleep(self.progress_every_s)
+            every_s = self.progress_every_s
+            if isinstance(self.clock, AutopilotClock) and self.clock.following:
+                # as often in wall time as asked, at the speed the autopilot really runs
+                every_s *= self.clock.rate / self.clock.speedup_hint
+            await self.clock.sleep(every_s)
             line = self._progress_line()
             self.say(line)
             now = self.clock.now()
@@ -1060,6 +1133,8 @@ class MissionRunner:
                 )
             xy_m = clamped
         if xy_m != self.setpoint_m:
+            if not self._target_changed.is_set():
+                self._target_set_t = self.clock.now()
             self._target_changed.set()
         self.setpoint_m = xy_m
 

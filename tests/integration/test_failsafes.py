@@ -31,6 +31,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.mission.flight_outputs import write_flight_outputs
 from companion.mission.phases import MissionPhase
+from companion.mission.record import read_records
 from fakeautopilot.modes import Flavour, FlightMode
 
 DEG_E7_M = 0.012  # a degE7 on the wire, in metres (latitude)
@@ -143,6 +144,28 @@ async def test_a_short_blackout_that_ends_px4s_offboard_is_not_called_a_pilot_ta
     assert not any("pilot took over" in e for e in flight.outcome.events)
     assert [t for t, _ in flight.wire.setpoints() if t > 83] == []  # never fights the failsafe
     assert len(flight.outcome.path) > 20  # every reading kept
+
+
+@pytest.mark.parametrize("flavour", list(Flavour))
+async def test_a_sensor_never_heard_aborts_on_time_from_the_start_of_acquire(
+    tmp_path: Path, flavour: Flavour
+) -> None:
+    """Switched off from the start: silent from acquire on, not waited for until the battery."""
+    off = faults(sensor={"dropouts": [{"start_s": 0, "duration_s": 100000}]})
+    flight = await fly(tmp_path, flavour, merge(FAST, off))
+    assert_aborted(flight, "sensor_silent")
+    f = flight.mission.mission.failsafes
+    waited_s = f.sensor_timeout_s + f.sensor_hold_s
+    assert str(flight.outcome.failsafe).endswith(
+        f"sensor: no reading in {waited_s:g} s (check the sensor's link and component id 158)"
+    )
+    acquire_t = next(
+        r["t"] for r in read_records(flight.record_path) if r.get("phase") == "acquire"
+    )
+    rtl = flight.wire.commands(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+    assert rtl and rtl[0][0] == pytest.approx(acquire_t + waited_s, abs=1.0)
+    assert flight.outcome.counters.get("readings_accepted", 0) == 0
+    assert not flight.fake.vehicle.armed
 
 
 async def test_a_long_sensor_dropout_aborts_and_returns(tmp_path: Path) -> None:

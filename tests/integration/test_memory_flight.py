@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from harness import FAST, Flight, assert_done, fly_in_memory, write_mission
+from harness import FAST, Flight, assert_done, fly_in_memory, merge, write_mission
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.cli import main
@@ -255,3 +255,24 @@ async def test_a_plain_gnss_moves_the_map_by_its_error_and_the_band_says_by_how_
     assert main(["replay", str(flight.record_path), "--out", str(out)]) == 0
     replayed = json.loads((out / "summary.json").read_text())
     assert replayed["band_half_width_mean_m"] == pytest.approx(band_m, rel=1e-9)
+
+
+async def test_no_output_holds_a_position_from_before_the_fix(tmp_path: Path) -> None:
+    """ArduPilot sends GLOBAL_POSITION_INT at lat = lon = 0 until its EKF has a position.
+
+    The companion is there from the autopilot's boot (a 6 s warm-up): those
+    messages are counted and dropped, and no track, path or file holds them.
+    """
+    path = write_mission(tmp_path, merge(FAST, {"sim": {"vehicle": {"estimator_warmup_s": 6.0}}}))
+    flight = await fly_in_memory(path, Flavour.ARDUPILOT, out=tmp_path)
+    assert_done(flight)
+    assert flight.summary["positions_before_fix"] > 5  # they came, and were not taken
+    track = np.array(flight.outcome.track_m)
+    assert np.abs(track).max() < 50.0  # the origin's metres, not 0 N 0 E's thousands of km
+    assert flight.summary["path_length_m"] < 100.0
+    write_flight_outputs(tmp_path / "out", flight.mission, flight.outcome)
+    with (tmp_path / "out" / "path_local.csv").open() as fh:
+        rows = list(csv.DictReader(line for line in fh if not line.startswith("#")))
+    origin = flight.mission.origin
+    assert rows and all(abs(float(r["lat_deg"]) - origin.lat_deg) < 0.01 for r in rows)
+    assert all(abs(float(r["lon_deg"]) - origin.lon_deg) < 0.01 for r in rows)

@@ -21,7 +21,7 @@ from harness import flight_hausdorff_m, merge, offline_hausdorff_m, write_missio
 
 from companion.cli import main
 from companion.config import load_mission
-from companion.mavlink.clock import ScaledClock
+from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.connection import MavLink
 from companion.mission.phases import MissionPhase
 from companion.mission.record import FlightRecord
@@ -82,7 +82,7 @@ async def test_ardupilot_over_udp_in_process(tmp_path: Path) -> None:
     async with fake:
         _, port = fake.address("udpin:127.0.0.1:0")
         url = f"udpout:127.0.0.1:{port}"
-        async with MavLink.from_url(url, clock=ScaledClock(speedup)) as link:
+        async with MavLink.from_url(url, clock=AutopilotClock(speedup)) as link:
             with FlightRecord(tmp_path / "flight.jsonl") as record:
                 outcome = await MissionRunner(mission, link, record, say=lambda line: None).run()
     assert outcome.phase is MissionPhase.DONE, outcome.events
