@@ -80,7 +80,14 @@ def read_truth(path: Path) -> FloatArray:
     """A truth polyline CSV (``x_east_m,y_north_m``, as ``fakeautopilot truth`` writes)."""
     with path.open(encoding="utf-8") as fh:
         rows = [r for r in csv.reader(line for line in fh if not line.startswith("#"))]
-    return np.array(rows[1:], dtype=float)
+    if not rows or [c.strip() for c in rows[0][:2]] != ["x_east_m", "y_north_m"]:
+        raise ValueError("its first row must be the header x_east_m,y_north_m")
+    ring = np.array([r[:2] for r in rows[1:]], dtype=float)
+    if len(ring) < 3 or not np.isfinite(ring).all():
+        raise ValueError(
+            f"{len(ring)} rows of finite x_east_m,y_north_m; a boundary needs 3 or more"
+        )
+    return ring
 
 
 def _run_flight(

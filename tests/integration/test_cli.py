@@ -93,10 +93,16 @@ def test_a_truth_file_that_cannot_be_read_exits_2_before_anything_flies(
 ) -> None:
     path = write_mission(tmp_path)
     truth = tmp_path / "truth.csv"
-    truth.write_text("x_east_m,y_north_m\n1.0,two\n")
     argv = ["fly", str(path), "--connect", "udpin:127.0.0.1:0", "--out", str(tmp_path / "out")]
-    assert main([*argv, "--truth", str(truth)]) == 2
-    assert f"error: --truth {truth}: not a truth CSV" in capsys.readouterr().err
+    for text, why in (
+        ("x_east_m,y_north_m\n1.0,two\n", "could not convert"),
+        ("", "the header x_east_m,y_north_m"),  # an empty file (--truth /dev/null)
+        ("x_east_m,y_north_m\n0,0\n1,0\n", "2 rows of finite"),
+    ):
+        truth.write_text(text)
+        assert main([*argv, "--truth", str(truth)]) == 2
+        err = capsys.readouterr().err
+        assert f"error: --truth {truth}: not a truth CSV" in err and why in err, err
     assert not (tmp_path / "out" / "flight.jsonl").exists()
 
 

@@ -7,7 +7,6 @@ import asyncio
 import time
 
 import pytest
-
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.mavlink.clock import AutopilotClock, FakeClock, ScaledClock
