@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint typecheck unit clean
+.PHONY: demo test lint typecheck unit sitl-test clean
 
 $(STAMP): pyproject.toml
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
@@ -27,6 +27,14 @@ unit: $(STAMP)
 	$(BIN)/pytest companion fakeautopilot tests
 
 test: lint typecheck unit
+
+# The tests against the real flight stacks (docs/sitl.md): each is skipped
+# unless its SITL is named, ISOLINE_ARDUPILOT_SITL=.../arducopter and
+# ISOLINE_PX4_SITL=.../bin/px4. CI has neither; `make test` skips them too.
+sitl-test: $(STAMP)
+	@test -n "$$ISOLINE_ARDUPILOT_SITL$$ISOLINE_PX4_SITL" || \
+		echo "sitl-test: neither ISOLINE_ARDUPILOT_SITL nor ISOLINE_PX4_SITL is set: all skipped"
+	$(BIN)/pytest tests/sitl -v -p no:cacheprovider
 
 clean:
 	rm -rf $(VENV) out

@@ -98,6 +98,8 @@ class RadiationSensor:
     ) -> list[mavlink.MAVLink_message]:
         """Messages due at ``now`` for a vehicle truly at ``xy_m`` (``None``: heartbeat only)."""
         out: list[mavlink.MAVLink_message] = []
+        if self._next_heartbeat_t is not None and now < self._next_heartbeat_t - 1.0:
+            self._next_heartbeat_t = self._next_reading_t = None  # a new time base: start over
         if self._next_heartbeat_t is None or now >= self._next_heartbeat_t - 1e-9:
             out.append(self.heartbeat())
             self._next_heartbeat_t = _next(self._next_heartbeat_t, 1.0, now)
@@ -123,6 +125,9 @@ def _next(previous: float | None, period: float, now: float) -> float:
     return previous + period
 
 
+REBOOT_JUMP_MS = 1000  # the autopilot's boot time going back by more: it rebooted
+
+
 @dataclass(frozen=True)
 class AutopilotFix:
     """The autopilot's position at local time ``t`` [s], in the mission frame."""
@@ -145,7 +150,7 @@ class AutopilotTracker:
         self.system_id: int | None = None
         self.autopilot: int | None = None  # the HEARTBEAT's MAV_AUTOPILOT
         self.fix: AutopilotFix | None = None
-        self._boot_offset_s: float | None = None  # local t - autopilot boot time
+        self._latest: tuple[float, int] | None = None  # (local t [s], its time_boot_ms)
 
     def apply(self, msg: mavlink.MAVLink_message, t: float) -> None:
         """Take one received message at local time ``t`` [s]."""
@@ -162,15 +167,14 @@ class AutopilotTracker:
         ):
             return
         boot_ms = getattr(msg, "time_boot_ms", None)
-        if isinstance(boot_ms, int):
-            offset = t - boot_ms / 1000.0
-            # smallest offset seen = least delayed message; a reboot resets it
-            if (
-                self._boot_offset_s is None
-                or offset < self._boot_offset_s
-                or offset > self._boot_offset_s + 5.0
-            ):
-                self._boot_offset_s = offset
+        if isinstance(boot_ms, int) and (
+            self._latest is None
+            or boot_ms >= self._latest[1]
+            or boot_ms < self._latest[1] - REBOOT_JUMP_MS  # it rebooted
+        ):
+            # the latest, not the least delayed: a lockstep SITL's time runs slower
+            # than the speed-up asked for, and the sensor's local clock with it
+            self._latest = (t, boot_ms)
         if kind == "GLOBAL_POSITION_INT" and (msg.lat, msg.lon) != (0, 0):
             # lat = lon = 0 is no position: ArduPilot's before its GPS fix
             east, north, _ = self.frame.from_geodetic(
@@ -179,11 +183,15 @@ class AutopilotTracker:
             velocity = (msg.vy / 100.0, msg.vx / 100.0)  # NED cm/s -> east, north m/s
             self.fix = AutopilotFix(t, (east, north), velocity, msg.time_boot_ms)
 
-    def time_boot_ms(self, t: float) -> int | None:
-        """The autopilot's ``time_boot_ms`` at local time ``t``, once known."""
-        if self._boot_offset_s is None:
+    def time_boot_ms(self, t: float, max_gap_s: float = 1.0) -> int | None:
+        """The autopilot's ``time_boot_ms`` at local time ``t``: its latest, run on from there.
+
+        None until known, and once nothing timed has come for ``max_gap_s``.
+        """
+        if self._latest is None or t - self._latest[0] > max_gap_s:
             return None
-        return max(0, math.floor((t - self._boot_offset_s) * 1000.0))
+        since_s = max(0.0, t - self._latest[0])
+        return self._latest[1] + math.floor(since_s * 1000.0)
 
     def position_xy_m(self, t: float, max_age_s: float = 1.0) -> tuple[float, float] | None:
         """Position extrapolated to ``t`` with the last velocity; ``None`` if stale."""

@@ -40,6 +40,9 @@ __all__ = ["SensorNode"]
 logger = logging.getLogger(__name__)
 
 REQUEST_EVERY_S = 2.0  # ask again this often [s, sim] while no position comes
+HOLD_S = 0.25  # between the autopilot's messages its time runs on by this at most [s] ...
+STALL_S = 1.0  # ... until this much wall time has passed with none [s]
+MIN_WALL_TICK_S = 0.002  # the loop's tick at a high speed-up [s, wall]: readings run on sim time
 POSITION_HZ = 10.0  # GLOBAL_POSITION_INT asked for at this rate [Hz]
 CLOCK_HZ = 1.0  # SYSTEM_TIME [Hz]
 
@@ -88,14 +91,44 @@ class SensorNode:
         self._start = 0.0
         self._task: asyncio.Task[None] | None = None
         self._asked_t: float | None = None  # when the stream requests last went out [s]
+        self._ap_time: tuple[float, float] | None = None  # the autopilot's time [s], when [wall]
         self.requests_sent = 0
         self._heard: bool = False  # the autopilot's heartbeat, said once
         self._publishing: bool | None = None  # readings going out, said on each change
 
     def _local_t(self) -> float:
-        return (time.monotonic() - self._start) * self.speedup
+        """The sensor's time [s]: the autopilot's once heard, else the wall's times ``speedup``.
+
+        The autopilot's last ``time_boot_ms``, run on by at most ``HOLD_S``
+        until ``STALL_S`` of wall time pass with nothing heard: a lockstep
+        SITL on a loaded host runs slower than ``speedup`` and stalls, and a
+        sensor on the wall's time would take its positions for stale and its
+        readings' times for the future.
+        """
+        wall = time.monotonic()
+        if self._ap_time is None:
+            return (wall - self._start) * self.speedup
+        boot_s, heard_wall = self._ap_time
+        quiet = wall - heard_wall
+        ahead = min(quiet * self.speedup, HOLD_S)
+        if quiet > STALL_S:
+            ahead = HOLD_S + (quiet - STALL_S) * self.speedup
+        return boot_s + ahead
 
     def _on_message(self, link: Link, msg: mavlink.MAVLink_message) -> None:
+        boot_ms = getattr(msg, "time_boot_ms", None)
+        if (
+            isinstance(boot_ms, int)
+            and msg.get_type() != "NAMED_VALUE_FLOAT"  # PX4 re-sends readings with ours
+            and self.tracker.system_id is not None
+            and (msg.get_srcSystem(), msg.get_srcComponent()) == (self.tracker.system_id, 1)
+            and (
+                self._ap_time is None
+                or boot_ms / 1000.0 >= self._ap_time[0]
+                or boot_ms / 1000.0 < self._ap_time[0] - 1.0  # it rebooted
+            )
+        ):
+            self._ap_time = (boot_ms / 1000.0, time.monotonic())
         self.tracker.apply(msg, self._local_t())
 
     async def __aenter__(self) -> SensorNode:
@@ -116,7 +149,7 @@ class SensorNode:
             await self._task
 
     async def _loop(self) -> None:
-        wall_tick = self.tick_s / self.speedup
+        wall_tick = max(self.tick_s / self.speedup, MIN_WALL_TICK_S)
         for k in itertools.count(1):
             delay = self._start + k * wall_tick - time.monotonic()
             await asyncio.sleep(delay if delay > 0 else 0)

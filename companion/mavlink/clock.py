@@ -43,7 +43,7 @@ from typing import Any, Protocol
 
 __all__ = ["AutopilotClock", "Clock", "FakeClock", "ScaledClock"]
 
-# lockstep: time moves only with messages; a sleep looks again this often [s, wall]
+# time may move only with messages: a sleep looks again at least this often [s, wall]
 _MIN_WAIT_S = 0.0005
 
 
@@ -108,11 +108,14 @@ class AutopilotClock:
     (its boot time restarting), and holds rather than step back when a
     message says it ran ahead.
 
-    In ``lockstep`` with the fake autopilot (`fakeautopilot.lockstep`), the
-    sim waits for the companion, so the clock does not run on between
-    messages: it is the autopilot's last time, and runs on at the measured
-    rate only after ``stall_s`` of wall time with nothing heard (the fake
-    stopped, or the link was lost: the link failsafe must still fire).
+    Between messages it runs on by at most ``hold_s`` of the autopilot's
+    time, until ``stall_s`` of wall time has passed with nothing heard; then
+    on at the measured rate (the link was lost, or the simulator stopped:
+    the link failsafe must still fire). A lockstep simulator whose host
+    falls behind stops its own time, and a companion that ran on at full
+    rate through that stall would call it a lost link. In ``lockstep`` with
+    the fake autopilot (`fakeautopilot.lockstep`), which waits for the
+    companion, ``hold_s`` is 0: the clock is the autopilot's last time.
 
     Parameters
     ----------
@@ -121,9 +124,11 @@ class AutopilotClock:
     window_s
         Wall time over which the autopilot's rate is measured [s].
     lockstep
-        Hold between messages (above).
+        Run on by nothing between messages (above).
+    hold_s
+        Autopilot time the clock runs on by between messages, short of a stall [s].
     stall_s
-        Lockstep: wall time without a message after which the clock runs on [s].
+        Wall time without a message after which the clock runs on at full rate [s].
     wall
         The wall clock (``time.monotonic``; tests pass their own).
     """
@@ -139,7 +144,8 @@ class AutopilotClock:
         *,
         window_s: float = 1.0,
         lockstep: bool = False,
-        stall_s: float = 3.0,
+        hold_s: float = 0.25,
+        stall_s: float = 1.0,
         wall: Callable[[], float] = time.monotonic,
     ) -> None:
         if not speedup_hint > 0:
@@ -147,6 +153,7 @@ class AutopilotClock:
         self.speedup_hint = float(speedup_hint)
         self.window_s = window_s
         self.lockstep = lockstep
+        self.hold_s = 0.0 if lockstep else hold_s
         self.stall_s = stall_s
         self.heard = asyncio.Event()  # set by each timed message of the autopilot's
         self._wall = wall
@@ -222,9 +229,10 @@ class AutopilotClock:
             t = self._scaled(wall)
         else:
             quiet = wall - self._boot_wall
-            if self.lockstep:
-                quiet = max(0.0, quiet - self.stall_s)
-            t = self._boot_s + self._offset_s + quiet * self._rate
+            ahead = min(quiet * self._rate, self.hold_s)
+            if quiet > self.stall_s:
+                ahead = self.hold_s + (quiet - self.stall_s) * self._rate
+            t = self._boot_s + self._offset_s + ahead
         self._last = max(self._last, t)
         return self._last
 
@@ -241,7 +249,7 @@ class AutopilotClock:
             return
         deadline = self.now() + dt
         while (left := deadline - self.now()) > 0:
-            await asyncio.sleep(max(left / self._rate, _MIN_WAIT_S if self.lockstep else 0.0))
+            await asyncio.sleep(max(left / self._rate, _MIN_WAIT_S))
 
     def timeout(self, dt: float | None) -> AbstractAsyncContextManager[object]:
         """Raise ``TimeoutError`` in the block once our time passes ``now + dt``."""

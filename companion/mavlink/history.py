@@ -29,6 +29,7 @@ from __future__ import annotations
 import bisect
 import collections
 import dataclasses
+import itertools
 from typing import Any, Generic, Protocol, TypeVar
 
 __all__ = ["History", "TimedSample"]
@@ -76,6 +77,11 @@ class History(Generic[S]):
     def span_ms(self) -> tuple[int, int] | None:
         """``(first, last)`` sample times [ms], or None when empty."""
         return (self._times[0], self._times[-1]) if self._times else None
+
+    def since(self, time_boot_ms: int) -> list[S]:
+        """The samples at or after ``time_boot_ms`` [ms], oldest first."""
+        i = bisect.bisect_left(self._times, time_boot_ms)
+        return list(itertools.islice(self._samples, i, None))
 
     def add(self, sample: S) -> None:
         """Record `sample` (in time order; see `reboot_ms` for steps back)."""

@@ -85,6 +85,7 @@ _OFFBOARD_ATTEMPTS = 3
 # while still closing in, measuring ~5 cm short of every target.
 _SETTLE_SPEED_M_S = 0.05  # [m/s, horizontal]
 _SETTLE_AFTER_MS = 300  # settled is judged on samples this long after the target [ms, autopilot]
+_SETTLE_WINDOW_MS = 1000  # an estimate less accurate than the tolerance: settled on average
 # A continuous tracker's target is reached at cruise, slowing within cruise / this
 # of it [1/s]: the proportional gain of the point-mass controller the offline
 # simulation flies (fakeautopilot/dynamics.py), so a target as near as the
@@ -413,12 +414,36 @@ class MissionRunner:
             p = s.global_position
             if p is None or p.time_boot_ms < sent_ms + _SETTLE_AFTER_MS:
                 return False
-            near = math.dist(self._position_m(), self.setpoint_m or xy_m)
-            v = s.velocity
-            speed = math.inf if v is None else math.hypot(v.north_m_s, v.east_m_s)
-            return near <= self.m.settle_tolerance_m and speed <= _SETTLE_SPEED_M_S
+            goal = self.setpoint_m or xy_m
+            window = self._settle_window(sent_ms)
+            jitter_m = 0.0 if window is None else _jitter_m(window)
+            accuracy = max(s.gps_accuracy_m or 0.0, 2.0 * jitter_m)
+            if accuracy <= self.m.settle_tolerance_m:  # the last sample says
+                near = math.dist(self._position_m(), goal)
+                v = s.velocity
+                speed = math.inf if v is None else math.hypot(v.north_m_s, v.east_m_s)
+                return near <= self.m.settle_tolerance_m and speed <= _SETTLE_SPEED_M_S
+            return window is not None and _settled_on_average(window, goal, accuracy)
 
         await self._wait(settled, what, 30.0 + 4.0 * distance / self.m.cruise_speed_m_s)
+
+    def _settle_window(self, sent_ms: int) -> FloatArray | None:
+        """The last ``_SETTLE_WINDOW_MS`` of positions since the target: rows (t [s], x, y [m]).
+
+        None while they span less than 0.8 of the window, or are fewer than 4.
+        """
+        latest = self._vehicle.state.global_position
+        if latest is None:
+            return None
+        start_ms = max(sent_ms + _SETTLE_AFTER_MS, latest.time_boot_ms - _SETTLE_WINDOW_MS)
+        window = self._vehicle.tracker.global_history.since(start_ms)
+        if len(window) < 4:
+            return None
+        if window[-1].time_boot_ms - window[0].time_boot_ms < 0.8 * _SETTLE_WINDOW_MS:
+            return None
+        return np.array(
+            [(p.time_boot_ms / 1000.0, *self.frame.to_local(p.lat_deg, p.lon_deg)) for p in window]
+        )
 
     def _tracker_start(self) -> TrackerStatus:
         status = self.tracker.start()
@@ -1180,3 +1205,34 @@ def _lead_point(
         return goal, (0.0, 0.0)
     ux, uy = (goal[0] - here[0]) / d, (goal[1] - here[1]) / d
     return (here[0] + step * ux, here[1] + step * uy), (speed_m_s * ux, speed_m_s * uy)
+
+
+def _jitter_m(window: FloatArray) -> float:
+    """RMS scatter [m] of a window of positions (t, x, y) about a straight, steady path.
+
+    What the estimate moves by from fix to fix, its motion taken out: 0 on
+    the fake's smooth estimate, about 0.3 m on PX4 SIH's.
+    """
+    t = window[:, 0] - window[:, 0].mean()
+    design = np.column_stack([np.ones_like(t), t])
+    residuals = window[:, 1:] - design @ np.linalg.lstsq(design, window[:, 1:], rcond=None)[0]
+    return float(np.sqrt(np.mean(np.sum(residuals**2, axis=1))))
+
+
+def _settled_on_average(window: FloatArray, goal: tuple[float, float], accuracy_m: float) -> bool:
+    """Settled, judged on the window's average: for an estimate that jitters.
+
+    A real GNSS estimate moves by about its accuracy from fix to fix (PX4
+    SIH: h_acc 0.9 m, the estimate +/- 0.5 m, its velocity +/- 0.3 m/s), so
+    no single sample is within a 0.1 m tolerance and at rest, and the
+    vehicle would hover at its target until the transit timed out. Here the
+    window's mean must be within ``accuracy_m`` of the goal (the reported
+    accuracy, or twice the scatter measured, whichever is more), and the
+    move between its halves' means slower than a quarter of that per second.
+    """
+    half = len(window) // 2
+    moved_m = float(np.hypot(*(window[half:, 1:].mean(axis=0) - window[:half, 1:].mean(axis=0))))
+    span_s = float(window[-1, 0] - window[0, 0])
+    near = math.dist(tuple(window[:, 1:].mean(axis=0)), goal)
+    speed = moved_m / (0.5 * span_s)
+    return near <= accuracy_m and speed <= max(_SETTLE_SPEED_M_S, 0.25 * accuracy_m)

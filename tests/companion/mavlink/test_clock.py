@@ -118,11 +118,13 @@ def test_the_autopilot_clock_runs_at_the_hint_until_heard_then_at_the_autopilots
         wall.t += 0.05
         boot_ms += 1000  # 1 s of its time per 50 ms of wall
     assert clock.following and clock.rate == pytest.approx(20.0)
-    before = clock.now()
-    wall.t += 0.5  # a quiet link: the clock runs on at the measured pace
-    assert clock.now() - before == pytest.approx(10.0)
+    heard = clock.now()  # 50 ms after the last message: 0.25 s on, no more
+    wall.t += 0.5  # a lockstep simulator that stalled: its time stood still, so does ours
+    assert clock.now() == pytest.approx(heard)
+    wall.t += 1.0  # 1.5 s of wall time with nothing: a lost link, the clock runs on
+    assert clock.now() - heard == pytest.approx(0.55 * 20.0)
     # its time, from the first message on, plus one offset: continuous with the hint's
-    assert clock.autopilot_ms() == pytest.approx(boot_ms - 1000 + 10_000 + 1000, abs=2)
+    assert clock.autopilot_ms() == pytest.approx(boot_ms - 1000 + 250 + 11_000, abs=2)
 
 
 def test_the_autopilot_clock_is_continuous_through_a_reboot_and_ignores_others() -> None:

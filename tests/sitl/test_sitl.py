@@ -1,0 +1,135 @@
+"""Isoline against the real flight stacks: ArduCopter SITL and PX4 SITL (SIH), issue 23.
+
+Each flight is a crew's: ``companion fly`` on the stack's first MAVLink
+port, ``fakeautopilot sensor`` on its second, from take-off to landing. Its
+Hausdorff distance is held to the same mission flown on the fake autopilot
+of that flavour with the fake's GNSS error set to what the stack reports
+(GPS_RAW_INT ``h_acc``): the median of three seeds of that error.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import statistics
+import tempfile
+from pathlib import Path
+
+import pytest
+import yaml
+from harness import fly_in_memory, merge, write_mission
+from sitlkit import PX4_HOME, Flown, Stack, ardupilot, fly, mission_at, px4, truth_for
+
+from companion.mission.flight_outputs import write_flight_outputs
+from fakeautopilot.field import RadiationField
+from fakeautopilot.modes import Flavour
+
+THRESHOLD = 160.0  # the demo's field: its boundary near the start (3.4, 2.0)
+AP_HOME = {"lat_deg": 36.4440, "lon_deg": 136.5930, "alt_m": 0.0}  # the demo's own origin
+WITHIN = 1.2
+# PX4's lockstep asked for more than this host gives it with the companion and the
+# sensor beside it (9.6x measured); at 20x and more the companion, not in lockstep
+# with PX4, misses its COMMAND_ACKs and its offboard timing (docs/sitl.md)
+FAST_FACTOR = 10.0
+
+
+def _stack(name: str, speedup: float = 5.0):  # type: ignore[no-untyped-def]
+    return ardupilot(AP_HOME, speedup=speedup) if name == "ardupilot" else px4(speed_factor=speedup)
+
+
+def _mission(directory: Path, name: str, **overrides: object) -> Path:
+    origin = AP_HOME if name == "ardupilot" else PX4_HOME
+    return mission_at("demo.yaml", directory, origin, threshold=THRESHOLD, **overrides)
+
+
+def _fake_hausdorff_m(mission: Path, flavour: Flavour, method: str, accuracy_m: float) -> float:
+    """The same mission on the fake, its GNSS error the stack's h_acc: the median of 3 seeds."""
+    scores = []
+    for seed in (1, 2, 3):
+        with tempfile.TemporaryDirectory() as tmp:
+            directory = Path(tmp)
+            gnss = {"gps_accuracy_m": accuracy_m, "gps_error_seed": seed}
+            overrides = merge(
+                {"mission": {"tracker": {"method": method}}}, {"sim": {"vehicle": gnss}}
+            )
+
+            base = yaml.safe_load(mission.read_text())
+            path = write_mission(directory, merge(base, overrides), base="demo.yaml")
+            flight = asyncio.run(fly_in_memory(path, flavour, out=directory))
+            field = RadiationField.from_config(flight.mission.sim.field)
+            truth = field.truth_boundary(THRESHOLD, near_m=flight.mission.mission.start_m)
+            summary, _ = write_flight_outputs(
+                directory / "out", flight.mission, flight.outcome, truth_m=truth
+            )
+            scores.append(summary.get("hausdorff_m") or float("inf"))
+    return statistics.median(scores)
+
+
+def _assert_flown_whole(flown: Flown) -> None:
+    assert flown.exit_code == 0, flown.text[-3000:]
+    assert flown.summary["outcome"] == "done", flown.text[-3000:]
+    assert "publishing RAD_CPS" in flown.sensor_log  # it asked, was answered, and published
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param("ardupilot", marks=pytest.mark.ardupilot),
+        pytest.param("px4", marks=pytest.mark.px4),
+    ],
+)
+@pytest.mark.parametrize("method", ["contour", "adaptive_ekf"])
+def test_a_crew_flies_the_mission_on_the_real_stack_as_well_as_on_the_fake(
+    name: str, method: str, tmp_path: Path
+) -> None:
+    mission = _mission(tmp_path, name)
+    truth = truth_for(mission, THRESHOLD, tmp_path / "truth.csv")
+    with _stack(name) as stack:
+        flown = fly(stack, mission, tmp_path / "out", method=method, truth=truth)
+    _assert_flown_whole(flown)
+    s = flown.summary
+    accuracy = s["position_accuracy_m"]
+    assert accuracy is not None and accuracy > 0  # h_acc, asked for and reported
+    flavour = Flavour.ARDUPILOT if name == "ardupilot" else Flavour.PX4
+    fake = _fake_hausdorff_m(mission, flavour, method, accuracy)
+    hausdorff = s["evaluation"]["hausdorff_m"]
+    assert hausdorff <= WITHIN * fake, (hausdorff, fake, accuracy)
+    # no position from before the fix in any figure (ArduPilot sends lat = lon = 0 first)
+    assert s["path_length_m"] < 100.0
+    if name == "ardupilot":
+        assert s["positions_before_fix"] > 0
+
+
+@pytest.mark.ardupilot
+def test_a_sensor_switched_off_from_the_start_aborts_on_time(tmp_path: Path) -> None:
+    mission = _mission(tmp_path, "ardupilot")
+    with _stack("ardupilot") as stack:
+        flown = fly(stack, mission, tmp_path / "out", sensor=False)
+    assert flown.exit_code == 3
+    assert flown.summary["outcome"] == "aborted"
+    waited = 3 + 10  # sensor_timeout_s + sensor_hold_s, the defaults
+    assert (
+        f"sensor: no reading in {waited} s (check the sensor's link and component id 158)"
+        in (flown.summary["failsafe"])
+    )
+    assert flown.summary["readings_accepted"] == 0
+
+
+@pytest.mark.px4
+def test_px4_faster_than_the_host_sustains_flies_the_same_mission(tmp_path: Path) -> None:
+    """PX4's lockstep at a speed factor the host cannot keep: the companion on its clock."""
+    results = {}
+    for factor in (5.0, FAST_FACTOR):
+        directory = tmp_path / f"x{factor:g}"
+        directory.mkdir()
+        with _stack("px4", factor) as stack:
+            flown = fly(stack, _mission(directory, "px4"), directory / "out")
+        _assert_flown_whole(flown)
+        results[factor] = flown.summary
+    slow, fast = results[5.0], results[FAST_FACTOR]
+    assert fast["autopilot_time_rate"] < FAST_FACTOR  # it did not keep up ...
+    assert fast["samples"] == pytest.approx(slow["samples"], rel=0.25)  # ... and flew the same
+    assert fast["path_length_m"] == pytest.approx(slow["path_length_m"], rel=0.25)
+    assert fast["flight_time_s"] == pytest.approx(slow["flight_time_s"], rel=0.35)
+
+
+__all__ = ["Stack"]
