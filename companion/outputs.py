@@ -185,6 +185,7 @@ def write_outputs(
     path_rows: Sequence[PathRow] | None = None,
     units: str = "counts",
     band_sigmas: float = 2.0,
+    track_m: Sequence[tuple[float, float]] | None = None,
 ) -> list[Path]:
     """Write every output file into ``out_dir``; return the paths written.
 
@@ -253,6 +254,7 @@ def write_outputs(
     plot_mission(
         p,
         path=path,
+        track_m=track_m,
         estimate_m=estimate_m,
         truth_m=truth_m,
         field_grid=field_grid,
@@ -340,7 +342,7 @@ def title_lines(title: str, summary: dict[str, Any]) -> list[str]:
         facts.append(f"path {summary['path_length_m']:.1f} m")
     if "samples" in summary:
         facts.append(f"{summary['samples']} samples")
-    if "status" in summary:
+    if summary.get("status") is not None:  # None: the tracker never started
         facts.append(str(summary["status"]))
     if facts:
         lines.append(", ".join(facts))
@@ -374,9 +376,18 @@ def plot_mission(
     partial: PartialBoundary | None = None,
     fence_m: FloatArray | None = None,
     home_m: tuple[float, float] | None = None,
+    track_m: Sequence[tuple[float, float]] | None = None,
 ) -> None:
-    """The field's contours, the truth, the visited points by reading, the estimate, the fence."""
+    """The field's contours, the truth, the visited points by reading, the estimate, the fence.
+
+    ``track_m``, the vehicle's own positions over the flight (a MAVLink
+    flight's), is drawn under the readings: where a flight went that took
+    none (a transit that never arrived) is on the map too.
+    """
     fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=110)
+    track = np.asarray(track_m if track_m is not None else [], dtype=float).reshape(-1, 2)
+    if len(track) > 1:
+        ax.plot(track[:, 0], track[:, 1], color="#777", lw=0.7, alpha=0.7, label="vehicle track")
     if fence_m is not None:
         ax.plot(fence_m[:, 0], fence_m[:, 1], color="#b00", lw=1.2, ls="-.", label="geofence")
     if home_m is not None:
@@ -435,10 +446,10 @@ def plot_mission(
     ax.set_aspect("equal")
     ax.grid(True, lw=0.3, alpha=0.5)
     ax.legend(loc="upper right", fontsize=7)
-    if len(pts):
+    if len(pts) or len(track) > 1:
         # the flight, the truth and home in view; the fence where it is near them
         span = np.vstack(
-            [pts]
+            [pts, track]
             + ([truth_m] if truth_m is not None else [])
             + ([np.asarray(home_m, dtype=float)[None, :]] if home_m is not None else [])
         )

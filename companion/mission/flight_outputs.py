@@ -157,6 +157,7 @@ def write_flight_outputs(
         home_m=None if summary.get("home_m") is None else tuple(summary["home_m"]),
         path_rows=outcome.path_rows,
         units=mission.sensor.units,
+        track_m=outcome.track_m,
         band_sigmas=mission.mission.band_sigmas,
     )
     return summary, written

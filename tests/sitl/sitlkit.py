@@ -82,9 +82,12 @@ def ardupilot(origin: dict[str, float], *, speedup: float = 5.0) -> Iterator[Sta
     home = f"{origin['lat_deg']},{origin['lon_deg']},{origin['alt_m']},0"
     with tempfile.TemporaryDirectory(prefix="isoline-ardupilot-") as run:
         log = Path(run) / "arducopter.log"
+        # a survey's battery: SITL's 3.3 Ah reads 24 % after the 350 s of a step-mode loop
+        survey = Path(run) / "isoline.parm"
+        survey.write_text("BATT_CAPACITY 20000\n")
         cmd = [
             str(binary), "--model", "+", "--speedup", f"{speedup:g}", "-I0", "-w",
-            "--home", home, "--defaults", str(ardupilot_params(binary)),
+            "--home", home, "--defaults", f"{ardupilot_params(binary)},{survey}",
         ]  # fmt: skip
         with _child(cmd, cwd=Path(run), log=log):
             yield Stack("ardupilot", "tcp:127.0.0.1:5760", "tcp:127.0.0.1:5762", speedup, log)
@@ -174,9 +177,12 @@ def fly(
         cmd += ["--truth", str(truth)]
     out.parent.mkdir(parents=True, exist_ok=True)
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    with (out.parent / f"{out.name}.companion.log").open("wb") as fh:
+    sensor_log = out.parent / f"{out.name}.sensor.log"
+    with (
+        (out.parent / f"{out.name}.companion.log").open("wb") as fh,
+        sensor_log.open("wb") as sensor_fh,
+    ):
         companion = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env)
-        sensor_log = out.parent / f"{out.name}.sensor.log"
         # ArduPilot's second port listens once the first has a client and the vehicle boots
         time.sleep(5.0 if stack.name == "ardupilot" else 0.5)
         node = None
@@ -192,7 +198,7 @@ def fly(
                     f"{stack.speedup:g}",
                 ],
                 stdout=subprocess.DEVNULL,
-                stderr=sensor_log.open("wb"),
+                stderr=sensor_fh,
             )
         try:
             code = companion.wait(timeout=timeout_s)
