@@ -58,8 +58,9 @@ def _parser() -> argparse.ArgumentParser:
         "--speedup",
         type=float,
         default=1.0,
-        help="the simulator runs this many times faster than real time; "
-        "the companion's rates, waits and timeouts follow it",
+        help="the simulator is asked to run this many times faster than real time: the "
+        "companion's first guess until it hears the autopilot's own clock, which its rates, "
+        "waits and timeouts then follow (demo: the fake runs in lockstep with it)",
     )
     f = sub.add_parser(
         "fly",
