@@ -64,7 +64,8 @@ class ReadingIntake:
         Readings passed on.
     rejected : Counter
         Rejections by reason: ``nan``, ``negative``, ``out_of_range``,
-        ``duplicate``, ``unplaced`` (no position will cover its time).
+        ``duplicate``, ``no_position_yet`` (taken before the autopilot gave
+        any position), ``unplaced`` (no position will cover its time).
     ignored : Counter
         Messages that were not ours at all: ``echo`` (right name, another
         component, e.g. PX4's re-emission) and ``other_name``.
@@ -111,7 +112,9 @@ class ReadingIntake:
 
         Returns the placed :class:`Reading`; ``raw`` itself when its time is
         newer than the newest position (ask again when positions arrive); or
-        None (counted ``unplaced``) when no position will ever cover it.
+        None when no position will ever cover it: counted ``no_position_yet``
+        while the autopilot has given no position at all (on the ground
+        before its fix), ``unplaced`` after that.
         """
         xy = position_at(raw.time_boot_ms)
         if xy is not None:
@@ -122,7 +125,7 @@ class ReadingIntake:
             and 0 < raw.time_boot_ms - latest_position_ms <= _WAIT_FOR_POSITION_MS
         ):
             return raw
-        self.rejected["unplaced"] += 1
+        self.rejected["unplaced" if latest_position_ms is not None else "no_position_yet"] += 1
         return None
 
     def _invalid(self, value: float) -> str:

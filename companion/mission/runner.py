@@ -30,7 +30,6 @@ from collections.abc import Callable
 from typing import Any, TypeVar
 
 import numpy as np
-from numpy.typing import NDArray
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.config import MissionFile
@@ -51,12 +50,14 @@ from companion.mavlink.lockstep import report_progress
 from companion.mavlink.setpoint import global_position_target, local_position_target
 from companion.mavlink.state import Alert
 from companion.mavlink.vehicle import Vehicle
+from companion.mission.arrival import arrived, lead_point
 from companion.mission.flight_outputs import estimate_details, position_band_m
 from companion.mission.frame import MissionFrame
 from companion.mission.geofence import Geofence
 from companion.mission.intake import RawReading, Reading, ReadingIntake
 from companion.mission.outcome import MissionOutcome
 from companion.mission.phases import MissionPhase, PhaseMachine
+from companion.mission.progress import doing
 from companion.mission.record import FlightRecord, PathRow, utc_now
 from companion.tracking.base import BoundaryEstimate, PartialBoundary, Tracker, make_tracker
 from companion.tracking.records import Measurement, TrackerState, TrackerStatus
@@ -66,7 +67,6 @@ __all__ = ["MissionOutcome", "MissionRunner"]
 
 logger = logging.getLogger(__name__)
 
-FloatArray = NDArray[np.float64]
 T = TypeVar("T")
 
 _ARM_ATTEMPTS = 4
@@ -79,18 +79,6 @@ _RETRY_WAIT_S = 2.0
 _POLL_S = 0.05  # how often waits look at the state [s, mission clock]
 _PRIME_S = 1.5  # PX4: setpoints streamed this long before OFFBOARD is asked for
 _OFFBOARD_ATTEMPTS = 3
-# Settled = within the mission's settle tolerance *and* at rest. Within the
-# tolerance alone is not enough: the paper's arc step (0.1 m) is no longer
-# than the default tolerance, so the vehicle "arrived" at once and dwelt
-# while still closing in, measuring ~5 cm short of every target.
-_SETTLE_SPEED_M_S = 0.05  # [m/s, horizontal]
-_SETTLE_AFTER_MS = 300  # settled is judged on samples this long after the target [ms, autopilot]
-_SETTLE_WINDOW_MS = 1000  # an estimate less accurate than the tolerance: settled on average
-# A continuous tracker's target is reached at cruise, slowing within cruise / this
-# of it [1/s]: the proportional gain of the point-mass controller the offline
-# simulation flies (fakeautopilot/dynamics.py), so a target as near as the
-# probe's asks for the same slower, tighter pass through MAVLink as offline.
-_APPROACH_GAIN_1_S = 1.5
 _LINK_ALIVE_S = 1.0  # the autopilot heard this recently: the link is up [s]
 _SILENCE_S = 0.5  # a silence this long may end PX4's OFFBOARD (COM_OF_LOSS_T 1 s, with losses)
 _CONNECT_TIMEOUT_S = 30.0
@@ -411,39 +399,16 @@ class MissionRunner:
         sent_ms = self._vehicle.state.time_boot_ms or 0
 
         def settled(s: Any) -> bool:
-            p = s.global_position
-            if p is None or p.time_boot_ms < sent_ms + _SETTLE_AFTER_MS:
-                return False
-            goal = self.setpoint_m or xy_m
-            window = self._settle_window(sent_ms)
-            jitter_m = 0.0 if window is None else _jitter_m(window)
-            accuracy = max(s.gps_accuracy_m or 0.0, 2.0 * jitter_m)
-            if accuracy <= self.m.settle_tolerance_m:  # the last sample says
-                near = math.dist(self._position_m(), goal)
-                v = s.velocity
-                speed = math.inf if v is None else math.hypot(v.north_m_s, v.east_m_s)
-                return near <= self.m.settle_tolerance_m and speed <= _SETTLE_SPEED_M_S
-            return window is not None and _settled_on_average(window, goal, accuracy)
+            return arrived(
+                s,
+                self._vehicle.tracker.global_history,
+                self.frame,
+                goal=self.setpoint_m or xy_m,
+                sent_ms=sent_ms,
+                tolerance_m=self.m.settle_tolerance_m,
+            )
 
         await self._wait(settled, what, 30.0 + 4.0 * distance / self.m.cruise_speed_m_s)
-
-    def _settle_window(self, sent_ms: int) -> FloatArray | None:
-        """The last ``_SETTLE_WINDOW_MS`` of positions since the target: rows (t [s], x, y [m]).
-
-        None while they span less than 0.8 of the window, or are fewer than 4.
-        """
-        latest = self._vehicle.state.global_position
-        if latest is None:
-            return None
-        start_ms = max(sent_ms + _SETTLE_AFTER_MS, latest.time_boot_ms - _SETTLE_WINDOW_MS)
-        window = self._vehicle.tracker.global_history.since(start_ms)
-        if len(window) < 4:
-            return None
-        if window[-1].time_boot_ms - window[0].time_boot_ms < 0.8 * _SETTLE_WINDOW_MS:
-            return None
-        return np.array(
-            [(p.time_boot_ms / 1000.0, *self.frame.to_local(p.lat_deg, p.lon_deg)) for p in window]
-        )
 
     def _tracker_start(self) -> TrackerStatus:
         status = self.tracker.start()
@@ -1000,7 +965,7 @@ class MissionRunner:
                 speed_m_s = self.m.cruise_speed_m_s
                 if self.setpoint_speed_m_s is not None:
                     speed_m_s = min(speed_m_s, self.setpoint_speed_m_s)
-                goal, velocity = _lead_point(self._position_m(), goal, speed_m_s, period)
+                goal, velocity = lead_point(self._position_m(), goal, speed_m_s, period)
             self._send_setpoint(goal, velocity)
 
     def _send_setpoint(
@@ -1064,44 +1029,16 @@ class MissionRunner:
         )
 
     def _doing(self) -> str:
-        """What the progress line says the vehicle is doing, or what it waits for.
-
-        The loop's fraction is the heading's turn over 2 pi, which a weaving
-        loop turns back and forth: it is shown as the most it has been, so it
-        never goes back. Past 100 % the loop is round and looks for its start.
-        """
-        if self._waiting:
-            return self._waiting
-        phase = self.phases.phase
-        state = None if self.status is None else self.status.state
-        if phase not in (MissionPhase.ACQUIRE, MissionPhase.TRACK):
-            return {
-                MissionPhase.PREFLIGHT: "waiting for the autopilot: armable, home set",
-                MissionPhase.ARM: "arming",
-                MissionPhase.TAKEOFF: f"climbing to {self.m.altitude_m:g} m",
-                MissionPhase.TRANSIT: "flying to the start",
-                MissionPhase.RETURN: "going home"
-                + ("" if state is None else f", the tracker {state.value}"),
-            }.get(phase, phase.value)
-        tracker = self.tracker
-        step = getattr(tracker, "phase", "")  # the contour follower's: probe, seek, follow, ...
-        looks = len(getattr(tracker, "second_looks", []))
-        laps = 1 + len(getattr(tracker, "false_closures", []))
-        if step == "probe":
-            return "probing the field round the start for its gradient"
-        if step == "seek":
-            return "searching along the gradient for the threshold"
-        if step in ("transit", "second_look"):
-            return f"second look {looks} ({'on the way' if step == 'transit' else 'flying it'})"
-        if phase is MissionPhase.ACQUIRE:
-            return "looking for the region from the start"
-        swept = 0.0 if self.status is None else self.status.swept_fraction
-        self._shown_fraction = max(self._shown_fraction, swept)
-        if laps > 1:
-            return f"lap {laps} (closure {laps - 1} not believed)"
-        if self._shown_fraction >= 1.0:
-            return "loop 100 %, closing: looking for its first readings"
-        return f"loop {100 * self._shown_fraction:3.0f} %"
+        """What the progress line says the vehicle is doing, or what it waits for."""
+        text, self._shown_fraction = doing(
+            self.phases.phase,
+            waiting=self._waiting,
+            status=self.status,
+            tracker=self.tracker,
+            altitude_m=self.m.altitude_m,
+            shown_fraction=self._shown_fraction,
+        )
+        return text
 
     # -- small things -------------------------------------------------------------
 
@@ -1180,59 +1117,3 @@ class MissionRunner:
             self.link.send(
                 mavlink.MAVLink_statustext_message(severity, ("Isoline: " + text)[:50].encode())
             )
-
-
-def _lead_point(
-    here: tuple[float, float], goal: tuple[float, float], speed_m_s: float, lead_s: float
-) -> tuple[tuple[float, float], tuple[float, float]]:
-    """The point ``lead_s`` ahead of ``here`` towards ``goal`` at ``speed_m_s``, and that velocity.
-
-    Nearer the goal than ``speed_m_s / _APPROACH_GAIN_1_S`` the speed falls
-    in proportion to the distance; once the point would pass the goal, the
-    goal itself, at rest. The velocity is (x east, y north) [m/s].
-
-    >>> _lead_point((0.0, 0.0), (2.0, 0.0), 1.0, 0.1)
-    ((0.1, 0.0), (1.0, 0.0))
-    >>> _lead_point((0.0, 0.0), (0.5, 0.0), 1.0, 0.25)  # near: 1.5 /s x 0.5 m
-    ((0.1875, 0.0), (0.75, 0.0))
-    >>> _lead_point((0.0, 0.0), (0.5, 0.0), 1.0, 1.0)
-    ((0.5, 0.0), (0.0, 0.0))
-    """
-    d = math.dist(here, goal)
-    speed_m_s = min(speed_m_s, _APPROACH_GAIN_1_S * d)
-    step = speed_m_s * lead_s
-    if d <= step:
-        return goal, (0.0, 0.0)
-    ux, uy = (goal[0] - here[0]) / d, (goal[1] - here[1]) / d
-    return (here[0] + step * ux, here[1] + step * uy), (speed_m_s * ux, speed_m_s * uy)
-
-
-def _jitter_m(window: FloatArray) -> float:
-    """RMS scatter [m] of a window of positions (t, x, y) about a straight, steady path.
-
-    What the estimate moves by from fix to fix, its motion taken out: 0 on
-    the fake's smooth estimate, about 0.3 m on PX4 SIH's.
-    """
-    t = window[:, 0] - window[:, 0].mean()
-    design = np.column_stack([np.ones_like(t), t])
-    residuals = window[:, 1:] - design @ np.linalg.lstsq(design, window[:, 1:], rcond=None)[0]
-    return float(np.sqrt(np.mean(np.sum(residuals**2, axis=1))))
-
-
-def _settled_on_average(window: FloatArray, goal: tuple[float, float], accuracy_m: float) -> bool:
-    """Settled, judged on the window's average: for an estimate that jitters.
-
-    A real GNSS estimate moves by about its accuracy from fix to fix (PX4
-    SIH: h_acc 0.9 m, the estimate +/- 0.5 m, its velocity +/- 0.3 m/s), so
-    no single sample is within a 0.1 m tolerance and at rest, and the
-    vehicle would hover at its target until the transit timed out. Here the
-    window's mean must be within ``accuracy_m`` of the goal (the reported
-    accuracy, or twice the scatter measured, whichever is more), and the
-    move between its halves' means slower than a quarter of that per second.
-    """
-    half = len(window) // 2
-    moved_m = float(np.hypot(*(window[half:, 1:].mean(axis=0) - window[:half, 1:].mean(axis=0))))
-    span_s = float(window[-1, 0] - window[0, 0])
-    near = math.dist(tuple(window[:, 1:].mean(axis=0)), goal)
-    speed = moved_m / (0.5 * span_s)
-    return near <= accuracy_m and speed <= max(_SETTLE_SPEED_M_S, 0.25 * accuracy_m)

@@ -267,6 +267,9 @@ async def test_no_output_holds_a_position_from_before_the_fix(tmp_path: Path) ->
     flight = await fly_in_memory(path, Flavour.ARDUPILOT, out=tmp_path)
     assert_done(flight)
     assert flight.summary["positions_before_fix"] > 5  # they came, and were not taken
+    # the readings taken on the ground meanwhile are said to be that, not lost in flight
+    assert flight.summary["readings_rejected"].get("no_position_yet", 0) > 0
+    assert "unplaced" not in flight.summary["readings_rejected"]
     track = np.array(flight.outcome.track_m)
     assert np.abs(track).max() < 50.0  # the origin's metres, not 0 N 0 E's thousands of km
     assert flight.summary["path_length_m"] < 100.0
