@@ -53,7 +53,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     print("|---|---|---|---|---|---|---|---|")
     for n in args.busy:
-        with busy(n), tempfile.TemporaryDirectory() as tmp:
+        with (
+            busy(n),
+            tempfile.TemporaryDirectory() as tmp,
+            open(Path(tmp) / "flight.log", "w") as log,
+            contextlib.redirect_stdout(log),  # the flight's own progress lines
+        ):
             started = time.monotonic()
             outcome, s = demo(args.mission, mission, Path(tmp), flavour="px4", speedup=args.speedup)
             wall = time.monotonic() - started
