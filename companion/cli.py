@@ -150,8 +150,29 @@ def _fly(args: argparse.Namespace) -> int:
     rejected = summary.get("readings_rejected") or {}
     if rejected:
         print(f"  readings rejected: {rejected}")
+    if (line := _pace_line(summary, args.speedup, lockstep=args.command == "demo")) is not None:
+        print(f"  {line}")
     print(f"  wrote {', '.join(summary['files'])}")
     return outcome_exit_code(outcome)
+
+
+def _pace_line(summary: dict[str, typing.Any], asked: float, *, lockstep: bool) -> str | None:
+    """What the simulator really ran at, where it fell short of ``--speedup`` by a fifth.
+
+    >>> print(_pace_line({"autopilot_time_rate": 9.4}, 20.0, lockstep=False))  # doctest: +ELLIPSIS
+    the simulator ran at 9.4x, not the 20x asked: the host could not keep up (the companion ...
+    >>> _pace_line({"autopilot_time_rate": 4.9}, 5.0, lockstep=False) is None
+    True
+    """
+    rate = summary.get("autopilot_time_rate")
+    if rate is None or asked <= 1.0 or rate >= 0.8 * asked:
+        return None
+    why = (
+        "in lockstep with the companion, as fast as the host let the two run: the same flight"
+        if lockstep
+        else "the host could not keep up (the companion followed its clock)"
+    )
+    return f"the simulator ran at {rate:.1f}x, not the {asked:g}x asked: {why}"
 
 
 def quality_lines(summary: dict[str, typing.Any]) -> list[str]:
