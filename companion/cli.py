@@ -150,8 +150,8 @@ def _fly(args: argparse.Namespace) -> int:
     rejected = summary.get("readings_rejected") or {}
     if rejected:
         print(f"  readings rejected: {rejected}")
-    if (line := _pace_line(summary, args.speedup, lockstep=args.command == "demo")) is not None:
-        print(f"  {line}")
+    if (pace := _pace_line(summary, args.speedup, lockstep=args.command == "demo")) is not None:
+        print(f"  {pace}")
     print(f"  wrote {', '.join(summary['files'])}")
     return outcome_exit_code(outcome)
 
