@@ -393,3 +393,23 @@ async def fly_with_pymavlink(client: MavClient, flavour: Flavour, speedup: float
         seen["landed_state"] = landed.landed_state
         beat.cancel()
     return seen
+
+
+def mavsdk_request_all_streams(rate_hz: int) -> Any:
+    """REQUEST_DATA_STREAM of every group at ``rate_hz``, for MAVSDK's MavlinkDirect to send.
+
+    ArduPilot streams nothing on a port until it asks, and MAVSDK asks for
+    no stream: its user must, on the real ArduCopter SITL as on the fake.
+    """
+    import json
+
+    from mavsdk.plugins.mavlink_direct import MavlinkMessage
+
+    fields = {
+        "target_system": 1,
+        "target_component": 1,
+        "req_stream_id": 0,  # MAV_DATA_STREAM_ALL
+        "req_message_rate": rate_hz,
+        "start_stop": 1,
+    }
+    return MavlinkMessage("REQUEST_DATA_STREAM", 245, 190, 1, 1, json.dumps(fields))

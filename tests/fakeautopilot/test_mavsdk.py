@@ -11,13 +11,12 @@ import json
 import math
 
 import pytest
-from fakekit import free_port, sim_mission
+from fakekit import free_port, mavsdk_request_all_streams, sim_mission
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
 from mavsdk.asyncio.plugins.offboard import OffboardAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
-from mavsdk.plugins.mavlink_direct import MavlinkMessage
 from mavsdk.plugins.offboard import PositionNedYaw, VelocityNedYaw
 from mavsdk.plugins.telemetry import LandedState
 
@@ -55,7 +54,7 @@ async def _fly(fake, flavour, telemetry, action, offboard, direct) -> None:
     if flavour is Flavour.ARDUPILOT:
         # ArduPilot streams nothing on a port until it asks, and MAVSDK asks for
         # no stream: its user does, as for ArduCopter SITL (docs/mavlink.md)
-        await direct.send_message(_request_all_streams(4))
+        await direct.send_message(mavsdk_request_all_streams(4))
     async with asyncio.timeout(15):
         async for health in telemetry.subscribe_health():
             flags = vars(health)
@@ -120,14 +119,3 @@ async def _fly(fake, flavour, telemetry, action, offboard, direct) -> None:
             if landed == LandedState.ON_GROUND:
                 break
     assert fake.vehicle.kinematics.on_ground and not fake.vehicle.armed
-
-
-def _request_all_streams(rate_hz: int) -> MavlinkMessage:
-    fields = {
-        "target_system": 1,
-        "target_component": 1,
-        "req_stream_id": 0,  # MAV_DATA_STREAM_ALL
-        "req_message_rate": rate_hz,
-        "start_stop": 1,
-    }
-    return MavlinkMessage("REQUEST_DATA_STREAM", 245, 190, 1, 1, json.dumps(fields))

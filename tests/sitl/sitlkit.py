@@ -18,7 +18,6 @@ import signal
 import subprocess
 import sys
 import tempfile
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -126,10 +125,7 @@ def _child(
             cmd, cwd=cwd, stdout=fh, stderr=subprocess.STDOUT, env=env, start_new_session=True
         )
         try:
-            time.sleep(1.0)
-            if child.poll() is not None:
-                raise RuntimeError(f"{cmd[0]} exited with {child.returncode}: {log.read_text()}")
-            yield child
+            yield child  # the companion's link retries until the stack listens
         finally:
             _stop(child)
 
@@ -183,8 +179,8 @@ def fly(
         sensor_log.open("wb") as sensor_fh,
     ):
         companion = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env)
-        # ArduPilot's second port listens once the first has a client and the vehicle boots
-        time.sleep(5.0 if stack.name == "ardupilot" else 0.5)
+        # ArduPilot's second port listens once the first has a client and the vehicle
+        # boots: the sensor's tcp: link retries until it does, so no wait here
         node = None
         if sensor:
             node = subprocess.Popen(

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from fakekit import mavsdk_request_all_streams
 from harness import fly_in_memory, merge, write_mission
 from sitlkit import PX4_HOME, Flown, Stack, ardupilot, fly, mission_at, px4, truth_for
 
@@ -164,7 +165,6 @@ async def test_mavsdks_offboard_example_flies_the_real_stack_as_it_flies_the_fak
     (``tests/fakeautopilot/test_mavsdk.py``): ArduPilot streams nothing on a
     port that has not asked, and MAVSDK asks for none.
     """
-    import json
     import math
 
     from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
@@ -172,7 +172,6 @@ async def test_mavsdks_offboard_example_flies_the_real_stack_as_it_flies_the_fak
     from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
     from mavsdk.asyncio.plugins.offboard import OffboardAsync
     from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
-    from mavsdk.plugins.mavlink_direct import MavlinkMessage
     from mavsdk.plugins.offboard import PositionNedYaw
 
     url = "tcpout://127.0.0.1:5760" if name == "ardupilot" else "udpin://127.0.0.1:14540"
@@ -187,13 +186,7 @@ async def test_mavsdks_offboard_example_flies_the_real_stack_as_it_flies_the_fak
             direct = MavlinkDirectAsync(system)
             try:
                 if name == "ardupilot":
-                    fields = {
-                        "target_system": 1, "target_component": 1, "req_stream_id": 0,
-                        "req_message_rate": 4, "start_stop": 1,
-                    }  # fmt: skip
-                    await direct.send_message(
-                        MavlinkMessage("REQUEST_DATA_STREAM", 245, 190, 1, 1, json.dumps(fields))
-                    )
+                    await direct.send_message(mavsdk_request_all_streams(4))
                 async with asyncio.timeout(120):
                     async for health in tel.subscribe_health():
                         if all(vars(health).values()):
