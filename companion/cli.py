@@ -291,7 +291,7 @@ def _ready_out(out: Path) -> None:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from companion.mission.geofence import fence_ring_m
+    from companion.mission.flight_outputs import mission_output_args
     from companion.mission.record import utc_now
     from companion.outputs import write_outputs
     from companion.simulation import simulate
@@ -319,14 +319,13 @@ def _simulate(args: argparse.Namespace) -> int:
     field = RadiationField.from_config(mission.sim.field)
     written = write_outputs(
         args.out,
-        origin=mission.origin,
+        **mission_output_args(mission),
         summary=summary,
         path=result.path,
         estimate_m=result.estimate_m,
         truth_m=result.truth_m,
         field_grid=field.grid(),
         reference_m=result.reference_m,
-        start_m=m.start_m,
         band_m=None
         if result.inner_m is None or result.outer_m is None
         else (
@@ -335,11 +334,8 @@ def _simulate(args: argparse.Namespace) -> int:
         ),
         partial=result.partial,
         title=f"{args.mission.name}: {m.tracker.label} + {_estimate_label(summary, m)}",
-        fence_m=fence_ring_m(m.geofence),
         home_m=mission.sim.vehicle.home_m,
         path_rows=rows,
-        units=mission.sensor.units,
-        band_sigmas=m.band_sigmas,
     )
     status = result.status
     print(f"  beta = {result.beta:g} counts, O_ref = {_fmt(result.reference_m)}")

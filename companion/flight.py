@@ -36,10 +36,10 @@ from companion.mavlink.connection import MavLink
 from companion.mission.flight_outputs import (
     estimate_details,
     estimate_outputs,
+    mission_output_args,
     position_band_m,
     write_flight_outputs,
 )
-from companion.mission.geofence import fence_ring_m
 from companion.mission.outcome import MissionOutcome
 from companion.mission.record import FlightRecord, read_records
 from companion.mission.runner import MissionRunner
@@ -317,20 +317,16 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
     shown = estimate_outputs(mission, estimate, partial, summary, f"replay of {flight}")
     write_outputs(
         out,
-        origin=mission.origin,
+        **mission_output_args(mission),
         summary=summary,
         path=path,
         estimate_m=shown.ring_m,
         reference_m=tracker.reference_m,
-        start_m=mission.mission.start_m,
         band_m=shown.band_m,
         partial=shown.partial,
         title=shown.title,
-        fence_m=fence_ring_m(mission.mission.geofence),
         home_m=None if end.get("home_m") is None else tuple(end["home_m"]),
         path_rows=rows,
-        units=mission.sensor.units,
-        band_sigmas=mission.mission.band_sigmas,
     )
     return summary
 

@@ -112,6 +112,23 @@ def estimate_outputs(
     return EstimateOutputs(written.ring_m, band, partial, title)
 
 
+def mission_output_args(mission: MissionFile) -> dict[str, Any]:
+    """What every writer of a mission's files passes ``write_outputs`` from the mission itself.
+
+    The frame (``origin``), the start, the geofence's ring, the sensor's
+    units and the band's width in sigmas: a flight, a replay and a
+    simulation write them alike.
+    """
+    m = mission.mission
+    return {
+        "origin": mission.origin,
+        "start_m": m.start_m,
+        "fence_m": fence_ring_m(m.geofence),
+        "units": mission.sensor.units,
+        "band_sigmas": m.band_sigmas,
+    }
+
+
 def write_flight_outputs(
     out_dir: Path,
     mission: MissionFile,
@@ -142,22 +159,18 @@ def write_flight_outputs(
             summary["mean_distance_m"] = mean_distance_m(ring, truth_m)
     written = write_outputs(
         out_dir,
-        origin=mission.origin,
+        **mission_output_args(mission),
         summary=summary,
         path=outcome.path,
         estimate_m=ring,
         truth_m=truth_m,
         field_grid=field_grid,
         reference_m=outcome.reference_m,
-        start_m=mission.mission.start_m,
         band_m=shown.band_m,
         partial=shown.partial,
         title=shown.title,
-        fence_m=fence_ring_m(mission.mission.geofence),
         home_m=None if summary.get("home_m") is None else tuple(summary["home_m"]),
         path_rows=outcome.path_rows,
-        units=mission.sensor.units,
         track_m=outcome.track_m,
-        band_sigmas=mission.mission.band_sigmas,
     )
     return summary, written
