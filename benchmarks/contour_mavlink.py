@@ -45,7 +45,7 @@ import numpy as np
 import yaml
 from compare import SCENES, configure  # the sibling script: same scenes, same starts
 
-from companion.config import MissionFile, Steering, load_mission
+from companion.config import MissionFile, Steering, load_mission, load_sim_mission
 from companion.evaluation import hausdorff_m, path_length_m
 from companion.flight import overheads
 from companion.mavlink.clock import AutopilotClock
@@ -54,7 +54,6 @@ from companion.mission.record import FlightRecord
 from companion.mission.runner import MissionOutcome, MissionRunner
 from companion.simulation import random_starts
 from companion.tracking.contour import PLANNED_AT_EDGE
-from fakeautopilot.config import load_sim_mission
 from fakeautopilot.field import RadiationField
 from fakeautopilot.modes import Flavour
 from fakeautopilot.server import FakeAutopilot

@@ -29,7 +29,7 @@ import yaml
 from numpy.typing import NDArray
 from pydantic import ValidationError
 
-from companion.config import ConfigError, MissionFile
+from companion.config import ConfigError, MissionFile, format_validation_error
 from companion.errors import LinkLost, LinkNotOpened
 from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.connection import MavLink
@@ -46,7 +46,6 @@ from companion.mission.runner import MissionRunner
 from companion.tracking.base import make_tracker
 from companion.tracking.records import Measurement
 from companion.tracking.verify import judged_estimate, outcome_label
-from fakeautopilot.config import format_validation_error
 
 __all__ = ["Overheads", "check", "demo", "fly", "overheads", "read_truth", "replay"]
 

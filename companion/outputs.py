@@ -30,9 +30,9 @@ from matplotlib.patches import PathPatch
 from matplotlib.path import Path as MplPath
 from numpy.typing import NDArray
 
+from companion.config import Origin
 from companion.mission.record import PathRow
 from companion.tracking.base import PartialBoundary
-from fakeautopilot.config import Origin
 
 __all__ = ["EVALUATION_KEYS", "PathRow", "as_written", "local_to_wgs84", "write_outputs"]
 

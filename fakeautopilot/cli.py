@@ -26,13 +26,13 @@ from typing import Any
 import numpy as np
 from pydantic import ValidationError
 
-from fakeautopilot.config import (
+from companion.config import (
     ConfigError,
+    FaultsConfig,
     SimMissionFile,
     format_validation_error,
     load_sim_mission,
 )
-from fakeautopilot.faults import FaultsConfig
 from fakeautopilot.modes import Flavour
 
 __all__ = ["build_parser", "main"]

@@ -23,7 +23,7 @@ Three noise models give one reading:
 The ground truth is the closed level set ``{E[z] = beta}`` around an interior
 point, traced on a fine grid by contourpy.
 
->>> from fakeautopilot.config import FieldConfig
+>>> from companion.config import FieldConfig
 >>> field = RadiationField.from_config(FieldConfig())
 >>> round(float(field.expected([1.5, 2.0])), 1)
 560.1
@@ -40,7 +40,7 @@ from matplotlib.path import Path as PolygonPath
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-from fakeautopilot.config import FieldConfig
+from companion.config import FieldConfig
 
 __all__ = ["GaussianComponent", "RadiationField", "polygon_area"]
 

@@ -9,7 +9,7 @@ On the wire PX4 sends integer parameters *bytewise* (the int's four bytes
 reinterpreted as the float ``param_value``), ArduPilot casts them to float:
 MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE vs _C_CAST in AUTOPILOT_VERSION.
 
->>> from fakeautopilot.vehicle_config import VehicleConfig
+>>> from companion.config import VehicleConfig
 >>> table = ParamTable(Flavour.ARDUPILOT, VehicleConfig())
 >>> table.get("WPNAV_SPEED"), table.si("max_speed_horizontal_m_s")
 (150.0, 1.5)
@@ -25,8 +25,8 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.config import VehicleConfig
 from fakeautopilot.modes import Flavour
-from fakeautopilot.vehicle_config import VehicleConfig
 
 __all__ = ["ParamSpec", "ParamTable", "offboard_loss_action_code"]
 

@@ -14,7 +14,7 @@ Two pure pieces live here:
   autopilot's telemetry: its system id, position (GLOBAL_POSITION_INT placed
   in the mission frame through ``origin``) and clock (``time_boot_ms``).
 
->>> from fakeautopilot.config import SensorConfig
+>>> from companion.config import SensorConfig
 >>> class Flat:
 ...     def reading(self, xy_m, rng):
 ...         return 42.0
@@ -34,7 +34,7 @@ from typing import Protocol
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from fakeautopilot.config import SensorConfig
+from companion.config import SensorConfig
 from fakeautopilot.faults import FaultPlan
 from fakeautopilot.geodesy import LocalFrame
 

@@ -29,7 +29,7 @@ import time
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from fakeautopilot.config import SimMissionFile
+from companion.config import SimMissionFile
 from fakeautopilot.faults import FaultPlan
 from fakeautopilot.geodesy import LocalFrame
 from fakeautopilot.links import Endpoint, Link, LinkHub, parse_endpoint

@@ -49,8 +49,8 @@ from typing import IO, Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.config import SimMissionFile
 from fakeautopilot.clock import SimClock
-from fakeautopilot.config import SimMissionFile
 from fakeautopilot.faults import FaultPlan, FaultRecord
 from fakeautopilot.links import Endpoint, Link, LinkHub, parse_endpoint
 from fakeautopilot.lockstep import Lockstep

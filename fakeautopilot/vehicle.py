@@ -28,8 +28,8 @@ NAMED_VALUE_FLOAT in    re-emitted under 1/1 on       not re-emitted
                         every link (stream rate)
 ======================  ============================  ==============================
 
->>> from fakeautopilot.config import Origin
->>> from fakeautopilot.vehicle_config import VehicleConfig
+>>> from companion.config import Origin
+>>> from companion.config import VehicleConfig
 >>> origin = Origin(lat_deg=36.4, lon_deg=136.6)
 >>> v = FakeVehicle(Flavour.PX4, VehicleConfig(estimator_warmup_s=1.0), origin)
 >>> v.add_link("gcs")
@@ -48,7 +48,7 @@ from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from fakeautopilot.config import Origin
+from companion.config import FaultsConfig, Origin, VehicleConfig
 from fakeautopilot.dynamics import (
     Command,
     Kinematics,
@@ -57,7 +57,7 @@ from fakeautopilot.dynamics import (
     VelocityCommand,
     advance,
 )
-from fakeautopilot.faults import FaultEvent, FaultKind, FaultPlan, FaultsConfig
+from fakeautopilot.faults import FaultEvent, FaultKind, FaultPlan
 from fakeautopilot.geodesy import LocalFrame
 from fakeautopilot.gnss import PositionError
 from fakeautopilot.modes import (
@@ -80,7 +80,6 @@ from fakeautopilot.telemetry import (
     build,
     default_rates_hz,
 )
-from fakeautopilot.vehicle_config import VehicleConfig
 
 __all__ = ["FakeVehicle", "LandedState", "LinkKind", "Outgoing", "VehicleStatus"]
 

@@ -2,7 +2,7 @@
 
 Conversions go through pymap3d's ENU functions, once, at the edge.
 
->>> from fakeautopilot.config import Origin
+>>> from companion.config import Origin
 >>> frame = MissionFrame(Origin(lat_deg=36.444, lon_deg=136.593, alt_m=0.0))
 >>> lat, lon = frame.to_global((100.0, 0.0))
 >>> [round(v, 3) for v in frame.to_local(lat, lon)]
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import pymap3d
 
-from fakeautopilot.config import Origin
+from companion.config import Origin
 
 __all__ = ["MissionFrame"]
 

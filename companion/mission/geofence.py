@@ -17,7 +17,6 @@ import itertools
 import math
 
 import numpy as np
-from matplotlib.path import Path as PolygonPath
 
 from companion.config import CircleFence, PolygonFence
 
@@ -34,23 +33,19 @@ def fence_ring_m(cfg: CircleFence | PolygonFence | None) -> np.ndarray | None:
 class Geofence:
     """A circle or polygon in the mission's local frame [m]."""
 
-    def __init__(
-        self,
-        *,
-        center_m: tuple[float, float] | None = None,
-        radius_m: float | None = None,
-        vertices_m: tuple[tuple[float, float], ...] | None = None,
-    ) -> None:
-        self.center_m = center_m
-        self.radius_m = radius_m
-        self.vertices = None if vertices_m is None else np.asarray(vertices_m, dtype=float)
-        self._path = None if self.vertices is None else PolygonPath(self.vertices, closed=False)
+    def __init__(self, config: CircleFence | PolygonFence) -> None:
+        self._config = config
+        self.center_m: tuple[float, float] | None = None
+        self.radius_m: float | None = None
+        self.vertices: np.ndarray | None = None
+        if isinstance(config, CircleFence):
+            self.center_m, self.radius_m = config.center_m, config.radius_m
+        else:
+            self.vertices = np.asarray(config.vertices_m, dtype=float)
 
     @classmethod
     def from_config(cls, cfg: CircleFence | PolygonFence) -> Geofence:
-        if isinstance(cfg, CircleFence):
-            return cls(center_m=cfg.center_m, radius_m=cfg.radius_m)
-        return cls(vertices_m=cfg.vertices_m)
+        return cls(cfg)
 
     def ring_m(self, samples: int = 180) -> np.ndarray:
         """The fence as a closed ring (K, 2) [m], first point repeated last: for a map."""
@@ -63,10 +58,7 @@ class Geofence:
 
     def contains(self, xy_m: tuple[float, float]) -> bool:
         """Whether ``xy_m`` is inside the fence."""
-        if self.center_m is not None and self.radius_m is not None:
-            return math.dist(xy_m, self.center_m) <= self.radius_m
-        assert self._path is not None
-        return bool(self._path.contains_point(xy_m))
+        return self._config.contains(xy_m)
 
     def clamp(self, xy_m: tuple[float, float]) -> tuple[float, float]:
         """``xy_m`` itself if inside, else the nearest point just inside the fence."""

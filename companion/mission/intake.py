@@ -11,7 +11,7 @@ is when it arrives. Readings that are NaN, negative or outside the sensor's
 
 Pure: no I/O, no clock.
 
->>> from fakeautopilot.config import SensorConfig
+>>> from companion.config import SensorConfig
 >>> intake = ReadingIntake(SensorConfig(), autopilot_system_id=1)
 >>> class Msg:
 ...     name, value, time_boot_ms = "RAD_CPS", float("nan"), 1000
@@ -30,7 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from fakeautopilot.config import SensorConfig
+from companion.config import SensorConfig
 
 __all__ = ["RawReading", "Reading", "ReadingIntake"]
 

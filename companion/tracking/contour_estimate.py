@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from companion.config import COUNT_FLOOR
 from companion.estimation import PeriodicFit, fit_periodic_model, largest_closed_ring
 
 __all__ = [
@@ -57,7 +58,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-COUNT_FLOOR = 1.0  # readings are counts, floored here before their log: u = ln max(z, 1)
 MIN_GRADIENT_PER_M = 0.2  # abs(grad ln z) is floored at this in d = (u - ln beta) / abs(g) [1/m]
 REPARAMETRISATIONS = 5  # times each point's parameter moves to its nearest place on the fit
 SIGNAL_VAR_FACTORS = np.logspace(0.0, 2.0, 9)  # the process's variance: this x the residuals'

@@ -495,7 +495,7 @@ def test_the_log_field_model_places_a_weave_about_a_mixtures_level_set_onto_it()
     # the paper's scene 2, two Gaussians: ln z is not quadratic, and a quadratic trend
     # fitted along the weave underestimates the gradient across it; the process must
     # correct that, or every reading is moved too far (by up to 0.08 m here)
-    from fakeautopilot.config import FieldConfig
+    from companion.config import FieldConfig
 
     field = RadiationField.from_config(FieldConfig(noise={"kind": "poisson"}))
     beta = 0.4 * float(field.expected(np.array([1.5, 2.0])))

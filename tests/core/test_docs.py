@@ -25,15 +25,14 @@ def test_every_mission_key_is_in_the_reference():
 
 def test_the_field_keys_are_in_the_reference():
     text = Path("docs/missions.md").read_text()
-    from fakeautopilot.config import FieldConfig
+    from companion.config import FieldConfig
 
     missing = [p for p in key_paths(FieldConfig, "sim.field.") if f"`{p}`" not in text]
     assert not missing, f"docs/missions.md lacks {missing}"
 
 
 def test_the_simulator_keys_are_in_the_reference():
-    from fakeautopilot.faults import FaultsConfig
-    from fakeautopilot.vehicle_config import VehicleConfig
+    from companion.config import FaultsConfig, VehicleConfig
 
     text = Path("docs/missions.md").read_text()
     paths = [*key_paths(VehicleConfig, "sim.vehicle."), *key_paths(FaultsConfig, "sim.faults.")]

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fakeautopilot.config import FieldComponent, FieldConfig, NoiseConfig
+from companion.config import FieldComponent, FieldConfig, NoiseConfig
 from fakeautopilot.field import RadiationField, polygon_area
 
 ROTATED = FieldConfig(

@@ -20,11 +20,17 @@ from typing import Any
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from fakeautopilot.config import Origin, SensorConfig, SimConfig, SimMissionFile
-from fakeautopilot.faults import FaultPlan, FaultsConfig
+from companion.config import (
+    FaultsConfig,
+    Origin,
+    SensorConfig,
+    SimConfig,
+    SimMissionFile,
+    VehicleConfig,
+)
+from fakeautopilot.faults import FaultPlan
 from fakeautopilot.modes import Flavour
 from fakeautopilot.vehicle import FakeVehicle, Outgoing
-from fakeautopilot.vehicle_config import VehicleConfig
 
 ORIGIN = Origin(lat_deg=36.4440, lon_deg=136.5930, alt_m=10.0)
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"

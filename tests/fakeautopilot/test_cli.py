@@ -15,8 +15,8 @@ import pytest
 from fakekit import MavClient, free_port, heartbeats
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.config import load_sim_mission
 from fakeautopilot.cli import main as cli_main
-from fakeautopilot.config import load_sim_mission
 from fakeautopilot.field import RadiationField
 from fakeautopilot.modes import Flavour
 from fakeautopilot.server import FakeAutopilot

@@ -7,10 +7,8 @@ from pathlib import Path
 import pytest
 from fakekit import MISSIONS
 
+from companion.config import ConfigError, FaultsConfig, VehicleConfig, load_sim_mission
 from fakeautopilot.clock import SimClock
-from fakeautopilot.config import ConfigError, load_sim_mission
-from fakeautopilot.faults import FaultsConfig
-from fakeautopilot.vehicle_config import VehicleConfig
 
 
 def write(tmp_path: Path, text: str) -> Path:

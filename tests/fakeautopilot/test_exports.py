@@ -1,8 +1,10 @@
-"""An honest public surface (httpx's test_all_imports_are_exported), and no companion import."""
+"""An honest public surface (httpx's test_all_imports_are_exported).
+
+What the fake may import of the companion is tests/core/test_layers.py's.
+"""
 
 from __future__ import annotations
 
-import ast
 import importlib
 from pathlib import Path
 
@@ -25,16 +27,3 @@ def test_every_module_has_an_all_that_resolves() -> None:
         assert hasattr(module, "__all__"), path.name
         for name in module.__all__:
             assert hasattr(module, name), f"{path.name}: {name}"
-
-
-def test_fakeautopilot_never_imports_companion() -> None:
-    for path in sorted(PACKAGE.glob("*.py")):
-        tree = ast.parse(path.read_text())
-        for node in ast.walk(tree):
-            if isinstance(node, ast.Import):
-                names = [alias.name for alias in node.names]
-            elif isinstance(node, ast.ImportFrom):
-                names = [node.module or ""]
-            else:
-                continue
-            assert not any(n == "companion" or n.startswith("companion.") for n in names), path.name

@@ -8,8 +8,8 @@ import pytest
 from fakekit import Gcs, StubField, flying, make_vehicle, position_target_local
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from fakeautopilot.config import SensorConfig
-from fakeautopilot.faults import FaultPlan, FaultsConfig
+from companion.config import FaultsConfig, SensorConfig
+from fakeautopilot.faults import FaultPlan
 from fakeautopilot.modes import Flavour, FlightMode
 from fakeautopilot.sensor import RadiationSensor
 

@@ -8,9 +8,9 @@ import struct
 from fakekit import Gcs, make_vehicle, position_target_local
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.config import VehicleConfig
 from fakeautopilot.modes import Flavour, FlightMode
 from fakeautopilot.params import ParamTable
-from fakeautopilot.vehicle_config import VehicleConfig
 
 
 def _names(out: list) -> list[str]:

@@ -7,7 +7,7 @@ import math
 from fakekit import ORIGIN, StubField, wire
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from fakeautopilot.config import SensorConfig
+from companion.config import SensorConfig
 from fakeautopilot.geodesy import LocalFrame
 from fakeautopilot.sensor import AutopilotTracker, RadiationSensor
 

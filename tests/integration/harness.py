@@ -24,13 +24,12 @@ from typing import Any
 import yaml
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from companion.config import MissionFile, load_mission
+from companion.config import MissionFile, load_mission, load_sim_mission
 from companion.mavlink.clock import FakeClock
 from companion.mavlink.connection import MavLink
 from companion.mavlink.transport import memory_pair
 from companion.mission.record import FlightRecord
 from companion.mission.runner import MissionOutcome, MissionRunner
-from fakeautopilot.config import load_sim_mission
 from fakeautopilot.modes import Flavour, FlightMode, decode_custom_mode, encode_custom_mode
 from fakeautopilot.server import FakeAutopilot
 

@@ -20,13 +20,12 @@ import pytest
 from harness import flight_hausdorff_m, merge, offline_hausdorff_m, write_mission
 
 from companion.cli import main
-from companion.config import load_mission
+from companion.config import load_mission, load_sim_mission
 from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.connection import MavLink
 from companion.mission.phases import MissionPhase
 from companion.mission.record import FlightRecord
 from companion.mission.runner import MissionRunner
-from fakeautopilot.config import load_sim_mission
 from fakeautopilot.modes import Flavour
 from fakeautopilot.server import FakeAutopilot
 

@@ -17,25 +17,29 @@ Errors name the file and the dotted field::
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from matplotlib.path import Path as PolygonPath
+from pydantic import Field, ValidationError, model_validator
 
-from fakeautopilot.config import (
-    ConfigError,
-    Origin,
-    SensorConfig,
-    SimConfig,
+from companion.config.base import (
+    Frozen,
+    NonNegative,
+    Positive,
+    Vec2,
     format_validation_error,
     read_yaml,
 )
+from companion.config.sim import SimConfig
+from companion.config.vehicle import Origin, SensorConfig
 
 __all__ = [
+    "COUNT_FLOOR",
     "AcquireConfig",
     "AltitudeLimits",
     "CircleFence",
-    "ConfigError",
     "ContourConfig",
     "EkfConfig",
     "EstimatorConfig",
@@ -51,16 +55,10 @@ __all__ = [
     "load_mission",
 ]
 
-Vec2 = tuple[float, float]
-Positive = Annotated[float, Field(gt=0)]
-NonNegative = Annotated[float, Field(ge=0)]
+COUNT_FLOOR = 1.0  # readings are counts, floored here before their log: u = ln max(z, 1)
 TrackerMethod = Literal["deterministic", "adaptive", "adaptive_ekf", "contour", "lawnmower"]
 Steering = Literal["intercept", "pursuit"]  # the contour follower's guidance laws
 Interpolation = Literal["kriging", "linear", "cubic"]  # the lawnmower's map of its readings
-
-
-class Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 class EkfConfig(Frozen):
@@ -187,12 +185,20 @@ class CircleFence(Frozen):
     center_m: Vec2 = (0.0, 0.0)
     radius_m: Positive = 50.0
 
+    def contains(self, xy_m: Vec2) -> bool:
+        """Whether ``xy_m`` is inside the fence (on it counts as inside)."""
+        return math.dist(xy_m, self.center_m) <= self.radius_m
+
 
 class PolygonFence(Frozen):
     """A polygonal geofence in the local frame (vertices in order, not repeated)."""
 
     kind: Literal["polygon"]
     vertices_m: tuple[Vec2, ...] = Field(min_length=3)
+
+    def contains(self, xy_m: Vec2) -> bool:
+        """Whether ``xy_m`` is inside the fence."""
+        return bool(PolygonPath(self.vertices_m, closed=False).contains_point(xy_m))
 
 
 class AltitudeLimits(Frozen):
@@ -256,8 +262,6 @@ class MissionConfig(Frozen):
         logs = self.tracker.method == "contour" or (
             self.tracker.method == "lawnmower" and self.tracker.lawnmower.interpolation == "kriging"
         )
-        from companion.tracking.contour_estimate import COUNT_FLOOR  # it builds on this module
-
         if logs and isinstance(self.threshold, float) and self.threshold <= COUNT_FLOOR:
             who = "contour follower" if self.tracker.method == "contour" else "lawnmower's kriging"
             raise ValueError(
@@ -266,9 +270,7 @@ class MissionConfig(Frozen):
                 "follow there"
             )
         if self.geofence is not None:
-            from companion.mission.geofence import Geofence  # it builds on this module
-
-            fence = Geofence.from_config(self.geofence)
+            fence = self.geofence
             for name, xy in (
                 ("start_m", self.start_m),
                 ("reference_point_m", self.reference_point_m),

@@ -1,0 +1,84 @@
+"""Mission files: YAML in, frozen validated models out. The schema's one home.
+
+One file describes a survey: the local frame's ``origin``, the ``sensor`` on
+MAVLink, the ``mission`` (threshold, tracker and its gains, speeds, budget)
+and, for the simulator only, ``sim`` (the field, the vehicle, the faults).
+Defaults live in the models and nowhere else; a file holding only the keys of
+``docs/missions.md``'s minimal example is a complete mission.
+
+- ``base``: the error that names file and field, the frozen base model, YAML;
+- ``vehicle``: ``origin`` and ``sensor``, the real world both sides read;
+- ``mission``: the companion's ``mission`` section and the whole file;
+- ``sim``, ``sim_vehicle``, ``faults``: the simulator's ``sim`` section. The
+  fake autopilot reads a mission through ``load_sim_mission`` and imports
+  nothing else of the companion.
+
+>>> mission = MissionFile.model_validate({"mission": {"start_m": [3.0, 2.0]}})
+>>> mission.mission.tracker.method
+'contour'
+"""
+
+from companion.config.base import ConfigError, format_validation_error, read_yaml
+from companion.config.faults import FaultsConfig
+from companion.config.mission import (
+    COUNT_FLOOR,
+    AcquireConfig,
+    AltitudeLimits,
+    CircleFence,
+    ContourConfig,
+    EkfConfig,
+    EstimatorConfig,
+    FailsafeConfig,
+    Interpolation,
+    LawnmowerConfig,
+    MissionConfig,
+    MissionFile,
+    PolygonFence,
+    Steering,
+    TrackerConfig,
+    TrackerMethod,
+    load_mission,
+)
+from companion.config.sim import (
+    FieldComponent,
+    FieldConfig,
+    NoiseConfig,
+    SimConfig,
+    SimMissionFile,
+    load_sim_mission,
+)
+from companion.config.sim_vehicle import VehicleConfig
+from companion.config.vehicle import Origin, SensorConfig
+
+__all__ = [
+    "COUNT_FLOOR",
+    "AcquireConfig",
+    "AltitudeLimits",
+    "CircleFence",
+    "ConfigError",
+    "ContourConfig",
+    "EkfConfig",
+    "EstimatorConfig",
+    "FailsafeConfig",
+    "FaultsConfig",
+    "FieldComponent",
+    "FieldConfig",
+    "Interpolation",
+    "LawnmowerConfig",
+    "MissionConfig",
+    "MissionFile",
+    "NoiseConfig",
+    "Origin",
+    "PolygonFence",
+    "SensorConfig",
+    "SimConfig",
+    "SimMissionFile",
+    "Steering",
+    "TrackerConfig",
+    "TrackerMethod",
+    "VehicleConfig",
+    "format_validation_error",
+    "load_mission",
+    "load_sim_mission",
+    "read_yaml",
+]

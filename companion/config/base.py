@@ -1,0 +1,77 @@
+"""What every part of the mission file's schema shares: its error, its base model, YAML.
+
+>>> str(ConfigError("missions/x.yaml", "mission.start_m", "field required"))
+'missions/x.yaml: mission.start_m: field required'
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+__all__ = [
+    "ConfigError",
+    "Frozen",
+    "Mat2",
+    "NonNegative",
+    "Positive",
+    "Vec2",
+    "format_validation_error",
+    "read_yaml",
+]
+
+Vec2 = tuple[float, float]
+Mat2 = tuple[tuple[float, float], tuple[float, float]]
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+
+
+class ConfigError(ValueError):
+    """A mission file that cannot be flown: the message names file and field."""
+
+    def __init__(self, path: str | Path, field: str, message: str) -> None:
+        self.path = str(path)
+        self.field = field
+        self.message = message
+        where = f"{self.path}: {field}: " if field else f"{self.path}: "
+        super().__init__(where + message)
+
+
+class Frozen(BaseModel):
+    """Base of every mission-file model: immutable, unknown keys rejected."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+
+def format_validation_error(path: str | Path, exc: ValidationError) -> ConfigError:
+    """Turn pydantic's first error into ``file: dotted.field: message``."""
+    first = exc.errors()[0]
+    field = ".".join(str(part) for part in first["loc"])
+    message = first["msg"]
+    if first["type"] == "extra_forbidden":
+        message = "unknown key"
+    elif message.startswith("Value error, "):
+        message = message.removeprefix("Value error, ")
+    return ConfigError(path, field, message)
+
+
+def read_yaml(path: str | Path) -> dict[str, Any]:
+    """Read a YAML mapping, naming the file in every failure."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(path, "", f"cannot read: {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(path, "", f"not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(path, "", f"not valid YAML: {exc}") from exc
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(path, "", "must be a mapping of keys to values")
+    return data
