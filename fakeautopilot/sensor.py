@@ -8,8 +8,12 @@ log: ``name`` from the mission's ``sensor`` section (default ``RAD_CPS``),
 
 Two pure pieces live here:
 
-- ``RadiationSensor.tick(now, xy_m, time_boot_ms)``: the messages due at
-  ``now`` for a vehicle at ``xy_m`` (mission frame, x east, y north [m]).
+- ``RadiationSensor.tick(now, xy_m, time_boot_ms, height_m=None)``: the
+  messages due at ``now`` for a vehicle at ``xy_m`` (mission frame, x east,
+  y north [m]) and ``height_m`` above ground. A field that integrates
+  (:class:`IntegratingField`, the aerial detector) is read at every tick
+  and a reading is the Poisson count of the mean rate over its period; any
+  other field is read once, when the reading is due (the paper's).
 - ``AutopilotTracker.apply(msg, t)``: what a standalone sensor learns from an
   autopilot's telemetry: its system id, position (GLOBAL_POSITION_INT placed
   in the mission frame through ``origin``) and clock (``time_boot_ms``).
@@ -29,7 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -38,13 +42,24 @@ from companion.config import SensorConfig
 from fakeautopilot.faults import FaultPlan
 from fakeautopilot.geodesy import LocalFrame
 
-__all__ = ["AutopilotFix", "AutopilotTracker", "FieldModel", "RadiationSensor"]
+__all__ = ["AutopilotFix", "AutopilotTracker", "FieldModel", "IntegratingField", "RadiationSensor"]
 
 
 class FieldModel(Protocol):
     """What the sensor needs of ``fakeautopilot.field.RadiationField``."""
 
     def reading(self, xy_m: np.ndarray, rng: np.random.Generator) -> float: ...
+
+
+@runtime_checkable
+class IntegratingField(Protocol):
+    """A field read as a rate over time (``fakeautopilot.field.AerialField``)."""
+
+    integrate: bool
+
+    def rate_cps(self, xy_m: np.ndarray, height_m: float | None = None) -> float: ...
+
+    def counts_cps(self, mean_cps: float, period_s: float, rng: np.random.Generator) -> float: ...
 
 
 class RadiationSensor:
@@ -78,6 +93,11 @@ class RadiationSensor:
         self._next_heartbeat_t: float | None = None
         self._next_reading_t: float | None = None
         self.published = 0
+        # the integral of the rate over the reading's period so far: [counts], [s], last tick [s]
+        self._counted = 0.0
+        self._counted_s = 0.0
+        self._last_t: float | None = None
+        self._last_rate_cps = 0.0
 
     @property
     def component_id(self) -> int:
@@ -94,21 +114,39 @@ class RadiationSensor:
         )
 
     def tick(
-        self, now: float, xy_m: tuple[float, float] | None, time_boot_ms: int
+        self,
+        now: float,
+        xy_m: tuple[float, float] | None,
+        time_boot_ms: int,
+        height_m: float | None = None,
     ) -> list[mavlink.MAVLink_message]:
-        """Messages due at ``now`` for a vehicle truly at ``xy_m`` (``None``: heartbeat only)."""
+        """Messages due at ``now`` for a vehicle truly at ``xy_m`` (``None``: heartbeat only).
+
+        ``height_m`` is the vehicle's true height above ground [m], read by an
+        :class:`IntegratingField` (None: the field's flight height).
+        """
         out: list[mavlink.MAVLink_message] = []
         if self._next_heartbeat_t is not None and now < self._next_heartbeat_t - 1.0:
             self._next_heartbeat_t = self._next_reading_t = None  # a new time base: start over
+            self._last_t = None
         if self._next_heartbeat_t is None or now >= self._next_heartbeat_t - 1e-9:
             out.append(self.heartbeat())
             self._next_heartbeat_t = _next(self._next_heartbeat_t, 1.0, now)
         period = 1.0 / self.config.rate_hz
         if xy_m is None:
+            self._last_t = None  # no position: the period's count starts again
+            self._counted = self._counted_s = 0.0
             return out
+        integrating = isinstance(self.field, IntegratingField)
+        if integrating:
+            self._accumulate(now, xy_m, height_m)
         if self._next_reading_t is None or now >= self._next_reading_t - 1e-9:
             self._next_reading_t = _next(self._next_reading_t, period, now)
-            value: float | None = float(self.field.reading(np.asarray(xy_m, dtype=float), self.rng))
+            value: float | None
+            if integrating:
+                value = self._integrated_reading(period)
+            else:
+                value = float(self.field.reading(np.asarray(xy_m, dtype=float), self.rng))
             if self.faults is not None and value is not None:
                 value = self.faults.sensor_reading(value, now)
             if value is not None:
@@ -117,6 +155,27 @@ class RadiationSensor:
                 )
                 self.published += 1
         return out
+
+    def _accumulate(self, now: float, xy_m: tuple[float, float], height_m: float | None) -> None:
+        """Add the rate since the last tick to the period's count (trapezoid rule)."""
+        assert isinstance(self.field, IntegratingField)
+        rate = self.field.rate_cps(np.asarray(xy_m, dtype=float), height_m)
+        if self._last_t is not None and now > self._last_t:
+            dt = now - self._last_t
+            # the rate over [last, now]: the mean of its ends (trapezoid)
+            self._counted += 0.5 * (rate + self._last_rate_cps) * dt
+            self._counted_s += dt
+        self._last_t, self._last_rate_cps = now, rate
+
+    def _integrated_reading(self, period_s: float) -> float:
+        """The reading [cps] due now: Poisson counts of the period's mean rate, over the period."""
+        assert isinstance(self.field, IntegratingField)
+        if self.field.integrate and self._counted_s > 0:
+            mean = self._counted / self._counted_s
+        else:
+            mean = self._last_rate_cps
+        self._counted = self._counted_s = 0.0
+        return self.field.counts_cps(mean, period_s, self.rng)
 
 
 def _next(previous: float | None, period: float, now: float) -> float:
@@ -136,6 +195,7 @@ class AutopilotFix:
     xy_m: tuple[float, float]
     velocity_en_m_s: tuple[float, float]
     time_boot_ms: int
+    height_m: float | None = None  # above home (GLOBAL_POSITION_INT.relative_alt) [m]
 
 
 class AutopilotTracker:
@@ -181,7 +241,8 @@ class AutopilotTracker:
                 msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3
             )
             velocity = (msg.vy / 100.0, msg.vx / 100.0)  # NED cm/s -> east, north m/s
-            self.fix = AutopilotFix(t, (east, north), velocity, msg.time_boot_ms)
+            height = msg.relative_alt * 1e-3  # [mm] -> [m], above home: the ground at home
+            self.fix = AutopilotFix(t, (east, north), velocity, msg.time_boot_ms, height)
 
     def time_boot_ms(self, t: float, max_gap_s: float = 1.0) -> int | None:
         """The autopilot's ``time_boot_ms`` at local time ``t``: its latest, run on from there.

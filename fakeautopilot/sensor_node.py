@@ -76,9 +76,9 @@ class SensorNode:
     ) -> None:
         self.endpoint = attach if isinstance(attach, Endpoint) else parse_endpoint(attach)
         if field is None:
-            from fakeautopilot.field import RadiationField
+            from fakeautopilot.field import build_field
 
-            field = RadiationField.from_config(mission.sim.field)
+            field = build_field(mission)
         origin = mission.origin
         self.tracker = AutopilotTracker(LocalFrame(origin.lat_deg, origin.lon_deg, origin.alt_m))
         self.sensor = RadiationSensor(
@@ -167,7 +167,8 @@ class SensorNode:
             self._ask(link, t, known)
         if known != self._publishing:
             self._say_publishing(known)
-        messages = self.sensor.tick(t, xy if known else None, boot_ms or 0)
+        height = self.tracker.fix.height_m if self.tracker.fix is not None else None
+        messages = self.sensor.tick(t, xy if known else None, boot_ms or 0, height)
         for msg in messages:
             link.send(link.encode(msg, system_id, self.sensor.component_id))
 

@@ -163,9 +163,9 @@ class FakeAutopilot:
         self.sensor: RadiationSensor | None = None
         if with_sensor:
             if field is None:
-                from fakeautopilot.field import RadiationField
+                from fakeautopilot.field import build_field
 
-                field = RadiationField.from_config(mission.sim.field)
+                field = build_field(mission)
             self.sensor = RadiationSensor(
                 mission.sensor, field, self.faults, seed=mission.sim.field.seed
             )
@@ -335,7 +335,8 @@ class FakeAutopilot:
                 link.send(payload)
         if self.sensor is not None and not self.vehicle.rebooting:
             xy = self.vehicle.true_xy_m(t)  # the sensor reads where the vehicle really is
-            for msg in self.sensor.tick(t, xy, self.vehicle.time_boot_ms(t)):
+            height = self.vehicle.kinematics.height_m  # true height above home [m]
+            for msg in self.sensor.tick(t, xy, self.vehicle.time_boot_ms(t), height):
                 self._from_internal_sensor(msg, t)
         self._emit(self.vehicle.tick(t), t)
         if self.lockstep is not None and self.lockstep.clients:

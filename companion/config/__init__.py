@@ -19,6 +19,12 @@ Defaults live in the models and nowhere else; a file holding only the keys of
 """
 
 from companion.config.base import ConfigError, format_validation_error, read_yaml
+from companion.config.dose import (
+    CS137_AIR_ATTENUATION_PER_M,
+    count_rate_at_height,
+    height_factor,
+    to_uSv_h,
+)
 from companion.config.faults import FaultsConfig
 from companion.config.mission import (
     COUNT_FLOOR,
@@ -40,23 +46,29 @@ from companion.config.mission import (
     load_mission,
 )
 from companion.config.sim import (
+    DetectorConfig,
     FieldComponent,
     FieldConfig,
     NoiseConfig,
+    RasterConfig,
     SimConfig,
     SimMissionFile,
+    check_detector,
     load_sim_mission,
+    mission_context,
 )
 from companion.config.sim_vehicle import VehicleConfig
-from companion.config.vehicle import Origin, SensorConfig
+from companion.config.vehicle import Origin, SensorCalibration, SensorConfig
 
 __all__ = [
     "COUNT_FLOOR",
+    "CS137_AIR_ATTENUATION_PER_M",
     "AcquireConfig",
     "AltitudeLimits",
     "CircleFence",
     "ConfigError",
     "ContourConfig",
+    "DetectorConfig",
     "EkfConfig",
     "EstimatorConfig",
     "FailsafeConfig",
@@ -70,6 +82,8 @@ __all__ = [
     "NoiseConfig",
     "Origin",
     "PolygonFence",
+    "RasterConfig",
+    "SensorCalibration",
     "SensorConfig",
     "SimConfig",
     "SimMissionFile",
@@ -77,8 +91,13 @@ __all__ = [
     "TrackerConfig",
     "TrackerMethod",
     "VehicleConfig",
+    "check_detector",
+    "count_rate_at_height",
     "format_validation_error",
+    "height_factor",
     "load_mission",
     "load_sim_mission",
+    "mission_context",
     "read_yaml",
+    "to_uSv_h",
 ]

@@ -1,19 +1,24 @@
 """The parts of a mission file about the real world, read by the companion and the simulator.
 
 ``origin`` places the mission's local frame on the Earth; ``sensor`` says how
-the radiation sensor appears on MAVLink.
+the radiation sensor appears on MAVLink and, for a dose-rate detector, how
+its counts relate to the dose rate on the ground (``sensor.calibration``;
+:mod:`companion.config.dose` converts with it).
 
 >>> SensorConfig().component_id
 158
+>>> SensorConfig.model_validate({"calibration": {}}).calibration.cps_per_uSv_h
+1400.0
 """
 
 from __future__ import annotations
 
 from pydantic import Field, field_validator
 
-from companion.config.base import Frozen, Positive, Vec2
+from companion.config.base import Frozen, NonNegative, Positive, Vec2
+from companion.config.dose import CS137_AIR_ATTENUATION_PER_M
 
-__all__ = ["Origin", "SensorConfig"]
+__all__ = ["Origin", "SensorCalibration", "SensorConfig"]
 
 
 class Origin(Frozen):
@@ -24,6 +29,23 @@ class Origin(Frozen):
     alt_m: float = 0.0
 
 
+class SensorCalibration(Frozen):
+    """A dose-rate detector's calibration, the numbers both the companion and the simulator use.
+
+    The defaults are a 2x2-inch NaI(Tl) probe (Ludlum Model 44-10 class) for
+    Cs-137: the maker's and NUREG-1575 (MARSSIM) Table 6.7's 900 cpm per
+    uR/h, with 1 uR/h = 8.76 nGy/h of air kerma and H*(10)/K_a = 1.20 Sv/Gy
+    at 662 keV (ICRP 74), is 1430 cps per uSv/h, rounded to 1400. The
+    background (cosmic rays, airborne radon progeny, the probe's own) is a
+    round 20 cps, an assumption: the ground's own natural rate is the map's.
+    See docs/fields.md.
+    """
+
+    cps_per_uSv_h: Positive = 1400.0  # over a uniform plane at 1 m [cps per uSv/h]
+    background_cps: NonNegative = 20.0  # what it reads of no ground at all [cps]
+    air_attenuation_per_m: Positive = CS137_AIR_ATTENUATION_PER_M  # mu [1/m], 662 keV
+
+
 class SensorConfig(Frozen):
     """The radiation sensor as it appears on MAVLink (both sides read this)."""
 
@@ -32,6 +54,8 @@ class SensorConfig(Frozen):
     rate_hz: Positive = 5.0
     valid_range: Vec2 = (0.0, 1.0e7)
     units: str = Field(default="counts", min_length=1)  # what a reading is in, for the crew
+    # counts per dose rate, for a dose-rate threshold; None: a count sensor (the paper's)
+    calibration: SensorCalibration | None = None
 
     @field_validator("valid_range")
     @classmethod
