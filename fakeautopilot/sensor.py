@@ -45,6 +45,9 @@ from fakeautopilot.geodesy import LocalFrame
 __all__ = ["AutopilotFix", "AutopilotTracker", "FieldModel", "IntegratingField", "RadiationSensor"]
 
 
+SAMPLES_PER_PERIOD = 10  # an integrating field is read this often per reading, not every tick
+
+
 class FieldModel(Protocol):
     """What the sensor needs of ``fakeautopilot.field.RadiationField``."""
 
@@ -138,9 +141,12 @@ class RadiationSensor:
             self._counted = self._counted_s = 0.0
             return out
         integrating = isinstance(self.field, IntegratingField)
-        if integrating:
+        due = self._next_reading_t is None or now >= self._next_reading_t - 1e-9
+        if integrating and (
+            due or self._last_t is None or now - self._last_t >= period / SAMPLES_PER_PERIOD
+        ):
             self._accumulate(now, xy_m, height_m)
-        if self._next_reading_t is None or now >= self._next_reading_t - 1e-9:
+        if due:
             self._next_reading_t = _next(self._next_reading_t, period, now)
             value: float | None
             if integrating:
