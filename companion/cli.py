@@ -294,8 +294,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from companion.mission.flight_outputs import mission_output_args
     from companion.mission.record import utc_now
     from companion.outputs import write_outputs
-    from companion.simulation import simulate
-    from fakeautopilot.field import RadiationField
+    from companion.simulation import mission_field, simulate
 
     mission = _load(args.mission, args.method, args.seed)
     _ready_out(args.out)
@@ -316,7 +315,7 @@ def _simulate(args: argparse.Namespace) -> int:
     summary["utc_start"], summary["utc_end"] = utc_start, utc_now()
     times = [t for t, _ in result.delta_theta]  # each reading's, in continuous mode
     rows = [(t, "", m.altitude_m) for t in times] if len(times) == len(result.path) else None
-    field = RadiationField.from_config(mission.sim.field)
+    field = mission_field(mission)
     written = write_outputs(
         args.out,
         **mission_output_args(mission),

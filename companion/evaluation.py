@@ -63,23 +63,41 @@ def resample_polyline(points_m: ArrayLike, spacing_m: float = 0.005) -> FloatArr
     return np.concatenate(out)
 
 
+DENSE_SPACING_M = 0.005  # polylines are compared resampled this fine ...
+DENSE_POINTS = 20000  # ... or into this many points, if coarser
+
+
 def _nearest(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
     d_ab, _ = cKDTree(b).query(a)
     d_ba, _ = cKDTree(a).query(b)
     return np.asarray(d_ab), np.asarray(d_ba)
 
 
-def hausdorff_m(estimate_m: ArrayLike, truth_m: ArrayLike, spacing_m: float = 0.005) -> float:
+def _dense_nearest(
+    estimate_m: ArrayLike, truth_m: ArrayLike, spacing_m: float | None
+) -> tuple[FloatArray, FloatArray]:
+    """Both directions' nearest distances between the two polylines, resampled densely.
+
+    ``spacing_m`` defaults to 5 mm, or 1/``DENSE_POINTS`` of the longer
+    line if coarser: the paper's scenes keep their 5 mm, a boundary of
+    kilometres is not cut into millions of points.
+    """
+    a = np.asarray(estimate_m, dtype=np.float64).reshape(-1, 2)
+    b = np.asarray(truth_m, dtype=np.float64).reshape(-1, 2)
+    if spacing_m is None:
+        spacing_m = max(DENSE_SPACING_M, max(path_length_m(a), path_length_m(b)) / DENSE_POINTS)
+    return _nearest(resample_polyline(a, spacing_m), resample_polyline(b, spacing_m))
+
+
+def hausdorff_m(estimate_m: ArrayLike, truth_m: ArrayLike, spacing_m: float | None = None) -> float:
     """Eq. (20): the larger of the two directed sup-inf distances [m], on dense polylines."""
-    d_ab, d_ba = _nearest(
-        resample_polyline(estimate_m, spacing_m), resample_polyline(truth_m, spacing_m)
-    )
+    d_ab, d_ba = _dense_nearest(estimate_m, truth_m, spacing_m)
     return float(max(d_ab.max(), d_ba.max()))
 
 
-def mean_distance_m(estimate_m: ArrayLike, truth_m: ArrayLike, spacing_m: float = 0.005) -> float:
+def mean_distance_m(
+    estimate_m: ArrayLike, truth_m: ArrayLike, spacing_m: float | None = None
+) -> float:
     """Mean of both directions' nearest distances [m] (a typical, not worst, error)."""
-    d_ab, d_ba = _nearest(
-        resample_polyline(estimate_m, spacing_m), resample_polyline(truth_m, spacing_m)
-    )
+    d_ab, d_ba = _dense_nearest(estimate_m, truth_m, spacing_m)
     return float(0.5 * (d_ab.mean() + d_ba.mean()))

@@ -29,7 +29,7 @@ import yaml
 from numpy.typing import NDArray
 from pydantic import ValidationError
 
-from companion.config import ConfigError, MissionFile, format_validation_error
+from companion.config import ConfigError, DoseThreshold, MissionFile, format_validation_error
 from companion.errors import LinkLost, LinkNotOpened
 from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.connection import MavLink
@@ -232,22 +232,24 @@ def demo(
     mission_path: Path, mission: MissionFile, out: Path, *, flavour: str, speedup: float
 ) -> tuple[MissionOutcome, dict[str, Any]]:
     """Start the fake autopilot for ``mission``, fly it, stop it, score the result."""
-    from fakeautopilot.field import RadiationField
+    from companion.simulation import mission_field, truth_rings
 
     out.mkdir(parents=True, exist_ok=True)
     port = _free_udp_port()
     # the child reads the same mission, with the CLI's overrides applied
     resolved = out / "mission.resolved.yaml"
     resolved.write_text(yaml.safe_dump(mission.model_dump(mode="json"), sort_keys=False))
-    the_field = RadiationField.from_config(mission.sim.field)
+    the_field = mission_field(mission)
     with fake_autopilot(
         resolved, flavour=flavour, speedup=speedup, port=port, log=out / "fakeautopilot.log"
     ):
         outcome = _run_flight(mission, f"udpout:127.0.0.1:{port}", out, speedup, lockstep=True)
     truth = None
     if outcome.beta is not None:
-        with contextlib.suppress(ValueError):
-            truth = the_field.truth_boundary(outcome.beta, near_m=mission.mission.start_m)
+        rings = truth_rings(
+            the_field, outcome.beta, mission.mission.start_m, mission.mission.threshold
+        )
+        truth = None if rings is None else rings[0]
     summary, written = write_flight_outputs(
         out,
         mission,
@@ -345,6 +347,7 @@ def check(mission: MissionFile, *, resolved: bool = False, simulate_loop: bool =
         lines.append(yaml.safe_dump(mission.model_dump(mode="json"), sort_keys=False).rstrip())
         lines.append("")
     lines.append(f"mission {mission.name or '(unnamed)'}: {m.tracker.label}, {_threshold(mission)}")
+    lines.extend(_scale_lines(mission))
     if m.geofence is None:
         lines.append("geofence: none (targets are not limited)")
     elif m.geofence.kind == "circle":
@@ -431,11 +434,55 @@ def check(mission: MissionFile, *, resolved: bool = False, simulate_loop: bool =
     return "\n".join(lines)
 
 
-def _threshold(mission: MissionFile) -> str:
+def _scale_lines(mission: MissionFile) -> list[str]:
+    """What ``mission.scale_m`` is and the defaults it sized, for this mission's tracker."""
     m = mission.mission
-    if m.threshold == "start":
+    s = m.scale_m or 1.0
+    if not mission.derived:
+        return [f"scale: the paper's defaults (s {s:g}: {mission.scale_why or 'given'})"]
+    method = m.tracker.method
+    sections = {"mission", f"mission.tracker.{method}"}  # the mission's own, and its tracker's
+    if method not in ("contour", "lawnmower"):  # the paper's polar trackers
+        sections |= {"mission.tracker", "mission.acquire"}
+        if method == "adaptive_ekf":
+            sections.add("mission.tracker.ekf")
+    out = [
+        f"scale: every default length follows s {s:.3g} ({mission.scale_why}); "
+        "the file's own keys win, and mission.scale_m (about a third of the region's "
+        "width) sets s"
+    ]
+    out.extend(
+        f"  {d.key.removeprefix('mission.')} {_number(d.value)}  ({d.why})"
+        for d in mission.derived
+        if d.key.rpartition(".")[0] in sections
+    )
+    return out
+
+
+def _number(value: float) -> str:
+    """A derived value as a person reads it: 15,000 not 1.5e+04, 0.24 not 0.24000000001."""
+    return f"{value:,.0f}" if abs(value) >= 1000 else f"{value:.3g}"
+
+
+def _threshold(mission: MissionFile) -> str:
+    if mission.mission.threshold == "start":
         return "threshold: the first reading at the start (beta = z(x0))"
-    return f"threshold {m.threshold:g} {mission.sensor.units}"
+    if isinstance(mission.mission.threshold, DoseThreshold):
+        return f"threshold {_beta_text(mission)}"
+    return f"threshold {_beta_text(mission)} {mission.sensor.units}"
+
+
+def _beta_text(mission: MissionFile) -> str:
+    """The threshold as the crew gave it, and as the tracker follows it."""
+    m = mission.mission
+    beta = mission.beta()
+    assert beta is not None
+    if isinstance(m.threshold, DoseThreshold):
+        return (
+            f"{m.threshold} on the ground = {beta:.4g} {mission.sensor.units} at "
+            f"{m.altitude_m:g} m (the detector's calibration and height correction)"
+        )
+    return f"{beta:g}"
 
 
 def _coarse_m(the_field: Any) -> float:
@@ -449,11 +496,11 @@ def _coarse_m(the_field: Any) -> float:
 
 
 @functools.lru_cache(maxsize=4)
-def _field_of(config: Any) -> Any:
-    """The simulated field of a ``sim.field``, built once for the checks that read it."""
-    from fakeautopilot.field import RadiationField
+def _field_of(mission: MissionFile) -> Any:
+    """The simulated field of a mission, built once for the checks that read it."""
+    from companion.simulation import mission_field
 
-    return RadiationField.from_config(config)
+    return mission_field(mission)
 
 
 def _home_m(mission: MissionFile) -> tuple[float, float] | None:
@@ -489,7 +536,7 @@ def mission_warnings(mission: MissionFile) -> list[str]:
         return out
     from companion.tracking.contour_estimate import COUNT_FLOOR
 
-    the_field = _field_of(mission.sim.field)
+    the_field = _field_of(mission)
     at_start = float(the_field.expected(np.asarray(m.start_m)))
     xs, ys, z = the_field.grid(_coarse_m(the_field))
     peak_m = np.array([xs[int(np.argmax(z)) % len(xs)], ys[int(np.argmax(z)) // len(xs)]])
@@ -501,9 +548,10 @@ def mission_warnings(mission: MissionFile) -> list[str]:
             f"{tuple(round(float(v), 1) for v in peak_m)}): the tracker will "
             "find no gradient to follow and end no_region; start on or near the boundary"
         )
-    if m.threshold != "start" and float(m.threshold) > peak:
+    beta = mission.beta()
+    if beta is not None and beta > peak:
         out.append(
-            f"mission.threshold {float(m.threshold):g} is over the field's peak of {peak:.3g} "
+            f"mission.threshold {_beta_text(mission)} is over the field's peak of {peak:.3g} "
             f"{mission.sensor.units}: there is no region to find (the flight ends no_region)"
         )
     return out
@@ -566,12 +614,10 @@ def _loop_estimate(
     m = mission.mission
     if "field" not in mission.sim.model_fields_set:
         return None  # the default field is not this site's
-    the_field = _field_of(mission.sim.field)
-    beta = (
-        float(the_field.expected(np.asarray(m.start_m)))
-        if m.threshold == "start"
-        else float(m.threshold)
-    )
+    the_field = _field_of(mission)
+    beta = mission.beta()
+    if beta is None:
+        beta = float(the_field.expected(np.asarray(m.start_m)))
     try:  # a coarse grid: the perimeter to a per cent, in a fraction of a second
         truth = the_field.truth_boundary(beta, near_m=m.start_m, spacing_m=_coarse_m(the_field))
     except ValueError:

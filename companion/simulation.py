@@ -44,16 +44,20 @@ from companion.tracking.base import PartialBoundary, Tracker, make_tracker
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 from companion.tracking.verify import judged_estimate, outcome_label
 from fakeautopilot.dynamics import Kinematics, MotionLimits, PositionCommand, advance
-from fakeautopilot.field import RadiationField
+from fakeautopilot.field import AerialField, RadiationField, build_field
+from fakeautopilot.sensor import IntegratingField, RateCounter
+from fakeautopilot.truth import FieldTooLargeError
 
 __all__ = [
     "FieldLike",
     "SensorTiming",
     "SimulationResult",
     "band_coverage",
+    "mission_field",
     "random_starts",
     "score_against_truth",
     "simulate",
+    "truth_rings",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -179,7 +183,7 @@ def simulate(
         Benchmarks pass instrumented ones and read them afterwards.
     """
     m = mission.mission
-    the_field: FieldLike = field_model or RadiationField.from_config(mission.sim.field)
+    the_field: FieldLike = field_model or mission_field(mission)
     rng = rng or np.random.default_rng(mission.sim.field.seed + 1)
     tracker = tracker or make_tracker(mission)
     if tracker.mode == "continuous":
@@ -188,8 +192,8 @@ def simulate(
         result = _fly_steps(mission, tracker, the_field, rng)
     if m.tracker.method == "contour":
         result.extra["steering"] = m.tracker.contour.steering
-    if score and isinstance(the_field, RadiationField) and tracker.beta is not None:
-        score_against_truth(result, the_field, m.start_m)
+    if score and isinstance(the_field, RadiationField | AerialField) and tracker.beta is not None:
+        score_against_truth(result, the_field, m.start_m, ground=mission.mission.threshold)
     return result
 
 
@@ -206,7 +210,12 @@ def _fly_steps(
         target = status.target.xy_m
         t += math.dist(position, target) / m.cruise_speed_m_s + m.sample_dwell_s
         position = target
-        value = the_field.reading(np.asarray(position), rng)
+        if isinstance(the_field, IntegratingField):  # held still for the dwell
+            period_s = max(m.sample_dwell_s, 1.0 / mission.sensor.rate_hz)
+            rate = the_field.rate_cps(np.asarray(position), m.altitude_m)
+            value = the_field.counts_cps(rate, period_s, rng)
+        else:
+            value = the_field.reading(np.asarray(position), rng)
         path.append((position[0], position[1], value))
         status = tracker.step(Measurement(t, position, value))
     explored = tracker.boundary_points()
@@ -237,6 +246,9 @@ def _command(target: PositionTarget, m: MissionConfig) -> PositionCommand:
     return PositionCommand((ty, tx, -m.altitude_m), speed_limit_m_s=speed_m_s)
 
 
+_RATE_SAMPLES = 10  # an integrating detector's rate is sampled this often a reading
+
+
 def _fly_continuous(
     mission: MissionFile,
     tracker: Tracker,
@@ -265,24 +277,45 @@ def _fly_continuous(
     turns: list[tuple[float, float]] = []
     flying = status.target  # the answer the vehicle flies by (later, with a delay)
     pending: deque[tuple[float, PositionTarget]] = deque()  # answers not yet in effect
+    counter = RateCounter(the_field) if isinstance(the_field, IntegratingField) else None
+
+    def count(t: float) -> None:
+        if counter is not None:
+            north, east, down = state.position_ned_m
+            counter.add((east, north), -down, t)
+
+    count(0.0)
     while status.target is not None and t < m.time_budget_s:
         interval_s = period_s * (1.0 + timing_rng.uniform(-1.0, 1.0) * timing.jitter_fraction)
         before = state.position_ned_m
-        end_s = t + interval_s
+        start_s, end_s = t, t + interval_s
+        # an integrating detector counts along the way: its rate is sampled this often
+        marks = deque(start_s + interval_s * np.arange(1, _RATE_SAMPLES) / _RATE_SAMPLES)
         while t < end_s - 1e-9:  # fly to the reading, switching targets as they take effect
             while pending and pending[0][0] <= t + 1e-9:
                 flying = pending.popleft()[1]
             until_s = min(end_s, pending[0][0]) if pending else end_s
+            if counter is not None and marks:
+                until_s = min(until_s, marks[0])
             assert flying is not None
             state = advance(state, _command(flying, m), limits, until_s - t, timing.physics_step_s)
             t = until_s
+            while marks and marks[0] <= t + 1e-9:
+                marks.popleft()
+                count(t)
         flown_m += math.hypot(
             state.position_ned_m[0] - before[0], state.position_ned_m[1] - before[1]
         )
+        count(t)
         if path and timing_rng.uniform() < timing.drop_probability:
+            if counter is not None:
+                counter.reading(interval_s, rng)  # counted, and lost
             continue  # the reading was lost: the vehicle flew on, the tracker saw nothing
         north, east, _ = state.position_ned_m
-        value = the_field.reading(np.array([east, north]), rng)
+        if counter is not None:
+            value = counter.reading(interval_s, rng)
+        else:
+            value = the_field.reading(np.array([east, north]), rng)
         path.append((east, north, value))
         status = tracker.step(Measurement(t, (east, north), value))
         turns.append((t, status.delta_theta_rad))
@@ -342,14 +375,26 @@ def _fly_continuous(
 
 
 def score_against_truth(
-    result: SimulationResult, the_field: RadiationField, start_m: tuple[float, float]
+    result: SimulationResult,
+    the_field: RadiationField | AerialField,
+    start_m: tuple[float, float],
+    *,
+    ground: object = None,
 ) -> None:
-    """Fill ``result.truth_m`` and its metrics (Hausdorff, mean distance, perimeter ratio)."""
+    """Fill ``result.truth_m`` and its metrics (Hausdorff, mean distance, perimeter ratio).
+
+    With ``ground`` a dose-rate threshold (``mission.threshold`` as
+    ``{value, units}``) the truth is the map's own isoline at that dose rate:
+    the score says how far the drawn boundary is from the one on the ground,
+    the detector's footprint included. The isoline the detector sees from
+    the flight height (the reading's level set at ``beta``) is scored apart,
+    as ``hausdorff_visible_m``. Otherwise the truth is that level set.
+    """
     assert result.beta is not None
-    try:
-        truth = the_field.truth_boundary(result.beta, near_m=start_m)
-    except ValueError:
+    rings = truth_rings(the_field, result.beta, start_m, ground)
+    if rings is None:
         return
+    truth, visible = rings
     result.truth_m = truth
     perimeter = path_length_m(truth)
     result.metrics["true_perimeter_m"] = perimeter
@@ -358,12 +403,45 @@ def score_against_truth(
     if result.estimate_m is not None:
         result.metrics["hausdorff_m"] = hausdorff_m(result.estimate_m, truth)
         result.metrics["mean_distance_m"] = mean_distance_m(result.estimate_m, truth)
+        if visible is not truth:
+            result.metrics["hausdorff_visible_m"] = hausdorff_m(result.estimate_m, visible)
+            result.metrics["visible_to_ground_hausdorff_m"] = hausdorff_m(visible, truth)
     if result.inner_m is not None and result.outer_m is not None:
         result.metrics["band_coverage"] = band_coverage(truth, result.inner_m, result.outer_m)
     if result.first_pass_m is not None and "second_look" in result.extra:
         look = result.extra["second_look"]
         look["hausdorff_first_pass_m"] = hausdorff_m(result.first_pass_m, truth)
         look["mean_distance_first_pass_m"] = mean_distance_m(result.first_pass_m, truth)
+
+
+def mission_field(mission: MissionFile) -> RadiationField | AerialField:
+    """The simulated field of a mission, read from its altitude (``fakeautopilot.field``)."""
+    return build_field(mission, altitude_m=mission.mission.altitude_m)
+
+
+def truth_rings(
+    the_field: RadiationField | AerialField,
+    beta: float,
+    start_m: tuple[float, float],
+    threshold: object = None,
+) -> tuple[FloatArray, FloatArray] | None:
+    """(the truth, the isoline the detector sees) of the boundary through ``start_m``.
+
+    The second is the expected reading's level set at ``beta``; the first is
+    the same, or, for a dose-rate ``threshold``, the ground map's isoline at
+    that dose rate. None if either has no closed ring there. A field too
+    large to compute raises (``FieldTooLargeError`` names the key).
+    """
+    try:
+        visible = the_field.truth_boundary(beta, near_m=start_m)
+        uSv_h = getattr(threshold, "uSv_h", None)
+        if uSv_h is None:
+            return visible, visible
+        return the_field.ground_boundary(uSv_h, near_m=start_m), visible
+    except FieldTooLargeError:
+        raise
+    except ValueError:
+        return None
 
 
 def band_coverage(truth_m: ArrayLike, inner_m: ArrayLike, outer_m: ArrayLike) -> float:

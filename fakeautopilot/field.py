@@ -78,6 +78,7 @@ _RADIAL_NODES = 5
 _ANGULAR_NODES = 10
 GRID_SPACING_M = 0.03  # the ground truth's finest grid [m] ...
 GRID_CELLS_ACROSS = 800  # ... or this many cells across the field's span, if coarser
+GRID_CHUNK_POINTS = 20000  # the grid is computed this many points at a time (50 nodes each)
 
 
 def _unit_disk_rule() -> tuple[FloatArray, FloatArray]:
@@ -276,8 +277,11 @@ class RadiationField:
             xs = np.arange(x0, x1 + spacing_m, spacing_m)
             ys = np.arange(y0, y1 + spacing_m, spacing_m)
             check_cells(len(xs), len(ys), spacing_m, "sim.field")
-            xx, yy = np.meshgrid(xs, ys)
-            z = self.expected(np.stack([xx, yy], axis=-1))
+            z = np.empty((len(ys), len(xs)))
+            rows = max(1, GRID_CHUNK_POINTS // len(xs))  # the quadrature's nodes, bounded
+            for i in range(0, len(ys), rows):
+                xx, yy = np.meshgrid(xs, ys[i : i + rows])
+                z[i : i + rows] = self.expected(np.stack([xx, yy], axis=-1))
             self._grids[spacing_m] = (xs, ys, z)
         return self._grids[spacing_m]
 

@@ -42,7 +42,14 @@ from companion.config import SensorConfig
 from fakeautopilot.faults import FaultPlan
 from fakeautopilot.geodesy import LocalFrame
 
-__all__ = ["AutopilotFix", "AutopilotTracker", "FieldModel", "IntegratingField", "RadiationSensor"]
+__all__ = [
+    "AutopilotFix",
+    "AutopilotTracker",
+    "FieldModel",
+    "IntegratingField",
+    "RadiationSensor",
+    "RateCounter",
+]
 
 
 SAMPLES_PER_PERIOD = 10  # an integrating field is read this often per reading, not every tick
@@ -96,11 +103,8 @@ class RadiationSensor:
         self._next_heartbeat_t: float | None = None
         self._next_reading_t: float | None = None
         self.published = 0
-        # the integral of the rate over the reading's period so far: [counts], [s], last tick [s]
-        self._counted = 0.0
-        self._counted_s = 0.0
-        self._last_t: float | None = None
-        self._last_rate_cps = 0.0
+        # what an integrating field has counted of the reading's period so far
+        self._counter = RateCounter(field) if isinstance(field, IntegratingField) else None
 
     @property
     def component_id(self) -> int:
@@ -131,26 +135,25 @@ class RadiationSensor:
         out: list[mavlink.MAVLink_message] = []
         if self._next_heartbeat_t is not None and now < self._next_heartbeat_t - 1.0:
             self._next_heartbeat_t = self._next_reading_t = None  # a new time base: start over
-            self._last_t = None
+            if self._counter is not None:
+                self._counter.restart()
         if self._next_heartbeat_t is None or now >= self._next_heartbeat_t - 1e-9:
             out.append(self.heartbeat())
             self._next_heartbeat_t = _next(self._next_heartbeat_t, 1.0, now)
         period = 1.0 / self.config.rate_hz
+        counter = self._counter
         if xy_m is None:
-            self._last_t = None  # no position: the period's count starts again
-            self._counted = self._counted_s = 0.0
+            if counter is not None:
+                counter.restart()  # no position: the period's count starts again
             return out
-        integrating = isinstance(self.field, IntegratingField)
         due = self._next_reading_t is None or now >= self._next_reading_t - 1e-9
-        if integrating and (
-            due or self._last_t is None or now - self._last_t >= period / SAMPLES_PER_PERIOD
-        ):
-            self._accumulate(now, xy_m, height_m)
+        if counter is not None and (due or counter.since(now) >= period / SAMPLES_PER_PERIOD):
+            counter.add(xy_m, height_m, now)
         if due:
             self._next_reading_t = _next(self._next_reading_t, period, now)
             value: float | None
-            if integrating:
-                value = self._integrated_reading(period)
+            if counter is not None:
+                value = counter.reading(period, self.rng)
             else:
                 value = float(self.field.reading(np.asarray(xy_m, dtype=float), self.rng))
             if self.faults is not None and value is not None:
@@ -162,26 +165,47 @@ class RadiationSensor:
                 self.published += 1
         return out
 
-    def _accumulate(self, now: float, xy_m: tuple[float, float], height_m: float | None) -> None:
-        """Add the rate since the last tick to the period's count (trapezoid rule)."""
-        assert isinstance(self.field, IntegratingField)
-        rate = self.field.rate_cps(np.asarray(xy_m, dtype=float), height_m)
-        if self._last_t is not None and now > self._last_t:
-            dt = now - self._last_t
-            # the rate over [last, now]: the mean of its ends (trapezoid)
-            self._counted += 0.5 * (rate + self._last_rate_cps) * dt
-            self._counted_s += dt
-        self._last_t, self._last_rate_cps = now, rate
 
-    def _integrated_reading(self, period_s: float) -> float:
-        """The reading [cps] due now: Poisson counts of the period's mean rate, over the period."""
-        assert isinstance(self.field, IntegratingField)
+class RateCounter:
+    """What an integrating detector counts over one reading: its rate along the path.
+
+    ``add`` the rate at each sampled position (the trapezoid rule between
+    samples); ``reading`` then draws the period's Poisson counts at the mean
+    rate and starts the next period. The fake's sensor and the offline
+    simulation both count this way.
+    """
+
+    def __init__(self, field: IntegratingField) -> None:
+        self.field = field
+        self._counted = 0.0  # [counts] of the period so far ...
+        self._counted_s = 0.0  # ... over this long [s]
+        self._last: tuple[float, float] | None = None  # (t [s], rate [cps]) of the last sample
+
+    def restart(self) -> None:
+        """Forget the period so far (no position, or a new time base)."""
+        self._counted = self._counted_s = 0.0
+        self._last = None
+
+    def since(self, t: float) -> float:
+        """Seconds from the last sample to ``t`` (infinite before the first)."""
+        return math.inf if self._last is None else t - self._last[0]
+
+    def add(self, xy_m: tuple[float, float], height_m: float | None, t: float) -> None:
+        """The rate at ``xy_m`` and ``height_m`` at time ``t``, added to the period's count."""
+        rate = self.field.rate_cps(np.asarray(xy_m, dtype=float), height_m)
+        if self._last is not None and t > self._last[0]:
+            dt = t - self._last[0]
+            self._counted += 0.5 * (rate + self._last[1]) * dt
+            self._counted_s += dt
+        self._last = (t, rate)
+
+    def reading(self, period_s: float, rng: np.random.Generator) -> float:
+        """The reading due now [cps]: Poisson counts of the period's mean rate, over the period."""
+        mean = 0.0 if self._last is None else self._last[1]
         if self.field.integrate and self._counted_s > 0:
             mean = self._counted / self._counted_s
-        else:
-            mean = self._last_rate_cps
         self._counted = self._counted_s = 0.0
-        return self.field.counts_cps(mean, period_s, self.rng)
+        return self.field.counts_cps(mean, period_s, rng)
 
 
 def _next(previous: float | None, period: float, now: float) -> float:

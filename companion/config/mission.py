@@ -22,7 +22,14 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from matplotlib.path import Path as PolygonPath
-from pydantic import Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    Field,
+    ModelWrapValidatorHandler,
+    PrivateAttr,
+    ValidationError,
+    model_validator,
+)
 
 from companion.config.base import (
     Frozen,
@@ -32,7 +39,9 @@ from companion.config.base import (
     format_validation_error,
     read_yaml,
 )
-from companion.config.sim import SimConfig
+from companion.config.dose import count_rate_at_height, to_uSv_h
+from companion.config.scale import Derived, derive_defaults, mission_scale
+from companion.config.sim import SimConfig, check_detector, mission_context
 from companion.config.vehicle import Origin, SensorConfig
 
 __all__ = [
@@ -41,6 +50,7 @@ __all__ = [
     "AltitudeLimits",
     "CircleFence",
     "ContourConfig",
+    "DoseThreshold",
     "EkfConfig",
     "EstimatorConfig",
     "FailsafeConfig",
@@ -53,6 +63,7 @@ __all__ = [
     "TrackerConfig",
     "TrackerMethod",
     "load_mission",
+    "paper_default",
 ]
 
 COUNT_FLOOR = 1.0  # readings are counts, floored here before their log: u = ln max(z, 1)
@@ -226,11 +237,38 @@ class FailsafeConfig(Frozen):
     battery_reserve_fraction: Annotated[float, Field(ge=0, le=1)] = 0.25  # return below this
 
 
+class DoseThreshold(Frozen):
+    """The threshold the crew means: a dose rate 1 m above ground, ``{value: 0.23, units: uSv/h}``.
+
+    The tracker follows counts: the threshold becomes the rate the calibrated
+    detector reads at the mission's altitude over ground at this dose rate
+    (``companion.config.dose.count_rate_at_height``; the ground taken as
+    level with home). Needs ``sensor.calibration``.
+    """
+
+    value: Positive
+    units: str = "uSv/h"
+
+    @model_validator(mode="after")
+    def _dose_rate(self) -> DoseThreshold:
+        to_uSv_h(self.value, self.units)  # ValueError names the units it knows
+        return self
+
+    @property
+    def uSv_h(self) -> float:
+        return to_uSv_h(self.value, self.units)
+
+    def __str__(self) -> str:
+        return f"{self.value:g} {self.units}"
+
+
 class MissionConfig(Frozen):
     """The ``mission`` section."""
 
     start_m: Vec2  # the paper's x0, local east/north [m]
-    threshold: float | Literal["start"] = "start"  # beta, or z(x0) as in the paper
+    scale_m: Positive | None = None  # every default length follows it (companion.config.scale)
+    # beta in the sensor's units, z(x0) as in the paper, or a dose rate on the ground
+    threshold: float | Literal["start"] | DoseThreshold = "start"
     reference_point_m: Vec2 | None = None  # O_ref; found in flight when absent
     tracker: TrackerConfig = TrackerConfig()
     acquire: AcquireConfig = AcquireConfig()
@@ -259,16 +297,8 @@ class MissionConfig(Frozen):
     def _consistent(self) -> MissionConfig:
         if isinstance(self.threshold, float) and self.threshold <= 0:
             raise ValueError("threshold must be > 0 or 'start'")
-        logs = self.tracker.method == "contour" or (
-            self.tracker.method == "lawnmower" and self.tracker.lawnmower.interpolation == "kriging"
-        )
-        if logs and isinstance(self.threshold, float) and self.threshold <= COUNT_FLOOR:
-            who = "contour follower" if self.tracker.method == "contour" else "lawnmower's kriging"
-            raise ValueError(
-                f"threshold {self.threshold:g} is at or under {COUNT_FLOOR:g} count, where the "
-                f"{who}'s field model of ln counts floors every reading: no boundary to "
-                "follow there"
-            )
+        if isinstance(self.threshold, float) and _logs(self) and self.threshold <= COUNT_FLOOR:
+            raise ValueError(_at_floor(self, self.threshold))
         if self.geofence is not None:
             fence = self.geofence
             for name, xy in (
@@ -286,14 +316,92 @@ class MissionConfig(Frozen):
         return self
 
 
+def _logs(mission: MissionConfig) -> bool:
+    """Whether the mission's tracker models ln counts (and so floors them)."""
+    return mission.tracker.method == "contour" or (
+        mission.tracker.method == "lawnmower"
+        and mission.tracker.lawnmower.interpolation == "kriging"
+    )
+
+
+def _at_floor(mission: MissionConfig, beta: float) -> str:
+    who = "contour follower" if mission.tracker.method == "contour" else "lawnmower's kriging"
+    return (
+        f"threshold {beta:g} is at or under {COUNT_FLOOR:g} count, where the {who}'s field "
+        "model of ln counts floors every reading: no boundary to follow there"
+    )
+
+
 class MissionFile(Frozen):
-    """A whole mission file."""
+    """A whole mission file.
+
+    Before validation, the defaults that are lengths, times and budgets are
+    sized to the mission (:mod:`companion.config.scale`); a key the file
+    gives is kept.
+    """
 
     name: str | None = None  # what the crew calls the survey; the file's name if not given
     origin: Origin = Origin(lat_deg=36.4440, lon_deg=136.5930, alt_m=0.0)
     sensor: SensorConfig = SensorConfig()
     mission: MissionConfig
     sim: SimConfig = SimConfig()
+
+    @model_validator(mode="after")
+    def _threshold_readable(self) -> MissionFile:
+        check_detector(self.sensor, self.sim)
+        threshold = self.mission.threshold
+        if isinstance(threshold, DoseThreshold) and self.sensor.calibration is None:
+            raise ValueError(
+                f"mission.threshold: a dose rate ({threshold}) needs sensor.calibration, the "
+                "detector's counts per uSv/h, to become the counts the tracker follows"
+            )
+        beta = self.beta()
+        if beta is not None and _logs(self.mission) and beta <= COUNT_FLOOR:
+            raise ValueError(_at_floor(self.mission, beta))
+        return self
+
+    def beta(self) -> float | None:
+        """The tracker's threshold in the sensor's units; None for z(x0) (``start``).
+
+        >>> raw = {"sensor": {"calibration": {}}, "mission": {"start_m": [0, 0],
+        ...        "altitude_m": 30, "threshold": {"value": 0.23, "units": "uSv/h"}}}
+        >>> round(MissionFile.model_validate(raw).beta(), 1)
+        94.6
+        """
+        threshold = self.mission.threshold
+        if threshold == "start":
+            return None
+        if isinstance(threshold, DoseThreshold):
+            assert self.sensor.calibration is not None  # validated
+            return count_rate_at_height(
+                threshold.uSv_h, self.mission.altitude_m, self.sensor.calibration
+            )
+        return float(threshold)
+
+    _derived: tuple[Derived, ...] = PrivateAttr(default=())
+    _scale_why: str = PrivateAttr(default="")
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _scaled_defaults(cls, data: Any, handler: ModelWrapValidatorHandler[MissionFile]) -> Any:
+        if not isinstance(data, dict):
+            return handler(data)
+        filled, derived = derive_defaults(data, paper_default)
+        mission = handler(filled)
+        scale = mission_scale(data)
+        mission._derived = tuple(derived)
+        mission._scale_why = "" if scale is None else scale[1]
+        return mission
+
+    @property
+    def derived(self) -> tuple[Derived, ...]:
+        """The defaults this mission's scale chose (key, value, why); none at the paper's."""
+        return self._derived
+
+    @property
+    def scale_why(self) -> str:
+        """Where ``mission.scale_m`` came from, for ``companion check``."""
+        return self._scale_why
 
     def with_overrides(
         self, *, method: TrackerMethod | None = None, seed: int | None = None
@@ -315,6 +423,27 @@ def load_mission(path: str | Path, data: dict[str, Any] | None = None) -> Missio
     if isinstance(raw, dict) and "name" not in raw:
         raw = {"name": Path(path).stem, **raw}
     try:
-        return MissionFile.model_validate(raw)
+        return MissionFile.model_validate(raw, context=mission_context(path))
     except ValidationError as exc:
         raise format_validation_error(path, exc) from exc
+
+
+_SECTIONS: dict[str, type[BaseModel]] = {
+    "mission": MissionConfig,
+    "mission.acquire": AcquireConfig,
+    "mission.tracker": TrackerConfig,
+    "mission.tracker.ekf": EkfConfig,
+    "mission.tracker.contour": ContourConfig,
+    "mission.tracker.lawnmower": LawnmowerConfig,
+}
+
+
+def paper_default(dotted: str) -> float:
+    """The model's default of a dotted key (``mission.tracker.contour.lookahead_m``).
+
+    >>> paper_default("mission.tracker.contour.lookahead_m")
+    1.0
+    """
+    section, _, key = dotted.rpartition(".")
+    default = _SECTIONS[section].model_fields[key].default
+    return float(default)

@@ -164,14 +164,20 @@ def make_tracker(mission: MissionFile) -> Tracker:
     from companion.tracking.polar import PolarTracker
 
     m = mission.mission
-    beta = None if m.threshold == "start" else float(m.threshold)
+    beta = mission.beta()
     if m.tracker.method == "contour":
         # the tracker's own time budget cannot outlast the mission's
         contour = m.tracker.contour
         contour = contour.model_copy(
             update={"max_time_s": min(contour.max_time_s, m.time_budget_s)}
         )
-        return ContourTracker(contour, start_m=m.start_m, beta=beta, speed_m_s=m.cruise_speed_m_s)
+        return ContourTracker(
+            contour,
+            start_m=m.start_m,
+            beta=beta,
+            speed_m_s=m.cruise_speed_m_s,
+            scale=m.scale_m or 1.0,
+        )
     if m.tracker.method == "lawnmower":
         return LawnmowerTracker(m.tracker.lawnmower, start_m=m.start_m, beta=beta)
     return PolarTracker(

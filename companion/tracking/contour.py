@@ -113,7 +113,7 @@ ANCHOR_READINGS = 1  # the closure anchors begin this many readings into the loo
 ANCHOR_FRACTION = 0.25  # ... and run to this fraction of the loop's path so far
 TRAVEL_READINGS = 3  # the direction of travel is taken over this many readings
 CLOSURE_ALIGN_RAD = 1.2  # closing, the heading is within this of the loop's first heading
-TANGENT_RIDGE = 0.05  # the boundary points' quadratic: ridge on its curvature term [m^2]
+TANGENT_RIDGE = 0.05  # the boundary points' quadratic: ridge on its curvature term [m^4]
 TANGENT_MIN_SPAN = 0.3  # ... fitted once the points span this fraction of the window
 TANGENT_READINGS = 40  # ... of at most this many latest readings
 MAX_STRETCH_GAP_M = 1.0  # a placed point nearer a stretch of path this far from its own is dropped
@@ -248,6 +248,10 @@ class ContourTracker:
     speed_m_s
         The speed it is flown at [m/s] (``mission.cruise_speed_m_s``): what a
         second look would cost in time.
+    scale
+        The mission's length scale ``s`` (``mission.scale_m`` / 1 m): this
+        module's own lengths (``PROBE_SPREAD_M`` ...) are the paper's times it,
+        as the configuration's are (``companion.config.scale``).
     """
 
     def __init__(
@@ -257,10 +261,12 @@ class ContourTracker:
         start_m: tuple[float, float],
         beta: float | None = None,
         speed_m_s: float = 1.0,
+        scale: float = 1.0,
     ) -> None:
         self.mode: Literal["step", "continuous"] = "continuous"
         self.cfg = cfg
         self.speed_m_s = speed_m_s
+        self.scale = scale
         self.start_m = start_m
         self.beta = beta
         self._beta_from_start = beta is None
@@ -332,7 +338,10 @@ class ContourTracker:
         if self.state.terminal:
             return self._status()
         previous = self.readings[-1] if self.readings else None
-        dt = 0.0 if previous is None else min(max(m.t - previous.t, 0.0), 1.0)
+        # the heading may turn by omega_max dt: dt is the gap since the last reading,
+        # at most a fit window (a dropout's gap is not a licence to turn round)
+        gap_s = 0.0 if previous is None else max(m.t - previous.t, 0.0)
+        dt = min(gap_s, max(self.cfg.fit_window_s, 1.0))
         if previous is not None:
             self.path_m += math.dist(previous.xy_m, m.xy_m)
         self.readings.append(m)
@@ -528,7 +537,7 @@ class ContourTracker:
         values = np.log(np.maximum([r.value for r in window], COUNT_FLOOR))
         # newer readings weigh more: a linear ramp over the window
         weights = 1.0 - np.array([m.t - r.t for r in window]) / (1.5 * self.cfg.fit_window_s)
-        prior = float(weights.sum()) * PRIOR_LENGTH_M**2
+        prior = float(weights.sum()) * (self.scale * PRIOR_LENGTH_M) ** 2
         if self.phase == "probe":
             prior *= 1e-3  # nothing is known yet: let the probe's readings speak
         return fit_local_plane(offsets, values, weights, self._gradient, prior)
@@ -568,7 +577,7 @@ class ContourTracker:
         model = self._field_model(start, stop)
         xy = model.xy
         along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
-        flown = np.arange(0.0, along[-1] + 1e-9, SEED_SPACING_M)
+        flown = np.arange(0.0, along[-1] + 1e-9, self.scale * SEED_SPACING_M)
         seeds = np.c_[np.interp(flown, along, xy[:, 0]), np.interp(flown, along, xy[:, 1])]
         points, std, kept = model.level_points(
             seeds, math.log(self.beta), max_shift_m=self.cfg.max_shift_m
@@ -578,7 +587,7 @@ class ContourTracker:
             float(along[end - start]) if end is not None and start <= end < stop else math.inf
         )
         gap = stretch_gap_m(points, flown[kept], seeds, flown, loop_length_m)
-        own = gap <= MAX_STRETCH_GAP_M
+        own = gap <= self.scale * MAX_STRETCH_GAP_M
         return points[own], std[own], flown[kept][own]
 
     def _field_model(self, start: int, stop: int) -> LogFieldModel:
@@ -623,7 +632,9 @@ class ContourTracker:
         self._probe_angle = angle
         xy = np.array([r.xy_m for r in self.readings])
         spread = np.sqrt(np.maximum(np.linalg.eigvalsh(np.cov(xy.T)), 0.0)) if len(xy) > 2 else [0]
-        if (min(spread) >= PROBE_SPREAD_M and len(xy) >= 6) or self._probe_swept_rad >= TWO_PI:
+        if (
+            min(spread) >= self.scale * PROBE_SPREAD_M and len(xy) >= 6
+        ) or self._probe_swept_rad >= TWO_PI:
             self._begin_after_probe(m)
             return
         r = self.cfg.probe_radius_m
@@ -701,7 +712,7 @@ class ContourTracker:
     def _follow(self, m: Measurement, value: float, gradient: FloatArray, dt: float) -> None:
         """The guidance law of the module docstring, then closure and the second look."""
         assert self.beta is not None
-        g_norm = max(float(np.hypot(*gradient)), MIN_GRADIENT_PER_M)
+        g_norm = max(float(np.hypot(*gradient)), MIN_GRADIENT_PER_M / self.scale)
         cross_track_m = (value - math.log(self.beta)) / g_norm  # d > 0: inside the region
         unit = gradient / g_norm
         local = self._local_boundary(m, cross_track_m, unit)
@@ -780,10 +791,11 @@ class ContourTracker:
         if len(recent) < 4 or float(np.ptp(x)) < TANGENT_MIN_SPAN * window_m:
             return None
         design = np.c_[np.ones_like(x), x, x * x]
-        normal = design.T @ design + np.diag([1e-9, 1e-9, TANGENT_RIDGE])
+        ridge = TANGENT_RIDGE * self.scale**4  # the x^2 column grows as s^2, its normal as s^4
+        normal = design.T @ design + np.diag([1e-9, 1e-9, ridge])
         rhs = design.T @ y
         if self.cfg.steering == "pursuit":
-            rhs[2] += TANGENT_RIDGE * self._curvature_prior
+            rhs[2] += ridge * self._curvature_prior
         a, b, c = (float(v) for v in np.linalg.solve(normal, rhs))
         self._curvature_prior = c
         return LocalBoundary(origin_m=q, frame_rad=plane_rad, coefficients=(a, b, c))
@@ -1029,7 +1041,7 @@ class ContourTracker:
             }
         entry_s = s[worst] - window_m / 2 - self.cfg.second_look_lead_m
         entry = int(np.argmin(_arc_apart(s, entry_s, perimeter_m)))
-        span_m = self.cfg.second_look_lead_m + window_m + SECOND_LOOK_TAIL_M
+        span_m = self.cfg.second_look_lead_m + window_m + self.scale * SECOND_LOOK_TAIL_M
         transit_m = math.dist(self.readings[-1].xy_m, tuple(ring[entry]))
         loop_m = self._loop_along[-1]  # the path from the loop's first reading to its last
         cap_m = max(self.cfg.second_look_max_fraction * loop_m, span_m)
@@ -1071,7 +1083,7 @@ class ContourTracker:
         assert self._look_ring is not None
         ring, _, _, entry, _, _ = self._look_ring
         here = ring[entry]
-        if math.dist(m.xy_m, here) > SECOND_LOOK_JOIN_M:
+        if math.dist(m.xy_m, here) > self.scale * SECOND_LOOK_JOIN_M:
             self._target = PositionTarget((float(here[0]), float(here[1])), False)
             return
         ahead = ring[(entry + 2) % len(ring)]
@@ -1098,7 +1110,7 @@ class ContourTracker:
         nearest = int(np.argmin(distance))
         on_m = (s[nearest] - s[entry]) % perimeter_m
         rejoined = (
-            distance[nearest] <= SECOND_LOOK_REJOIN_M
+            distance[nearest] <= self.scale * SECOND_LOOK_REJOIN_M
             and span_m <= on_m < perimeter_m / 2 + span_m
             and flown_m >= 0.8 * span_m
         )

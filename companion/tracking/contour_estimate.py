@@ -58,7 +58,11 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-MIN_GRADIENT_PER_M = 0.2  # abs(grad ln z) is floored at this in d = (u - ln beta) / abs(g) [1/m]
+MIN_GRADIENT_PER_M = (
+    0.2  # abs(grad ln z) is floored at this in d = (u - ln beta) / abs(g) [1/m] ...
+)
+PAPER_LENGTH_M = 0.9  # ... and a step onto the level set is at most 0.25 m, for a model this long:
+# both follow the model's length scale (gp_length_m), as every length does (companion.config.scale)
 REPARAMETRISATIONS = 5  # times each point's parameter moves to its nearest place on the fit
 SIGNAL_VAR_FACTORS = np.logspace(0.0, 2.0, 9)  # the process's variance: this x the residuals'
 GRID_SPACING_M = 0.03  # the field model's level set is traced on a grid this fine ...
@@ -239,6 +243,8 @@ class LogFieldModel:
         self.centre = xy_m.mean(axis=0)
         self.xy = xy_m
         self.length_m = length_m
+        self._scale = length_m / PAPER_LENGTH_M
+        self.min_gradient_per_m = MIN_GRADIENT_PER_M / self._scale
         design = self._design(xy_m)
         w = 1.0 / self.noise_var
         weighted = design * np.sqrt(w)[:, None]
@@ -294,7 +300,7 @@ class LogFieldModel:
         follower's fit. Returns (inward (M, 2), half-width (M,) [m]).
         """
         _, grad, var = self.predict(q_m)
-        g = np.maximum(np.hypot(*grad.T), MIN_GRADIENT_PER_M)
+        g = np.maximum(np.hypot(*grad.T), self.min_gradient_per_m)
         return grad / g[:, None], sigmas * np.sqrt(var) / g  # ln z rises into the region
 
     def band(self, ring_m: FloatArray, sigmas: float) -> tuple[FloatArray, FloatArray]:
@@ -358,8 +364,9 @@ class LogFieldModel:
         """Newton steps from each seed onto ``{mu = level}``.
 
         ``q <- q - (mu(q) - level) grad mu / abs(grad mu)^2``, each step at most
-        0.25 m. Returns the points (K, 2) [m] that converged within ``max_shift_m``
-        of their seed, each one's standard deviation across the level set,
+        0.25 m at the paper's 0.9 m length (and in proportion to it). Returns
+        the points (K, 2) [m] that converged within ``max_shift_m`` of their
+        seed, each one's standard deviation across the level set,
         ``sqrt(var(q)) / abs(grad mu(q))`` [m], and the indices of their seeds.
         """
         q = seeds_m.copy()
@@ -368,12 +375,13 @@ class LogFieldModel:
             g2 = np.maximum(np.sum(grad**2, axis=1), 1e-12)
             step = -((mean - level) / g2)[:, None] * grad
             norm = np.hypot(*step.T)
-            q += step * np.minimum(1.0, 0.25 / np.maximum(norm, 1e-12))[:, None]
+            cap_m = 0.25 * self._scale
+            q += step * np.minimum(1.0, cap_m / np.maximum(norm, 1e-12))[:, None]
         mean, grad, var = self.predict(q)
         g = np.hypot(*grad.T)
         ok = (
             (np.hypot(*(q - seeds_m).T) <= max_shift_m)
-            & (g >= MIN_GRADIENT_PER_M)
+            & (g >= self.min_gradient_per_m)
             & (np.abs(mean - level) < 0.02)
         )
         return q[ok], np.sqrt(var[ok]) / g[ok], np.flatnonzero(ok)
