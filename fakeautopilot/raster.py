@@ -126,13 +126,16 @@ class RasterMap:
     def value(self, xy_m: ArrayLike) -> FloatArray:
         """The map [``units``] at points (..., 2) [m]: bilinear, the edge value outside."""
         xy = np.asarray(xy_m, dtype=np.float64)
-        if not self._warned:
+        if not self._warned and self.source not in _WARNED:
             x0, x1, y0, y1 = self.extent_m()
             x, y = xy[..., 0], xy[..., 1]
             if np.any((x < x0) | (x > x1) | (y < y0) | (y > y1)):
                 self._warned = True
+                _WARNED.add(self.source)  # once a process, however often the map is built
                 logger.warning(
-                    "%s: read outside the map (x %.1f..%.1f, y %.1f..%.1f m): its edge value",
+                    "%s: the field is read past the map's edge (x %.1f..%.1f, y %.1f..%.1f m), "
+                    "where it is taken as the edge value (an aerial detector's footprint "
+                    "reaches hundreds of metres)",
                     self.source,
                     x0,
                     x1,
@@ -140,6 +143,9 @@ class RasterMap:
                     y1,
                 )
         return bilinear(self.xs_m, self.ys_m, self.values, xy)
+
+
+_WARNED: set[str] = set()  # the maps read past their edge in this process, warned once
 
 
 def _read_csv(path: Path) -> tuple[FloatArray, FloatArray, FloatArray]:

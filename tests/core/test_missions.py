@@ -19,7 +19,7 @@ def test_there_are_bundled_missions():
 @pytest.mark.parametrize("path", MISSIONS, ids=lambda p: p.name)
 def test_every_mission_file_loads(path):
     mission = load_mission(path)
-    assert mission.sim.field.components
+    assert mission.sim.field.components or mission.sim.field.raster is not None
 
 
 def write(tmp_path, text):

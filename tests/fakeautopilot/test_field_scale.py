@@ -87,7 +87,7 @@ def test_bilinear_is_exact_on_a_linear_map_and_the_edge_holds_outside(caplog):
     with caplog.at_level(logging.WARNING, logger="fakeautopilot.raster"):
         assert float(m.value([40.0, 10.0])) == pytest.approx(2.0 + 15.0 - 2.5)
         m.value([-5.0, -5.0])
-    assert [r.message for r in caplog.records if "outside the map" in r.message] != []
+    assert [r.message for r in caplog.records if "past the map's edge" in r.message] != []
     assert len(caplog.records) == 1  # logged once
     assert m.covers((1.0, 29.0, 1.0, 19.0)) and not m.covers((1.0, 31.0, 1.0, 19.0))
 

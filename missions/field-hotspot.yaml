@@ -1,0 +1,44 @@
+# Field scale: a Cs-137 deposition a few hundred metres across on a natural
+# background, outlined at the level Japan's decontamination areas are drawn at:
+# 0.23 uSv/h 1 m above ground, flown at 30 m, 5 m/s, one reading a second.
+# The background is the European Atlas of Natural Radiation's terrestrial gamma
+# dose rate (41-100 nSv/h here), its 10 km cells flown at 1:100; the deposition
+# is two Gaussians (an invented, plausible fallout patch). Map credit: Tollefsen
+# T., De Cort M., Cinelli G., Gruber V., Bossew P. (2016), European Commission,
+# JRC, PID http://data.europa.eu/89h/jrc-eanr-07_terrestrial-gamma-dose, CC BY 4.0,
+# (c) European Union 1995-2024; a window cut out, coordinates shifted.
+name: field-hotspot
+origin: {lat_deg: 37.52, lon_deg: 140.92, alt_m: 200.0}
+sensor:
+  rate_hz: 1.0
+  units: cps
+  calibration: {}                 # a 2x2-inch NaI(Tl) for Cs-137 (docs/fields.md)
+mission:
+  start_m: [397.0, 295.0]         # on the 0.23 uSv/h line on the ground, its east side
+  threshold: {value: 0.23, units: uSv/h}
+  scale_m: 100                    # about a third of the region's width
+  altitude_m: 30.0
+  cruise_speed_m_s: 5.0
+  geofence: {kind: circle, center_m: [250, 250], radius_m: 500}
+  tracker: {method: contour}
+sim:
+  detector: {model: aerial}
+  field:
+    raster: {path: maps/eanr_tgdr_bohemia_10km.csv, units: nSv/h, scale: 0.01, offset_m: [-4000, -3700]}
+    components:                   # peaks in the map's units, nSv/h at 1 m
+      - {peak: 1200, mean_m: [250, 250], cov_m2: [[5600, 1800], [1800, 3200]]}
+      - {peak: 500, mean_m: [170, 330], cov_m2: [[2000, 0], [0, 1500]]}
+    noise: {kind: poisson}
+    seed: 1
+  vehicle:
+    max_speed_horizontal_m_s: 12.0
+    max_accel_horizontal_m_s2: 3.0
+    max_speed_up_m_s: 3.0
+    max_speed_down_m_s: 2.0
+    takeoff_alt_m: 30.0
+    return_alt_m: 40.0
+    land_speed_m_s: 1.0
+    battery_capacity_mah: 16000
+    current_flying_a: 30.0
+    gps_accuracy_m: 1.0           # plain GNSS: about 1 m, an error drifting over minutes
+    gps_error_correlation_s: 120.0
