@@ -267,9 +267,13 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from companion.flight import check
+    from companion.flight import check, map_gap
 
-    print(check(load_mission(args.mission), resolved=args.resolved, simulate_loop=args.simulate))
+    mission = load_mission(args.mission)
+    gap = map_gap(mission)
+    if gap is not None:
+        raise ConfigError(args.mission, "sim.field.raster", gap)
+    print(check(mission, resolved=args.resolved, simulate_loop=args.simulate))
     return EXIT_OK
 
 

@@ -40,6 +40,7 @@ from companion.mission.flight_outputs import (
     position_band_m,
     write_flight_outputs,
 )
+from companion.mission.geofence import Geofence
 from companion.mission.outcome import MissionOutcome
 from companion.mission.record import FlightRecord, read_records
 from companion.mission.runner import MissionRunner
@@ -430,6 +431,23 @@ def check(mission: MissionFile, *, resolved: bool = False, simulate_loop: bool =
                 f"something off; with all of them at their longest {most:.0f} s, {verdict} "
                 "the budget"
             )
+    resolution = reading_resolution(mission)
+    if resolution is not None:
+        sigma_m, counts, gradient = resolution
+        lines.append(
+            f"readings: each places the boundary to +/- {sigma_m:.3g} m (the median round it: "
+            f"{counts:.3g} counts a reading, and the field's log changes {gradient:.3g} a metre "
+            f"across it, {100 * gradient:.3g} %/m)"
+        )
+        scale_m = m.scale_m or 1.0
+        if sigma_m > UNRESOLVED_SCALES * scale_m:
+            lines.append(
+                f"warning: the readings cannot hold this boundary: +/- {sigma_m:.3g} m each is "
+                f"over {UNRESOLVED_SCALES:g} x the mission's scale ({scale_m:g} m); the follower "
+                "will wander and end suspect. Fly lower or slower, read less often, or carry a "
+                "larger detector (the counts a reading), or choose a level where the field is "
+                "steeper"
+            )
     lines.extend(f"warning: {w}" for w in mission_warnings(mission))
     return "\n".join(lines)
 
@@ -462,6 +480,87 @@ def _scale_lines(mission: MissionFile) -> list[str]:
 def _number(value: float) -> str:
     """A derived value as a person reads it: 15,000 not 1.5e+04, 0.24 not 0.24000000001."""
     return f"{value:,.0f}" if abs(value) >= 1000 else f"{value:.3g}"
+
+
+UNRESOLVED_SCALES = 0.5  # a reading placing the boundary worse than this x scale_m: warned
+
+
+def reading_resolution(mission: MissionFile) -> tuple[float, float, float] | None:
+    """How well one reading places the simulated boundary: (sigma [m], counts, gradient [1/m]).
+
+    A reading of ``N`` counts has ``ln`` error ``1 / sqrt(N)`` (Poisson); over
+    a field whose ``ln`` changes by ``g`` a metre across the boundary it
+    places the boundary to ``1 / (sqrt(N) g)``. The median round the
+    boundary at the threshold; ``N`` is the threshold's counts over one
+    period for a sensor in counts per second. None without a simulated field.
+    """
+    m = mission.mission
+    if "field" not in mission.sim.model_fields_set:
+        return None
+    the_field = _field_of(mission)
+    beta = mission.beta()
+    if beta is None:
+        beta = float(the_field.expected(np.asarray(m.start_m)))
+    try:
+        ring = the_field.truth_boundary(beta, near_m=m.start_m, spacing_m=_coarse_m(the_field))
+    except ValueError:
+        return None
+    step_m = 0.01 * (m.scale_m or 1.0)
+    points = ring[:: max(1, len(ring) // 40)]
+    here = the_field.expected(points)
+    east = the_field.expected(points + np.array([step_m, 0.0]))
+    north = the_field.expected(points + np.array([0.0, step_m]))
+    gradient = float(np.median(np.hypot(np.log(east / here), np.log(north / here)) / step_m))
+    per_second = mission.sensor.units.lower() in ("cps", "counts/s", "counts per second")
+    counts = beta / mission.sensor.rate_hz if per_second else beta
+    if gradient <= 0 or counts <= 0:
+        return None
+    return 1.0 / (math.sqrt(counts) * gradient), counts, gradient
+
+
+def map_gap(mission: MissionFile) -> str | None:
+    """Why the mission could fly where its raster map has no cells; None if it cannot.
+
+    Where it could fly: inside the geofence, or without one within twice the
+    look-ahead of its simulated boundary. Outside its cells a map is taken
+    as its edge value, which is no map at all: ``check`` refuses the file.
+    """
+    raster = mission.sim.field.raster
+    if raster is None:
+        return None
+    m = mission.mission
+    the_field = _field_of(mission)
+    if m.geofence is not None:
+        ring = Geofence.from_config(m.geofence).ring_m()
+        where = "inside its geofence"
+    else:
+        beta = mission.beta()
+        if beta is None:
+            beta = float(the_field.expected(np.asarray(m.start_m)))
+        try:
+            ring = the_field.truth_boundary(beta, near_m=m.start_m, spacing_m=_coarse_m(the_field))
+        except ValueError:
+            ring = np.asarray([m.start_m])
+        ring = np.vstack(
+            [
+                ring + 2.0 * m.tracker.contour.lookahead_m * np.array(d)
+                for d in ((1, 1), (1, -1), (-1, 1), (-1, -1))
+            ]
+        )
+        where = "round its boundary (it has no geofence)"
+    box = (
+        float(ring[:, 0].min()),
+        float(ring[:, 0].max()),
+        float(ring[:, 1].min()),
+        float(ring[:, 1].max()),
+    )
+    if the_field.covers(box):
+        return None
+    return (
+        f"the map {raster.path} does not cover where the mission can fly {where}: x "
+        f"{box[0]:.0f}..{box[1]:.0f}, y {box[2]:.0f}..{box[3]:.0f} m; move it with "
+        "sim.field.raster.offset_m or fence the mission inside it"
+    )
 
 
 def _threshold(mission: MissionFile) -> str:

@@ -47,3 +47,36 @@ def test_the_hotspot_is_mapped_done_through_mavlink_against_the_ground_isoline(t
     assert tracked_m <= 1.4 * path_length_m(ground)
     # no position of before the fix, and the GNSS a survey drone has
     assert outcome.summary()["position_accuracy_m"] == 1.0
+
+
+def test_check_refuses_a_mission_that_could_fly_off_its_map(tmp_path: Path, capsys):
+    """Outside its cells a map is its edge value: no map at all. check names the key."""
+    from companion.cli import main
+
+    text = (MISSIONS / "field-hotspot.yaml").read_text()
+    maps = (MISSIONS / "maps").resolve()
+    moved = text.replace("path: maps/", f"path: {maps}/").replace(
+        "offset_m: [-4000, -3700]", "offset_m: [-4500, -3700]"
+    )
+    path = tmp_path / "off-map.yaml"
+    path.write_text(moved)
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: sim.field.raster: the map" in err
+    assert "does not cover where the mission can fly inside its geofence" in err
+    path.write_text(text.replace("path: maps/", f"path: {maps}/"))
+    assert main(["check", str(path)]) == 0
+
+
+def test_check_says_how_well_a_reading_places_the_boundary_and_warns_when_it_cannot():
+    """The hotspot: +/- 9 m a reading, fine for a region 270 m across. The atlas's own
+    110 nSv/h plateau, from 30 m: hundreds of metres, and the crew is told before flying."""
+    from companion.flight import check
+
+    hotspot = check(load_mission(MISSIONS / "field-hotspot.yaml"))
+    line = next(x for x in hotspot.splitlines() if x.startswith("readings: each places"))
+    sigma_m = float(line.split("+/- ")[1].split(" m")[0])
+    assert 5.0 < sigma_m < 15.0
+    assert "cannot hold this boundary" not in hotspot
+    eanr = check(load_mission(MISSIONS / "field-eanr.yaml"))
+    assert "warning: the readings cannot hold this boundary" in eanr

@@ -67,6 +67,9 @@ def mission_at(base: str, directory: Path, origin: dict[str, float], **mission: 
     """A bundled mission placed at ``origin`` (the SITL's home), with overrides of ``mission``."""
     data = yaml.safe_load((ROOT / "missions" / base).read_text())
     data["origin"] = origin
+    raster = data.get("sim", {}).get("field", {}).get("raster")
+    if raster is not None:  # relative to the mission file, which moves
+        raster["path"] = str(ROOT / "missions" / raster["path"])
     data.setdefault("mission", {}).update(mission)
     path = directory / f"sitl-{base}"
     path.write_text(yaml.safe_dump(data, sort_keys=False))

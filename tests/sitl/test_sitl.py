@@ -14,13 +14,17 @@ import statistics
 import tempfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from fakekit import mavsdk_request_all_streams
 from harness import fly_in_memory, merge, write_mission
 from sitlkit import PX4_HOME, Flown, Stack, ardupilot, fly, mission_at, px4, truth_for
 
+from companion.config import load_mission
+from companion.evaluation import hausdorff_m
 from companion.mission.flight_outputs import write_flight_outputs
+from companion.simulation import mission_field, truth_rings
 from fakeautopilot.field import RadiationField
 from fakeautopilot.modes import Flavour
 
@@ -113,6 +117,39 @@ def test_a_crew_flies_the_mission_on_the_real_stack_as_well_as_on_the_fake(
     assert s["path_length_m"] < 100.0
     if name == "ardupilot":
         assert s["positions_before_fix"] > 0
+
+
+def _ground_hausdorff_m(mission_path: Path, ring: np.ndarray) -> float:
+    """The Hausdorff distance of ``ring`` to the mission's ground isoline (its dose rate)."""
+    mission = load_mission(mission_path)
+    m = mission.mission
+    rings = truth_rings(mission_field(mission), mission.beta(), m.start_m, m.threshold)
+    assert rings is not None
+    return hausdorff_m(ring, rings[0])
+
+
+@pytest.mark.parametrize("name", STACKS)
+def test_the_field_scale_hotspot_is_mapped_on_the_real_stack_as_on_the_fake(
+    name: str, tmp_path: Path
+) -> None:
+    """0.23 uSv/h from 30 m at 5 m/s, scored against the ground isoline on both."""
+    origin = AP_HOME if name == "ardupilot" else PX4_HOME
+    mission = mission_at("field-hotspot.yaml", tmp_path, origin)
+    with _stack(name) as stack:
+        flown = fly(stack, mission, tmp_path / "out", timeout_s=1500.0)
+    _assert_flown_whole(flown)
+    accuracy = flown.summary["position_accuracy_m"]
+    ring = np.loadtxt(tmp_path / "out" / "boundary_local.csv", delimiter=",", skiprows=1)
+    on_stack = _ground_hausdorff_m(mission, ring)
+    base = yaml.safe_load(mission.read_text())
+    gnss = {"sim": {"vehicle": {"gps_accuracy_m": accuracy}}}
+    path = tmp_path / "fake.yaml"  # the same mission, the fake's GNSS error the stack's h_acc
+    path.write_text(yaml.safe_dump(merge(base, gnss), sort_keys=False))
+    flavour = Flavour.ARDUPILOT if name == "ardupilot" else Flavour.PX4
+    flight = asyncio.run(fly_in_memory(path, flavour, out=tmp_path, max_sim_s=1200.0))
+    assert flight.outcome.estimate is not None
+    on_fake = _ground_hausdorff_m(path, flight.outcome.estimate.ring_m)
+    assert on_stack <= WITHIN * on_fake, (on_stack, on_fake, accuracy)
 
 
 @pytest.mark.ardupilot
