@@ -482,6 +482,20 @@ def _number(value: float) -> str:
     return f"{value:,.0f}" if abs(value) >= 1000 else f"{value:.3g}"
 
 
+def _simulated_boundary(mission: MissionFile) -> tuple[float, FloatArray] | None:
+    """(beta, the simulated boundary through the start on a coarse grid), or None."""
+    the_field = _field_of(mission)
+    m = mission.mission
+    beta = mission.beta()
+    if beta is None:
+        beta = float(the_field.expected(np.asarray(m.start_m)))
+    try:
+        ring = the_field.truth_boundary(beta, near_m=m.start_m, spacing_m=_coarse_m(the_field))
+    except ValueError:
+        return None
+    return beta, np.asarray(ring, dtype=float)
+
+
 UNRESOLVED_SCALES = 0.5  # a reading placing the boundary worse than this x scale_m: warned
 
 
@@ -498,13 +512,10 @@ def reading_resolution(mission: MissionFile) -> tuple[float, float, float] | Non
     if "field" not in mission.sim.model_fields_set:
         return None
     the_field = _field_of(mission)
-    beta = mission.beta()
-    if beta is None:
-        beta = float(the_field.expected(np.asarray(m.start_m)))
-    try:
-        ring = the_field.truth_boundary(beta, near_m=m.start_m, spacing_m=_coarse_m(the_field))
-    except ValueError:
+    found = _simulated_boundary(mission)
+    if found is None:
         return None
+    beta, ring = found
     step_m = 0.01 * (m.scale_m or 1.0)
     points = ring[:: max(1, len(ring) // 40)]
     here = the_field.expected(points)
@@ -534,13 +545,8 @@ def map_gap(mission: MissionFile) -> str | None:
         ring = Geofence.from_config(m.geofence).ring_m()
         where = "inside its geofence"
     else:
-        beta = mission.beta()
-        if beta is None:
-            beta = float(the_field.expected(np.asarray(m.start_m)))
-        try:
-            ring = the_field.truth_boundary(beta, near_m=m.start_m, spacing_m=_coarse_m(the_field))
-        except ValueError:
-            ring = np.asarray([m.start_m])
+        found = _simulated_boundary(mission)
+        ring = np.asarray([m.start_m]) if found is None else found[1]
         ring = np.vstack(
             [
                 ring + 2.0 * m.tracker.contour.lookahead_m * np.array(d)
