@@ -5,7 +5,9 @@
 For each mission, ``--starts`` starts spread evenly round the map's own
 isoline on the ground (the first is the file's ``start_m``), each flown
 offline (``companion simulate``'s flight: the same follower, the same
-detector, no MAVLink) and scored:
+detector, no MAVLink), or with ``--mavlink`` whole through MAVLink against
+the fake PX4 in lockstep (take-off to landing, as ``companion demo``; the
+compute columns are then empty), and scored:
 
 - Hausdorff to the ground isoline over the region's equivalent radius
   (sqrt(area / pi)), and to the isoline the detector sees from its height
@@ -15,6 +17,8 @@ detector, no MAVLink) and scored:
 - the follower's compute per reading (``tracker.step``, wall time on this
   host): median and 99th percentile, the closing step (the one-off estimate)
   apart, and the median of the loop's last 100 readings over its first 100;
+- through MAVLink, the whole flight over perimeter / cruise plus take-off,
+  transit, return and landing (``companion check``'s overheads);
 - the process's peak resident memory.
 
 Issue 20 asks for Hausdorff <= 3 % of R_eq, path and flight <= 1.3x,
@@ -24,16 +28,19 @@ compute median <= 1 ms and p99 <= 10 ms growing < 2x, memory <= 1 GB.
 from __future__ import annotations
 
 import argparse
+import asyncio
 import glob
 import math
 import resource
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -41,9 +48,16 @@ sys.path.insert(0, str(ROOT))
 from companion.config import MissionFile, load_mission  # noqa: E402
 from companion.estimation import signed_area  # noqa: E402
 from companion.evaluation import hausdorff_m, path_length_m  # noqa: E402
+from companion.flight import overheads  # noqa: E402
+from companion.mavlink.clock import AutopilotClock  # noqa: E402
+from companion.mavlink.connection import MavLink  # noqa: E402
+from companion.mission.record import FlightRecord  # noqa: E402
+from companion.mission.runner import MissionOutcome, MissionRunner  # noqa: E402
 from companion.simulation import mission_field, simulate, truth_rings  # noqa: E402
 from companion.tracking.base import make_tracker  # noqa: E402
 from companion.tracking.records import Measurement, TrackerStatus  # noqa: E402
+from fakeautopilot.modes import Flavour  # noqa: E402
+from fakeautopilot.server import FakeAutopilot  # noqa: E402
 
 
 class TimedTracker:
@@ -75,6 +89,59 @@ def starts_round(ring: np.ndarray, count: int, first: tuple[float, float]) -> li
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(ring, axis=0).T))])
     picks = np.searchsorted(s, np.arange(count) * s[-1] / count)
     return [first] + [tuple(float(v) for v in ring[i]) for i in picks[1:]]
+
+
+async def fly_mavlink(mission: MissionFile, speedup: float = 50.0) -> MissionOutcome:
+    """The whole mission through MAVLink against the fake PX4, in lockstep (as ``demo``)."""
+    from companion.config import load_sim_mission
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "mission.yaml"
+        path.write_text(yaml.safe_dump(mission.model_dump(mode="json"), sort_keys=False))
+        url = "udpin:127.0.0.1:0"
+        async with FakeAutopilot(
+            load_sim_mission(path), flavour=Flavour.PX4, listen=[url], speedup=speedup,
+            lockstep=True,
+        ) as fake:  # fmt: skip
+            _, port = fake.address(url)
+            clock = AutopilotClock(speedup, lockstep=True)
+            async with MavLink.from_url(f"udpout:127.0.0.1:{port}", clock=clock) as link:
+                with FlightRecord(Path(tmp) / "flight.jsonl") as record:
+                    runner = MissionRunner(
+                        mission, link, record, say=lambda line: None, lockstep=True
+                    )
+                    return await runner.run()
+
+
+def fly_through_mavlink(mission: MissionFile, start: tuple[float, float]) -> dict[str, Any]:
+    m = mission.mission.model_copy(update={"start_m": start})
+    mission = mission.model_copy(update={"mission": m})
+    outcome = asyncio.run(fly_mavlink(mission))
+    rings = truth_rings(mission_field(mission), mission.beta(), start, m.threshold)
+    assert rings is not None
+    ground, visible = rings
+    radius_m = math.sqrt(abs(signed_area(ground)) / math.pi)
+    perimeter_m = path_length_m(ground)
+    cost = overheads(mission)
+    summary = outcome.summary()
+    row: dict[str, Any] = {
+        "outcome": summary["outcome"],
+        "samples": len(outcome.path),
+        "radius_m": radius_m,
+        "perimeter_m": perimeter_m,
+        "footprint_m": hausdorff_m(visible, ground),
+        "path_ratio": summary["tracked_path_length_m"] / perimeter_m,
+        "loop_time_ratio": (outcome.flight_time_s + cost.climb_s)
+        / (perimeter_m / m.cruise_speed_m_s + cost.climb_s + cost.transit_s + cost.back_s),
+        "step_median_ms": math.nan,
+        "step_p99_ms": math.nan,
+        "closing_s": None,
+        "growth": math.nan,
+    }
+    if outcome.estimate is not None:
+        row["hausdorff_m"] = hausdorff_m(outcome.estimate.ring_m, ground)
+        row["hausdorff_visible_m"] = hausdorff_m(outcome.estimate.ring_m, visible)
+    return row
 
 
 def fly(mission: MissionFile, start: tuple[float, float]) -> dict[str, Any]:
@@ -114,10 +181,12 @@ def main(argv: list[str] | None = None) -> int:
         "--missions", nargs="*", default=sorted(glob.glob(str(ROOT / "missions/field-*.yaml")))
     )
     parser.add_argument("--starts", type=int, default=10)
+    parser.add_argument("--mavlink", action="store_true", help="fly through MAVLink, whole")
     args = parser.parse_args(argv)
+    time_column = "whole flight ratio" if args.mavlink else "loop time ratio"
     print(
         "| mission | start | outcome | samples | R_eq m | H ground / R_eq | H visible / R_eq | "
-        "footprint / R_eq | path / perimeter | loop time ratio | step median ms | p99 ms | "
+        f"footprint / R_eq | path / perimeter | {time_column} | step median ms | p99 ms | "
         "last/first 100 | closing s |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
@@ -128,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
             f, mission.beta(), mission.mission.start_m, mission.mission.threshold
         )
         for i, start in enumerate(starts_round(ground, args.starts, mission.mission.start_m)):
-            r = fly(mission, start)
+            r = fly_through_mavlink(mission, start) if args.mavlink else fly(mission, start)
             R = r["radius_m"]
             h = r.get("hausdorff_m", math.nan) / R
             hv = r.get("hausdorff_visible_m", math.nan) / R

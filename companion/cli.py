@@ -17,6 +17,7 @@ from pathlib import Path
 from companion.config import ConfigError, MissionConfig, MissionFile, TrackerMethod, load_mission
 from companion.errors import LinkNotOpened, LinkUrlError
 from companion.mavlink.url import parse_url
+from fakeautopilot.truth import FieldTooLargeError
 
 __all__ = ["main"]
 
@@ -298,7 +299,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from companion.mission.flight_outputs import mission_output_args
     from companion.mission.record import utc_now
     from companion.outputs import write_outputs
-    from companion.simulation import mission_field, simulate
+    from companion.simulation import map_grid, mission_field, simulate
 
     mission = _load(args.mission, args.method, args.seed)
     _ready_out(args.out)
@@ -319,7 +320,7 @@ def _simulate(args: argparse.Namespace) -> int:
     summary["utc_start"], summary["utc_end"] = utc_start, utc_now()
     times = [t for t, _ in result.delta_theta]  # each reading's, in continuous mode
     rows = [(t, "", m.altitude_m) for t in times] if len(times) == len(result.path) else None
-    field = mission_field(mission)
+    grid, label = map_grid(mission_field(mission))
     written = write_outputs(
         args.out,
         **mission_output_args(mission),
@@ -327,7 +328,8 @@ def _simulate(args: argparse.Namespace) -> int:
         path=result.path,
         estimate_m=result.estimate_m,
         truth_m=result.truth_m,
-        field_grid=field.grid(),
+        field_grid=grid,
+        field_label=label,
         reference_m=result.reference_m,
         band_m=None
         if result.inner_m is None or result.outer_m is None
@@ -401,6 +403,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _check(args)
     except (ConfigError, UsageError) as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except FieldTooLargeError as exc:  # the simulated field's grids would not fit: its key
+        print(f"error: {args.mission}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     return EXIT_BAD_INPUT
 

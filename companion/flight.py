@@ -233,7 +233,7 @@ def demo(
     mission_path: Path, mission: MissionFile, out: Path, *, flavour: str, speedup: float
 ) -> tuple[MissionOutcome, dict[str, Any]]:
     """Start the fake autopilot for ``mission``, fly it, stop it, score the result."""
-    from companion.simulation import mission_field, truth_rings
+    from companion.simulation import map_grid, mission_field, truth_rings
 
     out.mkdir(parents=True, exist_ok=True)
     port = _free_udp_port()
@@ -251,12 +251,14 @@ def demo(
             the_field, outcome.beta, mission.mission.start_m, mission.mission.threshold
         )
         truth = None if rings is None else rings[0]
+    grid, label = map_grid(the_field)
     summary, written = write_flight_outputs(
         out,
         mission,
         outcome,
         truth_m=truth,
-        field_grid=the_field.grid(),
+        field_grid=grid,
+        field_label=label,
         title=f"{mission_path.name}: {mission.mission.tracker.label}, {flavour} (MAVLink)",
     )
     summary["files"] = [str(p) for p in [*written, out / "flight.jsonl"]]

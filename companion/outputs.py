@@ -175,6 +175,7 @@ def write_outputs(
     estimate_m: FloatArray | None,
     truth_m: FloatArray | None = None,
     field_grid: tuple[FloatArray, FloatArray, FloatArray] | None = None,
+    field_label: str = "",
     reference_m: tuple[float, float] | None = None,
     start_m: tuple[float, float] | None = None,
     band_m: tuple[FloatArray | None, FloatArray] | None = None,
@@ -258,6 +259,8 @@ def write_outputs(
         estimate_m=estimate_m,
         truth_m=truth_m,
         field_grid=field_grid,
+        field_label=field_label,
+        units=units,
         reference_m=reference_m,
         start_m=start_m,
         band_m=band_m,
@@ -377,6 +380,8 @@ def plot_mission(
     fence_m: FloatArray | None = None,
     home_m: tuple[float, float] | None = None,
     track_m: Sequence[tuple[float, float]] | None = None,
+    field_label: str = "",
+    units: str = "counts",
 ) -> None:
     """The field's contours, the truth, the visited points by reading, the estimate, the fence.
 
@@ -395,7 +400,9 @@ def plot_mission(
     if field_grid is not None:
         xs, ys, z = field_grid
         cs = ax.contour(xs, ys, z, levels=10, colors="#9ab", linewidths=0.6)
-        ax.clabel(cs, fontsize=6, fmt="%.0f")
+        ax.clabel(cs, fontsize=6, fmt="%.3g")
+        if field_label:  # what the grey lines are: the map under the flight, in its units
+            ax.plot([], [], color="#9ab", lw=0.6, label=field_label)
     if truth_m is not None:
         ax.plot(truth_m[:, 0], truth_m[:, 1], color="#1f4e9c", lw=2.0, label="ground truth")
     pts = np.asarray([(x, y) for x, y, _ in path]).reshape(-1, 2)
@@ -419,7 +426,7 @@ def plot_mission(
         sc = ax.scatter(
             pts[:, 0], pts[:, 1], c=[v for _, _, v in path], s=10, cmap="inferno", zorder=3
         )
-        fig.colorbar(sc, ax=ax, shrink=0.8, label="reading [counts]")
+        fig.colorbar(sc, ax=ax, shrink=0.8, label=f"reading [{units}]")
     if band_m is not None:
         inner, outer = band_m
         # one patch with a hole: the outer ring, then the inner one reversed

@@ -53,6 +53,7 @@ __all__ = [
     "SensorTiming",
     "SimulationResult",
     "band_coverage",
+    "map_grid",
     "mission_field",
     "random_starts",
     "score_against_truth",
@@ -417,6 +418,23 @@ def score_against_truth(
 def mission_field(mission: MissionFile) -> RadiationField | AerialField:
     """The simulated field of a mission, read from its altitude (``fakeautopilot.field``)."""
     return build_field(mission, altitude_m=mission.mission.altitude_m)
+
+
+def map_grid(
+    the_field: RadiationField | AerialField,
+) -> tuple[tuple[FloatArray, FloatArray, FloatArray], str]:
+    """The map to draw under a flight, and what it is.
+
+    An aerial field's is its ground map, the dose rate 1 m above ground in
+    uSv/h, on which the crew's threshold is one isoline; a disk field's is
+    its expected reading.
+    """
+    xs, ys, z = the_field.grid()
+    if isinstance(the_field, AerialField):
+        xx, yy = np.meshgrid(xs, ys)
+        dose = the_field.ground_dose(np.stack([xx, yy], axis=-1))
+        return (xs, ys, np.asarray(dose, dtype=np.float64)), "the map: uSv/h at 1 m"
+    return (xs, ys, z), "expected reading"
 
 
 def truth_rings(

@@ -245,12 +245,18 @@ def _main_truth(argv: Sequence[str]) -> int:
     where.add_argument(
         "--near", type=float, nargs=2, metavar=("X", "Y"), help="a point on the boundary [m]"
     )
-    p.add_argument("--spacing-m", type=float, default=0.03)
+    p.add_argument("--spacing-m", type=float, default=None, help="grid [m]: the field's own")
+    p.add_argument(
+        "--height-m",
+        type=float,
+        default=None,
+        help="an aerial detector's height [m]: the level set it sees from there (default 30)",
+    )
     args = p.parse_args(argv)
-    from fakeautopilot.field import RadiationField
+    from fakeautopilot.field import build_field
 
     mission = load_sim_mission(args.mission)
-    field = RadiationField.from_config(mission.sim.field)
+    field = build_field(mission, altitude_m=args.height_m)
     try:
         ring = field.truth_boundary(
             args.beta, args.interior, near_m=args.near, spacing_m=args.spacing_m

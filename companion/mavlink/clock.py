@@ -43,8 +43,13 @@ from typing import Any, Protocol
 
 __all__ = ["AutopilotClock", "Clock", "FakeClock", "ScaledClock"]
 
-# time may move only with messages: a sleep looks again at least this often [s, wall]
-_MIN_WAIT_S = 0.0005
+# time may move only with messages: a sleep waits at least this long between looks
+_MIN_WAIT_S = 0.0005  # [s, wall]
+# ... and looks again at least this often [s, wall]: the rate it divides by is the
+# one measured of late, and after a stall (a simulator held while a closure's
+# estimate was computed) that rate is near 0; the time runs on at full speed again
+# the moment the stall ends, and a streamer waking 100 s later lost its vehicle.
+_MAX_WAIT_S = 0.02
 
 
 class Clock(Protocol):
@@ -156,6 +161,9 @@ class AutopilotClock:
         self.hold_s = 0.0 if lockstep else hold_s
         self.stall_s = stall_s
         self.heard = asyncio.Event()  # set by each timed message of the autopilot's
+        # in lockstep: whether the companion is holding the simulator (a compute under way);
+        # its silence is then ours, and the clock waits with it (the runner sets this)
+        self.holding: Callable[[], bool] = lambda: False
         self._wall = wall
         self._origin = wall()
         self._system_id: int | None = None
@@ -228,6 +236,8 @@ class AutopilotClock:
         if self._boot_s is None or self._offset_s is None:
             t = self._scaled(wall)
         else:
+            if self.lockstep and self.holding():
+                self._boot_wall = wall  # the sim waits for us: no silence to run on through
             quiet = wall - self._boot_wall
             ahead = min(quiet * self._rate, self.hold_s)
             if quiet > self.stall_s:
@@ -249,7 +259,7 @@ class AutopilotClock:
             return
         deadline = self.now() + dt
         while (left := deadline - self.now()) > 0:
-            await asyncio.sleep(max(left / self._rate, _MIN_WAIT_S))
+            await asyncio.sleep(min(max(left / self._rate, _MIN_WAIT_S), _MAX_WAIT_S))
 
     def timeout(self, dt: float | None) -> AbstractAsyncContextManager[object]:
         """Raise ``TimeoutError`` in the block once our time passes ``now + dt``."""

@@ -16,6 +16,7 @@ a wall time, so a report reaching a real vehicle does nothing.
 from __future__ import annotations
 
 import asyncio
+import time
 from collections.abc import Callable
 
 from companion.mavlink.clock import AutopilotClock
@@ -25,6 +26,8 @@ __all__ = ["report_progress"]
 
 SETTLE_ROUNDS = 12  # event-loop rounds for what came to be dispatched and handled
 RECHECK_S = 0.001  # while something is held, look again this often [s, wall]
+KEEPALIVE_S = 0.5  # a silence this long is filled by saying again how far we are [s, wall] ...
+KEEPALIVE_FOR_S = 60.0  # ... for at most this long at one place: then the fake may run on
 
 
 async def report_progress(
@@ -43,8 +46,17 @@ async def report_progress(
         answered, or None when nothing is.
     """
     sent = -1
+    said = _Said()
     while True:
-        await clock.heard.wait()
+        try:  # not wait_for: in 3.11 it can swallow the cancel that ends the flight
+            async with asyncio.timeout(KEEPALIVE_S):
+                await clock.heard.wait()
+        except TimeoutError:
+            # nothing new from the sim, which waits for us (a compute under way holds it
+            # where it is): say again how far we are, or it takes us for gone after 2 s
+            if sent >= 0 and said.again():
+                _report(link, sent)
+            continue
         clock.heard.clear()
         reached = clock.latest_boot_ms
         if reached is None:
@@ -57,9 +69,38 @@ async def report_progress(
                 break
             if held_ms > sent:
                 sent = _report(link, held_ms)
+                said.moved()
+            elif said.again():
+                _report(link, sent)
             await asyncio.sleep(RECHECK_S)
         if reached > sent:
             sent = _report(link, reached)
+            said.moved()
+
+
+class _Said:
+    """When the last report went, and since when it has said the same place [s, wall].
+
+    A compute at field scale holds the sim for seconds (a closure's estimate:
+    6-18 s over 1,000 readings) and the fake stops waiting after 2 s of
+    silence: so the place is said again every ``KEEPALIVE_S``. But never for
+    more than ``KEEPALIVE_FOR_S`` at one place: a hold that never ends is a
+    fault, and the fake must still be able to run on past it.
+    """
+
+    def __init__(self) -> None:
+        self.last_wall_s = time.monotonic()
+        self.since_wall_s = self.last_wall_s
+
+    def moved(self) -> None:
+        self.last_wall_s = self.since_wall_s = time.monotonic()
+
+    def again(self) -> bool:
+        now = time.monotonic()
+        if now - self.last_wall_s < KEEPALIVE_S or now - self.since_wall_s > KEEPALIVE_FOR_S:
+            return False
+        self.last_wall_s = now
+        return True
 
 
 def _report(link: MavLink, boot_ms: int) -> int:

@@ -30,7 +30,8 @@ __all__ = ["APPROACH_GAIN_1_S", "arrived", "jitter_m", "lead_point", "settled_on
 
 FloatArray = NDArray[np.float64]
 
-SETTLE_SPEED_M_S = 0.05  # at rest: slower than this [m/s, horizontal]
+SETTLE_SPEED_M_S = 0.05  # at rest: slower than this [m/s, horizontal] ...
+SETTLE_SPEED_FRACTION = 0.05  # ... or than this fraction of cruise, if faster (field scale)
 SETTLE_AFTER_MS = 300  # judged on samples this long after the target was sent [ms, autopilot]
 SETTLE_WINDOW_MS = 1000  # an estimate less accurate than the tolerance: settled on average
 # A continuous tracker's target is reached at cruise, slowing within cruise / this
@@ -48,6 +49,7 @@ def arrived(
     goal: tuple[float, float],
     sent_ms: int,
     tolerance_m: float,
+    cruise_m_s: float = 1.0,
 ) -> bool:
     """Whether the vehicle (``state``, a ``VehicleState``) has come to rest at ``goal``.
 
@@ -57,6 +59,9 @@ def arrived(
     good as the tolerance (its reported accuracy and twice its measured
     scatter), on the last sample: within ``tolerance_m`` and at rest. Where
     it is worse, on the last second's average (``settled_on_average``).
+    At rest is slower than ``SETTLE_SPEED_M_S`` or 5 % of ``cruise_m_s``,
+    the faster: a survey flown at 5 m/s in steps of tens of metres, on an
+    estimate whose velocity carries GNSS noise (PX4 SIH's), is never at 5 cm/s.
     """
     p = state.global_position
     if p is None or p.time_boot_ms < sent_ms + SETTLE_AFTER_MS:
@@ -68,7 +73,8 @@ def arrived(
         near = math.dist(frame.to_local(p.lat_deg, p.lon_deg), goal)
         v = state.velocity
         speed = math.inf if v is None else math.hypot(v.north_m_s, v.east_m_s)
-        return near <= tolerance_m and speed <= SETTLE_SPEED_M_S
+        at_rest_m_s = max(SETTLE_SPEED_M_S, SETTLE_SPEED_FRACTION * cruise_m_s)
+        return near <= tolerance_m and speed <= at_rest_m_s
     return window is not None and settled_on_average(window, goal, accuracy)
 
 

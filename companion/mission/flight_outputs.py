@@ -136,6 +136,7 @@ def write_flight_outputs(
     *,
     truth_m: FloatArray | None = None,
     field_grid: tuple[FloatArray, FloatArray, FloatArray] | None = None,
+    field_label: str = "",
     title: str = "Isoline flight",
 ) -> tuple[dict[str, Any], list[Path]]:
     """The same files as ``companion simulate``, from a flight's outcome."""
@@ -165,6 +166,7 @@ def write_flight_outputs(
         estimate_m=ring,
         truth_m=truth_m,
         field_grid=field_grid,
+        field_label=field_label,
         reference_m=outcome.reference_m,
         band_m=shown.band_m,
         partial=shown.partial,

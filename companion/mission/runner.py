@@ -142,6 +142,9 @@ class MissionRunner:
         if lockstep and not isinstance(link.clock, AutopilotClock):
             raise ValueError("lockstep needs the link on an AutopilotClock")
         self.lockstep = lockstep
+        if isinstance(link.clock, AutopilotClock) and lockstep:
+            # the sim waits while we hold it: so does our clock
+            link.clock.holding = lambda: self._held_t() is not None
         self.frame = MissionFrame(mission.origin)
         self.fence = None if self.m.geofence is None else Geofence.from_config(self.m.geofence)
         self.phases = PhaseMachine()
@@ -406,6 +409,7 @@ class MissionRunner:
                 goal=self.setpoint_m or xy_m,
                 sent_ms=sent_ms,
                 tolerance_m=self.m.settle_tolerance_m,
+                cruise_m_s=self.m.cruise_speed_m_s,
             )
 
         await self._wait(settled, what, 30.0 + 4.0 * distance / self.m.cruise_speed_m_s)

@@ -80,3 +80,17 @@ def test_check_says_how_well_a_reading_places_the_boundary_and_warns_when_it_can
     assert "cannot hold this boundary" not in hotspot
     eanr = check(load_mission(MISSIONS / "field-eanr.yaml"))
     assert "warning: the readings cannot hold this boundary" in eanr
+
+
+def test_a_field_too_fine_to_compute_is_a_clear_error_naming_the_key(tmp_path: Path, capsys):
+    """Never a traceback or the kernel's kill: the grid's size is checked before it is made."""
+    from companion.cli import main
+
+    maps = (MISSIONS / "maps").resolve()
+    text = (MISSIONS / "field-hotspot.yaml").read_text().replace("path: maps/", f"path: {maps}/")
+    path = tmp_path / "too-fine.yaml"
+    path.write_text(text.replace("    seed: 1\n", "    seed: 1\n    truth_spacing_m: 0.01\n", 1))
+    assert main(["simulate", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert f"error: {path}: sim.field: the ground truth needs a" in err
+    assert "Traceback" not in err

@@ -32,3 +32,29 @@ def test_a_demo_at_200x_flies_the_demo_at_5x(tmp_path: Path) -> None:
     assert fast["hausdorff_m"] < 0.15 and slow["hausdorff_m"] < 0.15
     # it ran as fast as it could, and said how fast that was
     assert fast["autopilot_time_rate"] > slow["autopilot_time_rate"]
+
+
+def test_a_compute_longer_than_the_fakes_patience_holds_the_flight_not_loses_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A closure's estimate takes seconds at field scale (6-18 s over 1,000 readings).
+
+    Held 4 s of wall time here, longer than the 2 s the fake waits for a
+    silent companion, the demo is still done and the same flight: the
+    companion says again where it is held (tests/companion/mavlink/
+    test_lockstep_report.py) and its clock waits with the sim.
+    """
+    import time
+
+    from companion.tracking.contour import ContourTracker
+
+    estimate = ContourTracker.estimate
+
+    def slow_estimate(self, cfg):  # type: ignore[no-untyped-def]
+        time.sleep(4.0)  # in the runner's worker thread, as a long fit is
+        return estimate(self, cfg)
+
+    monkeypatch.setattr(ContourTracker, "estimate", slow_estimate)
+    held = _fly(tmp_path / "held", 20.0)
+    assert held["outcome"] == "done"
+    assert held["samples"] == pytest.approx(81, abs=8)

@@ -83,7 +83,7 @@ STACKS = [
 # adaptive+EKF on PX4 SIH at the paper's scale. SIH's estimate jitters by
 # +/- 0.5 m (h_acc 0.9 m) round a region 3 m across whose targets are 0.1 m
 # apart: the loop it measures crosses itself and ends `suspect`, never done
-# (docs/sitl.md). The field-scale issue's missions are where this is to be met.
+# (docs/sitl.md). At field scale it is met: the hotspot test below flies it done.
 PAPER_SCALE_ON_SIH = pytest.mark.xfail(
     strict=True, reason="paper-scale step mode under PX4 SIH's GNSS jitter ends suspect"
 )
@@ -128,13 +128,21 @@ def _ground_hausdorff_m(mission_path: Path, ring: np.ndarray) -> float:
     return hausdorff_m(ring, rings[0])
 
 
-@pytest.mark.parametrize("name", STACKS)
+@pytest.mark.parametrize(
+    ("name", "method"),
+    [
+        pytest.param("ardupilot", "contour", marks=pytest.mark.ardupilot),
+        pytest.param("ardupilot", "adaptive_ekf", marks=pytest.mark.ardupilot),
+        pytest.param("px4", "contour", marks=pytest.mark.px4),
+        pytest.param("px4", "adaptive_ekf", marks=pytest.mark.px4),  # suspect at paper scale
+    ],
+)
 def test_the_field_scale_hotspot_is_mapped_on_the_real_stack_as_on_the_fake(
-    name: str, tmp_path: Path
+    name: str, method: str, tmp_path: Path
 ) -> None:
     """0.23 uSv/h from 30 m at 5 m/s, scored against the ground isoline on both."""
     origin = AP_HOME if name == "ardupilot" else PX4_HOME
-    mission = mission_at("field-hotspot.yaml", tmp_path, origin)
+    mission = mission_at("field-hotspot.yaml", tmp_path, origin, tracker={"method": method})
     with _stack(name) as stack:
         flown = fly(stack, mission, tmp_path / "out", timeout_s=1500.0)
     _assert_flown_whole(flown)
