@@ -42,9 +42,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-import contourpy
 import numpy as np
-from matplotlib.path import Path as PolygonPath
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
@@ -56,6 +54,7 @@ from fakeautopilot.truth import (
     FieldTooLargeError,
     check_cells,
     closed_contours,
+    grid_peak_m,
     pick_ring,
     polygon_area,
     windowed_boundary,
@@ -287,19 +286,12 @@ class RadiationField:
 
     def peak_m(self) -> FloatArray:
         """Position (2,) [m] of the highest expected reading, to grid precision."""
-        xs, ys, z = self.grid()
-        iy, ix = np.unravel_index(int(np.argmax(z)), z.shape)
-        return np.array([xs[ix], ys[iy]])
+        return grid_peak_m(*self.grid())
 
     def closed_contours(self, beta: float, spacing_m: float | None = None) -> list[FloatArray]:
         """Every closed level-set ring ``{E[z] = beta}`` (M, 2) [m], counter-clockwise."""
         xs, ys, z = self.grid(spacing_m)
-        rings = []
-        for raw in contourpy.contour_generator(xs, ys, z).lines(beta):
-            line = np.asarray(raw, dtype=np.float64)
-            if len(line) >= 4 and np.allclose(line[0], line[-1]):
-                rings.append(line if polygon_area(line) > 0 else line[::-1].copy())
-        return rings
+        return closed_contours(xs, ys, z, beta)[0]
 
     def covers(self, box_m: tuple[float, float, float, float]) -> bool:
         """Whether the field is defined over the box (x_min, x_max, y_min, y_max) [m].
@@ -345,17 +337,11 @@ class RadiationField:
         rings = self.closed_contours(beta, spacing_m)
         if near_m is not None:
             point = np.asarray(near_m, dtype=float)
-            if rings:
-                return min(rings, key=lambda r: float(np.min(np.hypot(*(r - point).T))))
         else:
             point = self.peak_m() if interior_m is None else np.asarray(interior_m, dtype=float)
-            holding = [
-                r
-                for r in rings
-                if PolygonPath(r).contains_point((float(point[0]), float(point[1])))
-            ]
-            if holding:
-                return min(holding, key=polygon_area)
+        ring = pick_ring(rings, point, near=near_m is not None)
+        if ring is not None:
+            return ring
         raise ValueError(
             f"no closed contour at beta={beta:g} around ({point[0]:.2f}, {point[1]:.2f})"
         )
@@ -549,9 +535,7 @@ class AerialField:
 
     def peak_m(self) -> FloatArray:
         """Position (2,) [m] of the highest expected reading at flight height, to grid precision."""
-        xs, ys, z = self.grid()
-        iy, ix = np.unravel_index(int(np.argmax(z)), z.shape)
-        return np.array([xs[ix], ys[iy]])
+        return grid_peak_m(*self.grid())
 
     def closed_contours(self, beta: float, spacing_m: float | None = None) -> list[FloatArray]:
         """Every closed ring of the expected reading at ``beta`` [cps] on :meth:`grid`."""

@@ -33,6 +33,7 @@ __all__ = [
     "FieldTooLargeError",
     "check_cells",
     "closed_contours",
+    "grid_peak_m",
     "pick_ring",
     "polygon_area",
     "windowed_boundary",
@@ -81,6 +82,12 @@ def closed_contours(
         elif len(line) >= 2:
             lines.append(line)
     return rings, lines
+
+
+def grid_peak_m(xs: FloatArray, ys: FloatArray, z: FloatArray) -> FloatArray:
+    """Position (2,) [m] of a grid's highest value, to the grid's precision."""
+    iy, ix = np.unravel_index(int(np.argmax(z)), z.shape)
+    return np.array([xs[ix], ys[iy]])
 
 
 def _distance(line: FloatArray, point: FloatArray) -> float:
