@@ -3,6 +3,7 @@
     python benchmarks/false_closure.py --jsonl FILE [--seeds 10] [--starts 10]
         [--scenes "paper 1,neck,lobes"] [--flavour px4] [--latency-s 0.05] [--udp --speedup 5]
     python benchmarks/false_closure.py --table FILE [FILE ...]
+    python benchmarks/false_closure.py --compare BEFORE AFTER
 
 Each flight is a whole mission of the contour follower against the fake
 PX4 through MAVLink: one scene, one field seed (``sim.field.seed``, as
@@ -173,6 +174,51 @@ def table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def _wrong_keys(rows: list[dict[str, Any]]) -> tuple[set[Any], set[Any]]:
+    """The keys of the flights that ended ``done`` and wrong, and of those with a correct loop."""
+    wrong, right = set(), set()
+    for scene in dict.fromkeys(r["scene"] for r in rows):
+        mine = [r for r in rows if r["scene"] == scene]
+        median = float(np.median([r["hausdorff_m"] for r in mine if r["hausdorff_m"] is not None]))
+        for r in mine:
+            if r["outcome"] == "done" and r["hausdorff_m"] is not None:
+                (wrong if r["hausdorff_m"] > WRONG_FACTOR * median else right).add(key(r))
+    return wrong, right
+
+
+def transitions(before: list[dict[str, Any]], after: list[dict[str, Any]]) -> str:
+    """Per scene: what became of each flight wrong before, and of the correct ones; the path.
+
+    A flight is the same flight in both (scene, field seed and start); each
+    file's own median sets what is wrong in it. The path is the tracking
+    path's median over the flights of the scene.
+    """
+    wrong_before, right_before = _wrong_keys(before)
+    wrong_after, right_after = _wrong_keys(after)
+    now = {key(r): r for r in after}
+    then = {key(r): r for r in before}
+    lines = [
+        "| scene | wrong `done` before | now `suspect` | now a correct loop | still wrong `done` "
+        "| correct before, now `suspect` | new wrong `done` | tracking path, median (m) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for scene in dict.fromkeys(r["scene"] for r in before):
+        keys = [k for k in then if k[0] == scene and k in now]
+        was_wrong = [k for k in keys if k in wrong_before]
+        suspect = sum(now[k]["outcome"] == "suspect" for k in was_wrong)
+        mended = sum(k in right_after for k in was_wrong)
+        still = sum(k in wrong_after for k in was_wrong)
+        lost = sum(k in right_before and now[k]["outcome"] == "suspect" for k in keys)
+        new = sum(k in wrong_after and k not in wrong_before for k in keys)
+        path_then = np.median([then[k]["tracked_path_length_m"] for k in keys])
+        path_now = np.median([now[k]["tracked_path_length_m"] for k in keys])
+        lines.append(
+            f"| {scene} | {len(was_wrong)} | {suspect} | {mended} | {still} | {lost} | {new} "
+            f"| {path_then:.1f} -> {path_now:.1f} |"
+        )
+    return "\n".join(lines)
+
+
 def failed_checks(rows: list[dict[str, Any]]) -> Counter[str]:
     """How many flights failed each closure check."""
     counts: Counter[str] = Counter()
@@ -187,6 +233,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--jsonl", type=Path, help="where each flight's line goes (and resumes)")
     parser.add_argument("--table", type=Path, nargs="+", metavar="FILE", help="fly nothing")
+    parser.add_argument(
+        "--compare",
+        type=Path,
+        nargs=2,
+        metavar=("BEFORE", "AFTER"),
+        help="fly nothing: what became of each flight of BEFORE in AFTER",
+    )
     parser.add_argument("--udp", action="store_true", help="over UDP at --speedup, not in memory")
     parser.add_argument("--speedup", type=float, default=5.0, help="with --udp")
     parser.add_argument("--latency-s", type=float, default=0.05, help="in memory: the link's")
@@ -194,7 +247,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--starts", type=int, default=10)
     parser.add_argument("--scenes", default=",".join(SCENES))
     parser.add_argument("--flavour", choices=("px4", "ardupilot"), default="px4")
+    parser.add_argument(
+        "--shard",
+        default="0/1",
+        metavar="K/N",
+        help="fly every Nth flight left, from the Kth (N processes on one --jsonl)",
+    )
     args = parser.parse_args(argv)
+    if args.compare:
+        print(transitions(*(read_rows(path) for path in args.compare)))
+        return 0
     if args.table:
         for path in args.table:
             rows = read_rows(path)
@@ -210,6 +272,8 @@ def main(argv: list[str] | None = None) -> int:
     scenes = [s.strip() for s in args.scenes.split(",")]
     done = {key(r) for r in read_rows(args.jsonl)}
     todo = [f for f in plan(scenes, args.seeds, args.starts) if key(f) not in done]
+    k, n = (int(part) for part in args.shard.split("/"))
+    todo = todo[k::n]
     print(f"{len(done)} flights already in {args.jsonl}, {len(todo)} to fly", flush=True)
     args.jsonl.parent.mkdir(parents=True, exist_ok=True)
     for i, flight in enumerate(todo, 1):

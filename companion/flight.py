@@ -45,6 +45,7 @@ from companion.mission.outcome import MissionOutcome
 from companion.mission.record import FlightRecord, read_records
 from companion.mission.runner import MissionRunner
 from companion.tracking.base import make_tracker
+from companion.tracking.contour_looks import SECOND_LOOK_TAIL_M
 from companion.tracking.records import Measurement
 from companion.tracking.verify import judged_estimate, outcome_label
 
@@ -377,6 +378,7 @@ def check(mission: MissionFile, *, resolved: bool = False, simulate_loop: bool =
         )
     )
     loop_s: float | None = None
+    checking_s = 0.0  # the checking second looks' share of loop_s [s]
     perimeter = math.nan
     if m.tracker.method == "lawnmower":
         # the survey's length is the box's and the spacing's, whatever the field
@@ -398,7 +400,7 @@ def check(mission: MissionFile, *, resolved: bool = False, simulate_loop: bool =
             )
         lines.append(line)
     else:
-        perimeter, loop_s, how = loop
+        perimeter, loop_s, how, checking_s = loop
         lines.append(
             f"loop: simulated boundary {perimeter:.1f} m long, about {loop_s:.0f} s to fly "
             f"({how}, {loop_s / (perimeter / speed_m_s):.1f}x perimeter / speed)"
@@ -414,6 +416,13 @@ def check(mission: MissionFile, *, resolved: bool = False, simulate_loop: bool =
         lines.append(
             f"estimated flight: {total:.0f} s, {verdict} the budget of {m.time_budget_s:g} s"
         )
+        if checking_s > 0:
+            lines.append(
+                f"  of it, second looks to check the loop: about {checking_s:.0f} s (flown where "
+                f"a stretch's band is {m.tracker.contour.second_look_check_ratio:g}x the "
+                f"median, as on most loops; a loop measured evenly all round flies none: "
+                f"{total - checking_s:.0f} s)"
+            )
         contour = m.tracker.contour
         if (
             m.tracker.method == "contour"
@@ -429,7 +438,7 @@ def check(mission: MissionFile, *, resolved: bool = False, simulate_loop: bool =
             most = total + contour.second_look_count * look_s
             verdict = "fits in" if most <= m.time_budget_s else "EXCEEDS"
             lines.append(
-                f"second looks: up to {contour.second_look_count}, only where the loop cut "
+                f"second looks: up to {contour.second_look_count}, where the loop may have cut "
                 f"something off; with all of them at their longest {most:.0f} s, {verdict} "
                 "the budget"
             )
@@ -706,8 +715,9 @@ def _survey_estimate(
 
 def _loop_estimate(
     mission: MissionFile, *, simulate_loop: bool = False
-) -> tuple[float, float, str] | None:
-    """The loop's boundary length [m], its time [s] and how the time was found; None unknown.
+) -> tuple[float, float, str, float] | None:
+    """The loop's boundary length [m], its time [s], how it was found, and the share of it
+    [s] that checking second looks may take (0 if none is priced); None if unknown.
 
     Step mode is flown offline (cheap: the polar trackers do little per
     step); the contour follower's loop at its measured rate through MAVLink,
@@ -739,28 +749,66 @@ def _loop_estimate(
         loop_s = path_length_m(legs) / speed_m_s + len(legs) * (
             _SETTLE_ALLOWANCE_S + m.sample_dwell_s
         )
-        return perimeter, loop_s, f"{m.tracker.method}, flown offline point to point"
+        return perimeter, loop_s, f"{m.tracker.method}, flown offline point to point", 0.0
     if simulate_loop:
         # fly it offline with the link's delay, second looks and all
         flown = simulate(mission, score=False, timing=SensorTiming(command_delay_s=_LINK_DELAY_S))
-        return perimeter, flown.flight_time_s, f"{m.tracker.method}, flown offline"
+        return perimeter, flown.flight_time_s, f"{m.tracker.method}, flown offline", 0.0
     rate = "the contour follower's" if m.tracker.method == "contour" else "the follower's"
     loop_s = _CONTOUR_LOOP_RATIO * perimeter / speed_m_s
     how = f"{rate} median rate through MAVLink"
     contour = m.tracker.contour
+    checking_s = 0.0
     if m.tracker.method == "contour" and contour.second_look and contour.second_look_count:
-        mouths = narrow_mouths(truth, contour.lookahead_m, contour.second_look_count)
-        loop_s += sum(_SECOND_LOOK_RATIO * bay_m / speed_m_s for _, bay_m in mouths)
-        if mouths:
-            widths = " and ".join(f"{w:.2g} m" for w, _ in mouths)
-            bays = " and ".join(f"{b:.1f} m" for _, b in mouths)
-            how += (
-                f", and {len(mouths)} second look{'s' if len(mouths) > 1 else ''} at "
-                f"{'mouths' if len(mouths) > 1 else 'a mouth'} {widths} wide, narrower than "
-                f"the {contour.lookahead_m:g} m look-ahead (the loop cuts across; the "
-                f"{bays} of boundary behind re-flown)"
-            )
-    return perimeter, loop_s, how + "; --simulate flies it offline"
+        mending_s, checking_s, said = _second_looks(mission, truth, perimeter)
+        loop_s += mending_s + checking_s
+        how += said
+    return perimeter, loop_s, how + "; --simulate flies it offline", checking_s
+
+
+def _second_looks(
+    mission: MissionFile, truth: FloatArray, perimeter_m: float
+) -> tuple[float, float, str]:
+    """The contour follower's second looks: the time [s] of those at mouths (which mend a
+    cut) and of the others (which check a loop), and what the estimate says of them.
+
+    It flies ``second_look_count`` of them on nearly every loop longer than
+    two looks (on a loop that passes its checks, a stretch
+    ``second_look_check_ratio`` times the median band is found on almost
+    any). Each is priced as a transit across the region
+    (its boundary over pi, a circle's diameter) at cruise and the look's
+    stretch at ``second_look_speed_fraction`` of it; a look at a mouth narrower than
+    the look-ahead re-flies the bay behind it (``_SECOND_LOOK_RATIO`` x the
+    bay over cruise), if that is longer.
+    """
+    m = mission.mission
+    contour = m.tracker.contour
+    speed_m_s = flown_speed_m_s(mission)
+    stretch_m = (
+        contour.second_look_lead_m
+        + contour.second_look_length_m
+        + (m.scale_m or 1.0) * SECOND_LOOK_TAIL_M
+    )
+    plain_s = perimeter_m / math.pi / speed_m_s
+    plain_s += stretch_m / (contour.second_look_speed_fraction * speed_m_s)
+    # a boundary shorter than two looks' spans is flown round evenly: no stretch's band
+    # stands out (scene-small, 2.8 m round: its widest 1.14x the median; no look flew)
+    count = min(contour.second_look_count, int(perimeter_m // (2.0 * stretch_m)))
+    mouths = narrow_mouths(truth, contour.lookahead_m, count)
+    mending_s = sum(max(plain_s, _SECOND_LOOK_RATIO * bay_m / speed_m_s) for _, bay_m in mouths)
+    checking_s = plain_s * (count - len(mouths))
+    if not count:
+        return 0.0, 0.0, ""
+    said = f", and {count} second look{'s' if count > 1 else ''}"
+    if mouths:
+        widths = " and ".join(f"{w:.2g} m" for w, _ in mouths)
+        bays = " and ".join(f"{b:.1f} m" for _, b in mouths)
+        said += (
+            f", {len(mouths)} of them at {'mouths' if len(mouths) > 1 else 'a mouth'} "
+            f"{widths} wide, narrower than the {contour.lookahead_m:g} m look-ahead (the loop "
+            f"cuts across; the {bays} of boundary behind re-flown)"
+        )
+    return mending_s, checking_s, said
 
 
 def narrow_mouths(

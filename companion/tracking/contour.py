@@ -44,17 +44,18 @@ after having been ``closure_away_m`` from it (see :meth:`ContourTracker._check_c
 for which readings, and why the turn of the heading is reported but not relied on). A budget on
 path and time ends any flight that does not close.
 
-The estimate (:meth:`ContourTracker.estimate`) places seeds along the path
-on the level set ``ln beta`` of a field model of every reading, and fits a
-closed Fourier curve to the placed points, with a pointwise uncertainty band;
-the pieces are in :mod:`companion.tracking.contour_estimate`. A fit that
-crosses itself gives way to the field model's level set.
+The estimate (:mod:`companion.tracking.contour_boundary`) places seeds along
+the path on the level set ``ln beta`` of a field model of every reading, and
+fits a closed Fourier curve to the placed points, with a pointwise
+uncertainty band; the pieces are in :mod:`companion.tracking.contour_estimate`.
+A fit that crosses itself gives way to the field model's level set.
 
-Once closed, where the budget allows, the vehicle flies a second look
-(:meth:`ContourTracker._plan_second_look`): back to the stretch of boundary
-whose band is widest, if it is over ``second_look_min_band_ratio`` times the
-median (where the loop cut across a neck or a bay), at a fraction of cruise
-speed, and the estimate is made again with those readings too.
+Once closed, where the budget allows, the vehicle flies second looks
+(:mod:`companion.tracking.contour_looks`): back to the stretch of boundary
+whose band is widest, where the loop may have cut across a neck, a bay or a
+saddle, at a fraction of cruise speed, and the estimate is made again with
+those readings too. This module is the flight itself: the probe, the climb
+to beta, the guidance law along the boundary, the closure and its verdict.
 
 >>> import math
 >>> from companion.config import ContourConfig
@@ -74,19 +75,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from companion.config import ContourConfig, EstimatorConfig
-from companion.estimation import resample_ring, ring_crossings
-from companion.tracking.base import BoundaryEstimate, PartialBoundary
-from companion.tracking.contour_estimate import (
-    COUNT_FLOOR,
-    LEVEL_SET_WIDER,
-    MIN_GRADIENT_PER_M,
-    BandedFit,
-    LogFieldModel,
-    fit_with_band,
-    level_set_near_path,
-    nearest_parameter,
-    stretch_gap_m,
-)
+from companion.tracking.base import BoundaryEstimate
+from companion.tracking.contour_estimate import COUNT_FLOOR, MIN_GRADIENT_PER_M, BandedFit
+from companion.tracking.contour_looks import PLANNED_AT_EDGE, SECOND_LOOK_TAIL_M, SecondLooks
 from companion.tracking.records import (
     NO_LEVEL_AT_START,
     Measurement,
@@ -94,10 +85,11 @@ from companion.tracking.records import (
     TrackerState,
     TrackerStatus,
 )
-from companion.tracking.verify import Check, Verdict, judge_estimate, loop_checks
+from companion.tracking.verify import Verdict
 
 __all__ = [
     "PLANNED_AT_EDGE",
+    "SECOND_LOOK_TAIL_M",
     "ContourTracker",
     "LocalBoundary",
     "fit_local_plane",
@@ -108,7 +100,6 @@ TWO_PI = 2.0 * math.pi
 PRIOR_LENGTH_M = 0.1  # the gradient prior weighs as much as the window's readings at 0.1 m
 PROBE_LEAD_RAD = 2.0  # the probe target leads the vehicle round the circle by this angle
 PROBE_SPREAD_M = 0.06  # the probe ends once the readings spread this far in both directions
-SEED_SPACING_M = 0.05  # the level set is sought from a seed this often along the path
 ANCHOR_READINGS = 1  # the closure anchors begin this many readings into the loop ...
 ANCHOR_FRACTION = 0.25  # ... and run to this fraction of the loop's path so far
 TRAVEL_READINGS = 3  # the direction of travel is taken over this many readings
@@ -116,15 +107,6 @@ CLOSURE_ALIGN_RAD = 1.2  # closing, the heading is within this of the loop's fir
 TANGENT_RIDGE = 0.05  # the boundary points' quadratic: ridge on its curvature term [m^4]
 TANGENT_MIN_SPAN = 0.3  # ... fitted once the points span this fraction of the window
 TANGENT_READINGS = 40  # ... of at most this many latest readings
-MAX_STRETCH_GAP_M = 1.0  # a placed point nearer a stretch of path this far from its own is dropped
-SECOND_LOOK_JOIN_M = 0.25  # a second look's transit ends this near its entry ...
-SECOND_LOOK_TAIL_M = 0.6  # ... and the look this far past its stretch ...
-SECOND_LOOK_REJOIN_M = 0.3  # ... once the vehicle is this near the estimate there
-# closure is believed once the estimate rests on readings all the way round: no stretch
-# of it longer than GAP_WINDOWS fit windows (fit_window_s at cruise) is further than
-# COVER_WINDOWS of one from a placed reading (companion.tracking.verify, "coverage")
-GAP_WINDOWS = 3.0
-COVER_WINDOWS = 0.5
 # a closure whose loop is shorter than its estimate did not go round it: fly on at once.
 # The other checks (a fit that crosses itself, a loop that does not wind round its
 # estimate, a stretch with no reading) fail too where the loop cut a lobe off, which
@@ -136,16 +118,10 @@ AT_COUNT_FLOOR = (
     f"counts floors every reading: no boundary to follow there; give mission.threshold over "
     f"{COUNT_FLOOR:g}"
 )
-PLANNED_AT_EDGE = "level set closed along the grid's edge"  # a planned_on: _plan_second_look
 
 
 def _wrap_pi(angle: float) -> float:
     return (angle + math.pi) % TWO_PI - math.pi
-
-
-def _arc_apart(a: Any, b: Any, perimeter_m: float) -> Any:
-    """How far apart arc lengths ``a`` and ``b`` are round a closed curve [m]."""
-    return np.abs((a - b + perimeter_m / 2) % perimeter_m - perimeter_m / 2)
 
 
 def _tangent_of(gradient: FloatArray) -> float:
@@ -234,7 +210,7 @@ class LocalBoundary:
         return a + b * x + c * x * x
 
 
-class ContourTracker:
+class ContourTracker(SecondLooks):
     """The contour follower (a continuous-mode :class:`~companion.tracking.base.Tracker`).
 
     Parameters
@@ -290,17 +266,9 @@ class ContourTracker:
         # the estimate a look steers by: ring, arc length, perimeter, entry, span, cap
         self._look_ring: tuple[FloatArray, FloatArray, float, int, float, float] | None = None
         self._look_start_path_m = 0.0
-        self._fits: dict[tuple[int, EstimatorConfig], BandedFit | None] = {}  # (stop, cfg) -> fit
-        self._level_sets: dict[tuple[int, EstimatorConfig, bool], BoundaryEstimate | None] = {}
-        self._models: dict[tuple[int, int], LogFieldModel] = {}  # (start, stop) -> field model
-        # (start, stop, loop_end) -> the placed points, their std and path (_placed)
-        self._placed_kept: dict[
-            tuple[int, int, int | None], tuple[FloatArray, FloatArray, FloatArray]
-        ] = {}
-        self.estimate_from = "fit"  # or "level set": see estimate()
+        self._init_boundary()  # the estimate's state (LoopBoundary)
         self.false_closures: list[dict[str, Any]] = []  # closures that failed them, in order
         self.last_false_verdict: Verdict | None = None  # the last of them's checks
-        self.estimate_note = ""  # what the crew should know of how the estimate was made
         self._gradient = np.zeros(2)
         self._probe_centre = (start_m[0] - cfg.probe_radius_m, start_m[1])
         self._probe_swept_rad = 0.0
@@ -392,141 +360,6 @@ class ContourTracker:
             return 1.0
         return min(1.0, max(0.0, self.turn_rad / TWO_PI))
 
-    def boundary_points(self) -> FloatArray:
-        """The loop's path placed on the level set (N, 2) [m], in flight order."""
-        return self._placed_points(self.loop_start, len(self.readings))
-
-    def partial_boundary(self) -> PartialBoundary | None:
-        """The loop's readings placed on the level set, with their band, if it never closed.
-
-        What a flight cut short (a failsafe, the budget, a lost boundary) knew
-        of the stretch it followed: the same placed points and per-point
-        standard deviation as the closed fit's, ``band_sigmas`` of them on
-        each side. The field model of a part of a loop sees the region from
-        one side only, so this band is less sure than a closed loop's.
-        None once the loop closed (:meth:`estimate` is the answer) or before
-        it began (the probe and the climb follow no boundary).
-        """
-        if self.loop_end is not None or self.first_boundary_m is None:
-            return None
-        points, std, _ = self._placed(self.loop_start, len(self.readings))
-        if len(points) < 2:
-            return None
-        return PartialBoundary(points, self.cfg.band_sigmas * std)
-
-    def estimate(self, cfg: EstimatorConfig) -> BoundaryEstimate | None:
-        """The closed curve through the placed points, with its band; None unless closed.
-
-        A boundary the follower went round is a simple closed curve, but the
-        fit through the placed points can cross itself: where the path wove
-        wide in a bay, or passed the same stretch twice, the flight order of
-        the points is not their order along the boundary. The field model
-        has no order: then the estimate is its level set near the path
-        instead (:meth:`_level_set_estimate`), and ``estimate_from`` says so.
-        After a second look the flight order is not the boundary's either
-        (the look may have found a lobe the loop cut off), so the estimate is
-        the level set of every reading, the transits' included.
-        """
-        looked = sum("flown_path_m" in look for look in self.second_looks)
-        banded = self.banded_estimate(cfg, first_pass=looked > 0)
-        if banded is None:
-            return None
-        crossings = ring_crossings(banded.ring_m)
-        if crossings == 0 and not looked:
-            self.estimate_from, self.estimate_note = "fit", ""
-            return BoundaryEstimate(banded.ring_m, banded.inner_m, banded.outer_m)
-        level_set = self._level_set(cfg)
-        why = (
-            f"after {looked} second look{'s' if looked > 1 else ''}"
-            if looked
-            else f"the closed fit crossed itself ({crossings}x)"
-        )
-        if level_set is None or ring_crossings(level_set.ring_m) > 0:
-            self.estimate_from = "fit"
-            self.estimate_note = (
-                f"{why}, the field model's level set did not close: the estimate is the "
-                "fit at closure; re-fly the loop"
-            )
-            return BoundaryEstimate(banded.ring_m, banded.inner_m, banded.outer_m)
-        self.estimate_from = "level set"
-        self.estimate_note = f"{why}: the estimate is the field model's level set near the path"
-        return level_set
-
-    def _level_set(
-        self, cfg: EstimatorConfig, *, closed_at_edge: bool = False
-    ) -> BoundaryEstimate | None:
-        """:meth:`_level_set_estimate` of the readings so far, kept."""
-        key = (len(self.readings), cfg, closed_at_edge)
-        if key not in self._level_sets:
-            self._level_sets[key] = self._level_set_estimate(cfg, closed_at_edge=closed_at_edge)
-        return self._level_sets[key]
-
-    def _level_set_estimate(
-        self, cfg: EstimatorConfig, *, closed_at_edge: bool = False
-    ) -> BoundaryEstimate | None:
-        """The level set ``{mu = ln beta}`` of the loop's field model, with a band.
-
-        The band's half-width at each point is ``band_sigmas`` standard
-        deviations across the level set, ``sqrt(var(q)) / abs(grad mu(q))``,
-        as for each placed point of the fit.
-        """
-        assert self.beta is not None
-        model = self._field_model(self.loop_start, len(self.readings))
-        level, near_m = math.log(self.beta), self.first_boundary_m  # the loop's own region
-        if closed_at_edge:  # asked once the plain traces closed no line: only the last grid
-            wider_m = LEVEL_SET_WIDER * self.cfg.max_shift_m
-            line = model.level_set(
-                level, model.xy, margin_m=wider_m, closed_at_edge=True, near_m=near_m
-            )
-        else:
-            line = level_set_near_path(model, level, margin_m=self.cfg.max_shift_m, near_m=near_m)
-        if line is None:
-            return None
-        ring = resample_ring(line, cfg.resample_points)
-        return BoundaryEstimate(ring, *model.band(ring, self.cfg.band_sigmas))
-
-    def banded_estimate(
-        self, cfg: EstimatorConfig, *, first_pass: bool = False
-    ) -> BandedFit | None:
-        """:meth:`estimate` with the band's detail; ``first_pass`` ignores the second look.
-
-        Each fit is kept: without a second look, the estimate is the fit made
-        at closure (about 0.7 s of compute, not done twice).
-        """
-        if self.loop_end is None:
-            return None
-        stop = self.loop_end + 1 if first_pass else len(self.readings)
-        key = (stop, cfg)
-        if key not in self._fits:
-            self._fits[key] = self._banded_fit(stop, cfg)
-        return self._fits[key]
-
-    def _banded_fit(self, stop: int, cfg: EstimatorConfig) -> BandedFit | None:
-        """The closed fit of the loop's readings before ``stop``, with its band."""
-        assert self.loop_end is not None
-        points, std, flown = self._placed(self.loop_start, stop)
-        if len(points) < 8:
-            return None
-        # the parameter: path flown along the first loop, normalised, s = 0 at the
-        # anchor and 1 back at it (what was flown before the anchor wraps to s ~ 1);
-        # later points (a second look) take their nearest place on the first pass's curve
-        xy = np.array([r.xy_m for r in self.readings[self.loop_start : stop]])
-        along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
-        anchor = along[self.anchor_index - self.loop_start]
-        end = along[self.loop_end - self.loop_start]
-        loop = flown <= end + 1e-9
-        s = (flown - anchor) / max(float(end - anchor), 1e-9)
-        if not loop.all() and self.first_pass is not None:
-            s[~loop] = nearest_parameter(self.first_pass.fit, points[~loop])
-        return fit_with_band(
-            points,
-            point_std_m=std,
-            band_sigmas=self.cfg.band_sigmas,
-            max_harmonics=cfg.max_harmonics,
-            samples=cfg.resample_points,
-            s=s,
-        )
-
     # -- the local field model -------------------------------------------------
 
     def _local_model(self, m: Measurement) -> tuple[float, FloatArray]:
@@ -541,65 +374,6 @@ class ContourTracker:
         if self.phase == "probe":
             prior *= 1e-3  # nothing is known yet: let the probe's readings speak
         return fit_local_plane(offsets, values, weights, self._gradient, prior)
-
-    def _placed_points(self, start: int, stop: int) -> FloatArray:
-        """The path along readings start..stop-1 moved onto the level set."""
-        return self._placed(start, stop)[0]
-
-    def _placed(self, start: int, stop: int) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Seeds along the flown path, moved onto the level set (see :class:`LogFieldModel`).
-
-        The seeds are the path between readings start..stop-1, every
-        ``SEED_SPACING_M``; returns the placed points (K, 2) [m], their standard
-        deviation across the level set [m] and the path flown to each seed [m].
-
-        A placed point is dropped if the stretch of path nearest it lies more
-        than ``MAX_STRETCH_GAP_M`` of path from its own seed (:func:`stretch_gap_m`).
-        Where the vehicle cut into the region, its seeds there descend onto
-        the boundary the path follows later, and the flight order would put
-        those points in the wrong place of the closed fit (which then spikes
-        across the region); the later pass has them in its own place.
-
-        Kept: the estimate, the band and the closure's checks each ask for the
-        same readings' points (seconds of compute on a long loop).
-        """
-        key = (start, stop, self.loop_end)
-        if key not in self._placed_kept:
-            self._placed_kept[key] = self._place(start, stop)
-        return self._placed_kept[key]
-
-    def _place(self, start: int, stop: int) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """:meth:`_placed`, computed."""
-        assert self.beta is not None
-        window = self.readings[start:stop]
-        if len(window) < 3:
-            return np.zeros((0, 2)), np.zeros(0), np.zeros(0)
-        model = self._field_model(start, stop)
-        xy = model.xy
-        along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
-        flown = np.arange(0.0, along[-1] + 1e-9, self.scale * SEED_SPACING_M)
-        seeds = np.c_[np.interp(flown, along, xy[:, 0]), np.interp(flown, along, xy[:, 1])]
-        points, std, kept = model.level_points(
-            seeds, math.log(self.beta), max_shift_m=self.cfg.max_shift_m
-        )
-        end = self.loop_end
-        loop_length_m = (
-            float(along[end - start]) if end is not None and start <= end < stop else math.inf
-        )
-        gap = stretch_gap_m(points, flown[kept], seeds, flown, loop_length_m)
-        own = gap <= self.scale * MAX_STRETCH_GAP_M
-        return points[own], std[own], flown[kept][own]
-
-    def _field_model(self, start: int, stop: int) -> LogFieldModel:
-        """The field model of readings start..stop-1, kept: the fit's placed points, the
-        explored points and the level set of the same readings share one."""
-        key = (start, stop)
-        if key not in self._models:
-            window = self.readings[start:stop]
-            xy = np.array([r.xy_m for r in window], dtype=np.float64)
-            z = np.array([r.value for r in window], dtype=np.float64)
-            self._models[key] = LogFieldModel(xy, z, length_m=self.cfg.gp_length_m)
-        return self._models[key]
 
     # -- phases -----------------------------------------------------------------
 
@@ -890,40 +664,6 @@ class ContourTracker:
 
     # -- is the closure true? ----------------------------------------------------
 
-    def loop_checks(self, ring_m: FloatArray) -> list[Check]:
-        """The loop flown against ``ring_m``: it winds round it, is no shorter, covers it.
-
-        The loop is the readings from its first to the one that closed it, or
-        to the last once a second look flew. A look runs over part of the
-        loop again and goes round a lobe the loop cut off, so the track then
-        winds round some of the region twice and some once: ``winds_once`` is
-        judged only without one. ``coverage`` counts the readings
-        placed on the level set (:meth:`boundary_points`), within half a fit
-        window (``fit_window_s`` at cruise) of the ring, and allows a stretch
-        of three fit windows without one.
-        """
-        if self.loop_end is None:
-            return [Check("closed", False, "the loop has not closed")]
-        looked = any("flown_path_m" in look for look in self.second_looks)
-        stop = len(self.readings) if looked else self.loop_end + 1
-        window_m = self.cfg.fit_window_s * self.speed_m_s
-        checks = loop_checks(
-            ring_m,
-            loop_m=np.array([r.xy_m for r in self.readings[self.loop_start : stop]]),
-            boundary_points_m=self._placed_points(self.loop_start, stop),
-            gap_limit_m=GAP_WINDOWS * window_m,
-            cover_m=COVER_WINDOWS * window_m,
-        )
-        if looked:  # a look re-flies part of the loop and goes where it did not
-            checks = [c for c in checks if c.name != "winds_once"]
-        return checks
-
-    def _judge(self, estimate: BoundaryEstimate | None) -> Verdict:
-        """:func:`~companion.tracking.verify.judge_estimate` of ``estimate``; failed if None."""
-        if estimate is None:
-            return Verdict((Check("estimate", False, "no closed curve could be made of it"),))
-        return judge_estimate(self, estimate)[1]
-
     def _reopen(self, verdict: Verdict) -> None:
         """A false closure: note it, and fly on round the loop (or give up after the retries).
 
@@ -959,8 +699,24 @@ class ContourTracker:
             )
 
     def _close(self, *, last_chance: bool = False) -> None:
-        """The final estimate's checks: closed if it passes, else fly on (or suspect)."""
+        """The final estimate's checks: closed if it passes, else fly on (or suspect).
+
+        A loop whose checks passed at closure and failed after its second
+        looks (their readings made no simple curve, or one the loop does not
+        cover) keeps its own estimate: a look is flown to mend a loop, and
+        the looks' readings are dropped where they spoil one.
+        """
         verdict = self._judge(self.estimate(EstimatorConfig()))
+        if not verdict.passed and self._looks_counted() and self.first_estimate is not None:
+            self.looks_dropped = (
+                f"the second looks' readings were left out: with them, {verdict.describe()}"
+            )
+            mine = self._judge(self.estimate(EstimatorConfig()))
+            if mine.passed:
+                self.second_look["dropped"] = self.looks_dropped
+                self._finish(TrackerState.CLOSED, "")
+                return
+            self.looks_dropped = ""
         if verdict.passed:
             self._finish(TrackerState.CLOSED, "")
             return
@@ -975,168 +731,6 @@ class ContourTracker:
         """Direction of travel over the last few readings [rad]."""
         a, b = self.readings[-1 - TRAVEL_READINGS].xy_m, self.readings[-1].xy_m
         return math.atan2(b[1] - a[1], b[0] - a[0])
-
-    def _plan_second_look(self) -> None:
-        """After closing (or a second look): fly to the stretch with the widest band, or end.
-
-        The stretch is the ``second_look_length_m`` of the estimate (fit or
-        level set, whichever the crew would get now) with the widest mean
-        band, anywhere on the loop, not yet looked at. It is worth a look only
-        where its band is at least ``second_look_min_band_ratio`` times the
-        estimate's median: a stretch that much less certain than the rest is
-        where the vehicle cut across the region (a neck or a bay it could not
-        turn into at cruise) rather than where the noise happened to be worse.
-        The vehicle flies straight to the estimate ``second_look_lead_m``
-        before the stretch, then follows the boundary from there at
-        ``second_look_speed_fraction`` of cruise until it is back on the
-        estimate past the stretch (:meth:`_follow`).
-        """
-        if self.first_pass is None:
-            self.first_pass = self.banded_estimate(EstimatorConfig(), first_pass=True)
-        estimate = self.estimate(EstimatorConfig())
-        if not self.second_looks:
-            self.first_estimate = estimate
-        # the band that says where a look would buy most is the level set's, the
-        # estimate a look leads to: where the loop cut something off, it runs where
-        # no reading was, and its band there widens with the model's variance
-        level_set = self._level_set(EstimatorConfig())
-        planned_on = "level set"
-        if level_set is None:
-            # the model stays over beta to the grid's edge: the loop left part of the
-            # region unflown. Closed along that edge, the line runs where no reading
-            # was, and its band there is the widest (the crew still gets the fit)
-            level_set = self._level_set(EstimatorConfig(), closed_at_edge=True)
-            planned_on = PLANNED_AT_EDGE
-        if level_set is not None and ring_crossings(level_set.ring_m) == 0:
-            estimate = level_set
-        else:
-            planned_on = "fit"
-        band = None if estimate is None else estimate.half_width_m()
-        if estimate is None or band is None:
-            self._close()
-            return
-        ring, half = estimate.ring_m[:-1], band[:-1]
-        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(estimate.ring_m, axis=0).T))])
-        perimeter_m, s = float(s[-1]), s[:-1]
-        window_m = self.cfg.second_look_length_m
-        # the mean band over the window centred on each point (arc length, periodic)
-        inside = _arc_apart(s[None, :], s[:, None], perimeter_m) <= window_m / 2
-        windowed = (inside * half[None, :]).sum(axis=1) / inside.sum(axis=1)
-        for seen in self._looked_at:
-            windowed[np.hypot(*(ring - seen).T) < window_m] = -1.0
-        worst = int(np.argmax(windowed))
-        median = float(np.median(half))
-        look: dict[str, Any] = {
-            "stretch_band_before_m": float(windowed[worst]),
-            "planned_on": planned_on,
-        }
-        if not self.second_looks:
-            self.second_look = {
-                "enabled": self.cfg.second_look,
-                "planned_on": planned_on,
-                "first_pass_band_mean_m": float(half.mean()),
-                "first_pass_band_max_m": float(half.max()),
-                "first_pass_band_median_m": median,
-                "stretch_band_before_m": look["stretch_band_before_m"],
-            }
-        entry_s = s[worst] - window_m / 2 - self.cfg.second_look_lead_m
-        entry = int(np.argmin(_arc_apart(s, entry_s, perimeter_m)))
-        span_m = self.cfg.second_look_lead_m + window_m + self.scale * SECOND_LOOK_TAIL_M
-        transit_m = math.dist(self.readings[-1].xy_m, tuple(ring[entry]))
-        loop_m = self._loop_along[-1]  # the path from the loop's first reading to its last
-        cap_m = max(self.cfg.second_look_max_fraction * loop_m, span_m)
-        slow_m_s = self.cfg.second_look_speed_fraction * self.speed_m_s
-        elapsed_s = self.readings[-1].t - self.readings[0].t
-        skipped = None
-        if not self.cfg.second_look or len(self.second_looks) >= self.cfg.second_look_count:
-            skipped = "" if self.second_looks else "second_look is off"
-        elif windowed[worst] < self.cfg.second_look_min_band_ratio * median:
-            skipped = (
-                f"the worst stretch's band ({windowed[worst]:.3f} m) is under "
-                f"{self.cfg.second_look_min_band_ratio:g}x the estimate's median ({median:.3f} m)"
-            )
-        elif (
-            self.path_m + transit_m + cap_m > self.cfg.max_path_m
-            or elapsed_s + transit_m / self.speed_m_s + cap_m / slow_m_s > self.cfg.max_time_s
-        ):
-            skipped = "not within the tracker's path and time budget"
-        if skipped is not None:
-            if skipped and not self.second_looks:
-                self.second_look["skipped"] = skipped
-            self._close()
-            return
-        self._looked_at.append(ring[worst].copy())
-        look.update(
-            stretch_m=ring[inside[worst]].tolist(),
-            centre_m=ring[worst].tolist(),
-            transit_m=transit_m,
-            first_reading=len(self.readings),  # its transit's first, as the flight's path counts
-        )
-        self.second_looks.append(look)
-        self._look_ring = (ring, s, perimeter_m, entry, span_m, cap_m)
-        self._look_start_path_m = self.path_m
-        self.phase = "transit"
-        self._target = PositionTarget((float(ring[entry][0]), float(ring[entry][1])), False)
-
-    def _transit(self, m: Measurement) -> None:
-        """Straight to the second look's entry; there, start following along the estimate."""
-        assert self._look_ring is not None
-        ring, _, _, entry, _, _ = self._look_ring
-        here = ring[entry]
-        if math.dist(m.xy_m, here) > self.scale * SECOND_LOOK_JOIN_M:
-            self._target = PositionTarget((float(here[0]), float(here[1])), False)
-            return
-        ahead = ring[(entry + 2) % len(ring)]
-        self.heading_rad = math.atan2(ahead[1] - here[1], ahead[0] - here[0])
-        # the estimate says where the boundary runs here: the gradient points into
-        # the region (left of the way on), as steep as it was along the loop; the
-        # boundary points behind the vehicle are the transit's and say nothing of it
-        steepness = float(np.median(np.hypot(*np.array(self.gradients[self.loop_start :]).T)))
-        self._gradient = steepness * np.array(
-            [-math.sin(self.heading_rad), math.cos(self.heading_rad)]
-        )
-        self._boundary_behind.clear()
-        self.second_looks[-1]["transit_m"] = self.path_m - self._look_start_path_m  # as flown
-        self._look_start_path_m = self.path_m
-        self.phase = "second_look"
-        self._target = self._ahead(m)
-
-    def _second_look_done(self, m: Measurement) -> bool:
-        """Back on the estimate past the stretch, or flown as far as allowed."""
-        assert self._look_ring is not None
-        ring, s, perimeter_m, entry, span_m, cap_m = self._look_ring
-        flown_m = self.path_m - self._look_start_path_m
-        distance = np.hypot(*(ring - np.asarray(m.xy_m)).T)
-        nearest = int(np.argmin(distance))
-        on_m = (s[nearest] - s[entry]) % perimeter_m
-        rejoined = (
-            distance[nearest] <= self.scale * SECOND_LOOK_REJOIN_M
-            and span_m <= on_m < perimeter_m / 2 + span_m
-            and flown_m >= 0.8 * span_m
-        )
-        return rejoined or flown_m >= cap_m
-
-    def _end_second_look(self) -> None:
-        """Note what the look flew and bought, then look again or end."""
-        look = self.second_looks[-1]
-        look["flown_path_m"] = self.path_m - self._look_start_path_m + look["transit_m"]
-        self.second_look["flown_path_m"] = sum(x["flown_path_m"] for x in self.second_looks)
-        self.second_look["looks"] = len(self.second_looks)
-        final = self.estimate(EstimatorConfig())
-        band = None if final is None else final.half_width_m()
-        if final is not None and band is not None:
-            ring, half = final.ring_m[:-1], band[:-1]
-            for x in self.second_looks:
-                stretch = np.asarray(x["stretch_m"])
-                nearest = np.argmin(np.sum((stretch[:, None] - ring[None]) ** 2, axis=2), axis=1)
-                x["stretch_band_after_m"] = float(half[nearest].mean())
-            self.second_look["stretch_band_after_m"] = self.second_looks[0]["stretch_band_after_m"]
-            self.second_look["final_band_mean_m"] = float(half.mean())
-        self.second_look["stretches"] = [
-            {k: v for k, v in x.items() if k != "stretch_m"} for x in self.second_looks
-        ]
-        self.phase = "follow"  # between looks
-        self._plan_second_look()
 
     # -- status ----------------------------------------------------------------
 

@@ -154,7 +154,7 @@ def test_a_second_look_flies_back_into_the_neck_the_loop_cut_across():
     assert result.status.state is TrackerState.CLOSED
     look = result.extra["second_look"]
     assert look["hausdorff_first_pass_m"] > 2.0
-    (stretch,) = look["stretches"]
+    stretch = look["stretches"][0]  # the cut; a second, at 1.2x, checks the mended loop
     assert stretch["stretch_band_before_m"] > 3.0 * look["first_pass_band_median_m"]
     assert result.metrics["hausdorff_m"] < 0.15
     assert result.extra["estimate_from"] == "level set"
@@ -189,7 +189,7 @@ def test_a_second_look_behind_a_link_delay_rides_outside_the_neck_and_finds_the_
         timing=SensorTiming(command_delay_s=0.1),
     )
     look = result.extra["second_look"]
-    assert look["looks"] == 1 and look["hausdorff_first_pass_m"] > 2.0
+    assert look["looks"] >= 1 and look["hausdorff_first_pass_m"] > 2.0
     if finds_the_lobe:
         assert result.metrics["hausdorff_m"] < 0.15
     else:
@@ -222,11 +222,14 @@ def test_the_summary_gives_the_regions_area_with_the_band_spanning_the_truths(se
 def test_the_follower_keeps_to_the_boundary_round_a_notch_no_interior_point_sees_whole():
     notch = load_mission("missions/scene-notch.yaml")
     the_field = RadiationField.from_config(notch.sim.field)
-    result = simulate(notch, field_model=the_field, rng=np.random.default_rng(1))
+    tracker = make_tracker(notch)
+    assert isinstance(tracker, ContourTracker)
+    result = simulate(notch, field_model=the_field, rng=np.random.default_rng(1), tracker=tracker)
     assert result.status.state is TrackerState.CLOSED
     truth = resample_polyline(result.truth_m, 0.02)
-    path = np.array([(x, y) for x, y, _ in result.path])
-    # never lost: every reading within 0.7 m of the true boundary ...
+    assert tracker.loop_end is not None  # the loop's path (a second look's transit crosses)
+    path = np.array([(x, y) for x, y, _ in result.path])[: tracker.loop_end + 1]
+    # never lost: every reading of the loop within 0.7 m of the true boundary ...
     gaps = np.min(np.hypot(*(path[:, None, :] - truth[None, :, :]).transpose(2, 0, 1)), axis=1)
     assert gaps.max() < 0.7
     # ... and the inner arc of the horseshoe (the notch's far wall) was flown along
@@ -454,7 +457,9 @@ def test_the_pursuit_law_flies_a_shorter_loop_round_a_rounded_boundary():
     for start in random_starts(the_field, 4, np.random.default_rng(3)):
         for steering, flown in paths.items():
             tracker = scene.mission.tracker
-            contour = tracker.contour.model_copy(update={"steering": steering})
+            # the loops compared alone: no look to check them (one flies the same either way)
+            update = {"steering": steering, "second_look_check_ratio": 2.5}
+            contour = tracker.contour.model_copy(update=update)
             tracker = tracker.model_copy(update={"contour": contour})
             update = {"start_m": start, "tracker": tracker}
             mission = scene.model_copy(update={"mission": scene.mission.model_copy(update=update)})
@@ -643,9 +648,11 @@ def test_a_fit_that_crosses_itself_gives_way_to_the_field_models_level_set():
     scene = load_mission("missions/scene-lobes.yaml")
     the_field = RadiationField.from_config(scene.sim.field)
     start = random_starts(the_field, 3, np.random.default_rng(2022), level_range=(0.3, 0.45))[2]
-    mission = scene.model_copy(
-        update={"mission": scene.mission.model_copy(update={"start_m": start})}
-    )
+    # the estimate at closure: no look to check the loop (after one, the note says so)
+    contour = scene.mission.tracker.contour.model_copy(update={"second_look_check_ratio": 2.5})
+    tracker_cfg = scene.mission.tracker.model_copy(update={"contour": contour})
+    update = {"start_m": start, "tracker": tracker_cfg}
+    mission = scene.model_copy(update={"mission": scene.mission.model_copy(update=update)})
     tracker = make_tracker(mission)
     rng = np.random.default_rng(2017 * 100 + 2)  # the flight of benchmarks/compare.py
     result = simulate(mission, field_model=the_field, rng=rng, tracker=tracker)

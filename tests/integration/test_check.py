@@ -32,13 +32,20 @@ PAPER_SCALE = sorted(p.name for p in MISSIONS.glob("*.yaml") if not p.name.start
 def test_checks_estimate_is_within_15_percent_of_every_bundled_missions_flight(
     name: str, tmp_path: Path
 ) -> None:
-    """Each mission in ``missions/`` flown whole: transit, loop (second looks and all), return."""
+    """Each mission in ``missions/`` flown whole: transit, loop (second looks and all), return.
+
+    The estimate prices the second looks that check a loop; a loop measured
+    evenly all round flies none, and ``check`` says what it costs then.
+    """
     text = check(load_mission(MISSIONS / name))
     found = re.search(r"estimated flight: (\d+) s, fits in", text)
     assert found is not None, text
+    without = re.search(r"a loop measured evenly all round flies none: (\d+) s", text)
     flight = asyncio.run(fly_in_memory(MISSIONS / name, Flavour.PX4, out=tmp_path))
     assert_done(flight)
     flown_s = flight.outcome.flight_time_s  # from the end of the climb to disarmed
+    if without is not None and "looks" not in flight.summary["second_look"]:
+        found = without
     assert float(found.group(1)) == pytest.approx(flown_s, rel=0.15), text
     # the parts it adds up, each said
     for part in ("take-off: about", "transit to the start: about", "return and landing (rtl)"):

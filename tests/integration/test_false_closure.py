@@ -108,3 +108,44 @@ def test_replay_of_a_record_made_before_closures_were_checked_says_suspect(
     assert "winds_once" in summary["quality"]["false_closures"][0]["failed"]
     assert (out / "boundary_partial.geojson").exists()
     assert not (out / "boundary.geojson").exists()
+
+
+# A loop of the lobes that cuts across the middle, where the field stays near
+# beta, and so leaves the right lobe out: simple, closed, wound round, every
+# check passed (issue 19's sweep: field seed 3, start 5 of 10, Hausdorff 1.9 m).
+# Its widest stretch's band is 2.3x the median: under the 2.5x that sends a look to
+# mend a cut, over the 1.2x that sends one to check a loop that passes its checks.
+CUT_LOBE = {
+    "mission": {
+        "start_m": [0.4103262324623442, 0.5602950129384089],
+        "altitude_m": 2.0,
+        "tracker": {"method": "contour"},
+    },
+    "sim": {"field": {"seed": 3}, "faults": {"seed": 1, "link": {"latency_s": 0.05}}},
+}
+
+
+def _look_ratio(ratio: float) -> dict:
+    return {"mission": {"tracker": {"contour": {"second_look_check_ratio": ratio}}}}
+
+
+def test_a_loop_that_cut_a_lobe_off_looks_again_and_closes_round_all_three(
+    tmp_path: Path,
+) -> None:
+    from harness import merge
+
+    def fly(ratio: float) -> Flight:
+        directory = tmp_path / f"ratio-{ratio:g}"
+        path = write_mission(directory, merge(CUT_LOBE, _look_ratio(ratio)), "scene-lobes.yaml")
+        return asyncio.run(fly_in_memory(path, Flavour.PX4, out=directory))
+
+    looked = fly(1.2)  # the default
+    assert_done(looked)
+    assert looked.summary["second_look"]["looks"] >= 1
+    assert flight_hausdorff_m(looked.mission, looked.outcome) < 0.3  # 3x the scene's 0.1 m
+    # the same flight without looks to check a loop (the earlier default: 2.5x for
+    # every look) flies none, and is handed to the crew done, a lobe short
+    unlooked = fly(2.5)
+    assert unlooked.outcome.label == "done"
+    assert "looks" not in unlooked.summary["second_look"]
+    assert flight_hausdorff_m(unlooked.mission, unlooked.outcome) > 1.0
