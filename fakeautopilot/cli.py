@@ -32,6 +32,7 @@ from companion.config import (
     SimMissionFile,
     format_validation_error,
     load_sim_mission,
+    read_signing_key,
 )
 from fakeautopilot.modes import Flavour
 
@@ -81,6 +82,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--no-sensor", action="store_true", help="do not run the radiation sensor in-process"
     )
     p.add_argument("--no-status", action="store_true", help="no status line on stderr")
+    p.add_argument(
+        "--signing-key",
+        type=Path,
+        metavar="FILE",
+        help="MAVLink 2 signing key held at boot: 32 bytes, or a passphrase (SHA-256). "
+        "ArduPilot: signing is on; PX4: with MAV_SIGN_CFG >= 1 (sim.vehicle.sign_cfg)",
+    )
     p.add_argument("-v", "--verbose", action="count", default=0)
     f = p.add_argument_group("faults (added to sim.faults)")
     f.add_argument("--fault-seed", type=int)
@@ -145,6 +153,11 @@ def _faults_with_flags(mission: SimMissionFile, args: argparse.Namespace) -> Fau
         raise ConfigError(error.path, "sim.faults." + error.field, error.message) from exc
 
 
+def _key(path: Path | None) -> bytes | None:
+    """The signing key in ``path`` (ValueError names the file), or None."""
+    return None if path is None else read_signing_key(path)
+
+
 def _logging(verbose: int) -> None:
     level = logging.WARNING if verbose == 0 else logging.INFO if verbose == 1 else logging.DEBUG
     logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
@@ -179,6 +192,7 @@ async def _serve(args: argparse.Namespace, mission: SimMissionFile) -> None:
         tlog=args.tlog,
         with_sensor=not args.no_sensor,
         status=status,
+        signing_key=_key(args.signing_key),
     )
     async with fake:
         bound = ", ".join(f"{e} -> {fake.hub.bound.get(str(e))}" for e in fake.endpoints)
@@ -210,16 +224,27 @@ def _main_sensor(argv: Sequence[str]) -> int:
     p.add_argument("--attach", required=True, metavar="URL", help="udpin:|udpout:|tcp:HOST:PORT")
     p.add_argument("--speedup", type=float, default=1.0, help="the autopilot's speedup")
     p.add_argument("--system-id", type=int, default=1, help="until the autopilot's is known")
+    p.add_argument(
+        "--signing-key",
+        type=Path,
+        metavar="FILE",
+        help="MAVLink 2 signing key: 32 bytes, or a passphrase (SHA-256); take signed only",
+    )
     p.add_argument("-v", "--verbose", action="count", default=0)
     args = p.parse_args(argv)
     _logging(args.verbose + 1)  # what it heard and sent, on stderr
     mission = load_sim_mission(args.mission)
+    try:
+        key = _key(args.signing_key)
+    except ValueError as exc:
+        print(f"fakeautopilot sensor: --signing-key {exc}", file=sys.stderr)
+        return 2
 
     async def run() -> None:
         from fakeautopilot.sensor_node import SensorNode
 
         async with SensorNode(
-            mission, args.attach, speedup=args.speedup, system_id=args.system_id
+            mission, args.attach, speedup=args.speedup, system_id=args.system_id, signing_key=key
         ) as node:
             await node.wait_closed()
 

@@ -33,6 +33,7 @@ from urllib.parse import parse_qs
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from fakeautopilot.signing import AutopilotSigning
 from fakeautopilot.vehicle import LinkKind
 
 __all__ = ["Endpoint", "Link", "LinkHub", "parse_endpoint"]
@@ -82,7 +83,9 @@ class Link:
     """One MAVLink peer (or, for ``udpin``, the last peer that spoke).
 
     ``send`` is set by the transport; it silently drops when there is no peer
-    yet (a ``udpin`` nobody has spoken to) or the transport is closed.
+    yet (a ``udpin`` nobody has spoken to) or the transport is closed. With
+    ``signing``, its parser drops what fails the autopilot's signing and its
+    encoders sign while signing is active (`fakeautopilot.signing`).
     """
 
     link_id: str
@@ -93,6 +96,11 @@ class Link:
     sent: int = 0
     parser: mavlink.MAVLink = field(default_factory=lambda: _parser())
     _encoders: dict[tuple[int, int], mavlink.MAVLink] = field(default_factory=dict)
+    signing: AutopilotSigning | None = None
+
+    def __post_init__(self) -> None:
+        if self.signing is not None:
+            self.parser = self.signing.parser()
 
     def feed(self, data: bytes) -> list[mavlink.MAVLink_message]:
         """Decode received bytes; garbage and bad CRCs are skipped."""
@@ -105,7 +113,11 @@ class Link:
         """Pack ``msg`` as sent from ``(system_id, component_id)`` on this link."""
         encoder = self._encoders.get((system_id, component_id))
         if encoder is None:
-            encoder = mavlink.MAVLink(None, system_id, component_id)
+            encoder = (
+                mavlink.MAVLink(None, system_id, component_id)
+                if self.signing is None
+                else self.signing.encoder(system_id, component_id)
+            )
             self._encoders[(system_id, component_id)] = encoder
         data = msg.pack(encoder)
         encoder.seq = (encoder.seq + 1) % 256
@@ -193,9 +205,18 @@ class LinkHub:
     on_open, on_close
         Called when a link appears (every endpoint, and every accepted TCP
         client) and when it goes away.
+    signing
+        The autopilot's signing, given to every link (None: no signing).
     """
 
-    def __init__(self, on_message: OnMessage, on_open: OnLink, on_close: OnLink) -> None:
+    def __init__(
+        self,
+        on_message: OnMessage,
+        on_open: OnLink,
+        on_close: OnLink,
+        signing: AutopilotSigning | None = None,
+    ) -> None:
+        self.signing = signing
         self.on_message = on_message
         self.on_open = on_open
         self.on_close = on_close
@@ -219,7 +240,7 @@ class LinkHub:
         loop = asyncio.get_running_loop()
         name = str(endpoint)
         if endpoint.scheme in ("udpin", "udpout"):
-            link = Link(name, endpoint.kind)
+            link = Link(name, endpoint.kind, signing=self.signing)
             fixed = (endpoint.host, endpoint.port) if endpoint.scheme == "udpout" else None
             if endpoint.scheme == "udpin":
                 local = (endpoint.host, endpoint.port)
@@ -236,7 +257,7 @@ class LinkHub:
 
             def accept() -> _Stream:
                 self._accepted += 1
-                link = Link(f"{name}#{self._accepted}", endpoint.kind)
+                link = Link(f"{name}#{self._accepted}", endpoint.kind, signing=self.signing)
                 self._add(link)
                 return _Stream(link, self.on_message, self._closed)
 
@@ -244,7 +265,7 @@ class LinkHub:
             self._closers.append(server.close)
             address = server.sockets[0].getsockname()
         else:
-            link = Link(name, endpoint.kind)
+            link = Link(name, endpoint.kind, signing=self.signing)
             transport = await self._connect(link, endpoint)
             self._closers.append(transport.close)
             self._add(link)

@@ -77,6 +77,7 @@ def _px4_specs() -> tuple[ParamSpec, ...]:
         ParamSpec("MPC_LAND_SPEED", REAL32, "land_speed_m_s", minimum=0.1, maximum=4.0),
         ParamSpec("RTL_RETURN_ALT", REAL32, "return_alt_m", maximum=150.0),
         ParamSpec("BAT1_CAPACITY", REAL32, "battery_capacity_mah", minimum=1.0, maximum=1.0e5),
+        ParamSpec("MAV_SIGN_CFG", INT32, "sign_cfg", maximum=2),
     )
 
 

@@ -34,6 +34,7 @@ from fakeautopilot.faults import FaultPlan
 from fakeautopilot.geodesy import LocalFrame
 from fakeautopilot.links import Endpoint, Link, LinkHub, parse_endpoint
 from fakeautopilot.sensor import AutopilotTracker, FieldModel, RadiationSensor
+from fakeautopilot.signing import AutopilotSigning
 
 __all__ = ["SensorNode"]
 
@@ -62,6 +63,9 @@ class SensorNode:
         The radiation field; by default the mission's.
     system_id
         System id to use until the autopilot's is known.
+    signing_key
+        A 32-byte MAVLink 2 signing key: sign every frame, drop what is not
+        signed with it (counted in ``signing.dropped``). None: no signing.
     """
 
     def __init__(
@@ -73,6 +77,7 @@ class SensorNode:
         field: FieldModel | None = None,
         system_id: int = 1,
         tick_s: float = 0.02,
+        signing_key: bytes | None = None,
     ) -> None:
         self.endpoint = attach if isinstance(attach, Endpoint) else parse_endpoint(attach)
         if field is None:
@@ -87,7 +92,8 @@ class SensorNode:
         self.speedup = speedup
         self.tick_s = tick_s
         self.default_system_id = system_id
-        self.hub = LinkHub(self._on_message, lambda link: None, lambda link: None)
+        self.signing = AutopilotSigning(None, key=signing_key)
+        self.hub = LinkHub(self._on_message, lambda link: None, lambda link: None, self.signing)
         self._start = 0.0
         self._task: asyncio.Task[None] | None = None
         self._asked_t: float | None = None  # when the stream requests last went out [s]

@@ -57,6 +57,7 @@ from fakeautopilot.lockstep import Lockstep
 from fakeautopilot.modes import Flavour
 from fakeautopilot.router import Router
 from fakeautopilot.sensor import FieldModel, RadiationSensor
+from fakeautopilot.signing import AutopilotSigning
 from fakeautopilot.vehicle import FakeVehicle, LinkKind, Outgoing
 
 __all__ = ["FakeAutopilot", "ServerState", "TlogWriter"]
@@ -124,6 +125,11 @@ class FakeAutopilot:
         Run the tick loop on wall time (``speedup``). ``False``: the caller
         steps the sim with `run_until`, and ``listen`` may be empty (links
         come from `attach`).
+    signing_key
+        The 32-byte MAVLink 2 signing key the autopilot holds at boot (PX4:
+        the SD card's key file, signing then needs ``MAV_SIGN_CFG`` >= 1;
+        ArduPilot: signing is on). None: none, until a SETUP_SIGNING
+        (ArduPilot). See `fakeautopilot.signing`.
     lockstep
         Never step more than ``Lockstep.lead_s`` past what a lockstep client
         (a companion that says how far it has got, `fakeautopilot.lockstep`)
@@ -145,6 +151,7 @@ class FakeAutopilot:
         system_id: int = 1,
         ticking: bool = True,
         lockstep: bool = False,
+        signing_key: bytes | None = None,
     ) -> None:
         self.mission = mission
         self.flavour = flavour
@@ -169,13 +176,14 @@ class FakeAutopilot:
             self.sensor = RadiationSensor(
                 mission.sensor, field, self.faults, seed=mission.sim.field.seed
             )
-        self._sensor_encoder = mavlink.MAVLink(None, system_id, mission.sensor.component_id)
+        self.signing = AutopilotSigning(flavour, self.vehicle.params, key=signing_key)
+        self._sensor_encoder = self.signing.encoder(system_id, mission.sensor.component_id)
         self._tlog_path = tlog
         self.tlog: TlogWriter | None = None
         self._status = status
         self.state = ServerState.UNOPENED
         self.links: dict[str, Link] = {}
-        self.hub = LinkHub(self._on_message, self._on_open, self._on_close)
+        self.hub = LinkHub(self._on_message, self._on_open, self._on_close, self.signing)
         self._heap: list[tuple[float, int, str, Link, Any]] = []
         self._order = itertools.count()
         self._runner: asyncio.Task[None] | None = None
@@ -248,7 +256,7 @@ class FakeAutopilot:
         """
         if self.state is not ServerState.RUNNING:
             raise RuntimeError(f"FakeAutopilot is {self.state.value}; attach while running")
-        link = Link(name, kind, _send=send)
+        link = Link(name, kind, _send=send, signing=self.signing)
         self.hub.links.append(link)
         self._on_open(link)
         return link
@@ -327,6 +335,7 @@ class FakeAutopilot:
 
     def _step(self, t: float) -> None:
         self.ticks += 1
+        self.signing.refresh()  # MAV_SIGN_CFG may have been set
         while self._heap and self._heap[0][0] <= t:
             _, _, direction, link, payload = heapq.heappop(self._heap)
             if direction == "up":
@@ -388,7 +397,13 @@ class FakeAutopilot:
             target = self.links.get(str(other))
             if target is not None:
                 self._send(target, raw, now)
-        if route.to_autopilot:
+        if route.to_autopilot and msg.get_type() == "SETUP_SIGNING":
+            armed, system_id = self.vehicle.armed, self.router.system_id
+            said = self.signing.setup(msg, armed=armed, system_id=system_id)
+            if said is not None:
+                text = mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_INFO, said.encode())
+                self._emit([Outgoing(text, link.link_id)], now)
+        elif route.to_autopilot:
             self._handle(msg, now, link.link_id)
 
     def _handle(self, msg: mavlink.MAVLink_message, now: float, link_id: str) -> None:

@@ -26,6 +26,12 @@ from companion.config.dose import (
     to_uSv_h,
 )
 from companion.config.faults import FaultsConfig
+from companion.config.link import (
+    LinkConfig,
+    SigningConfig,
+    passphrase_key,
+    read_signing_key,
+)
 from companion.config.mission import (
     COUNT_FLOOR,
     AcquireConfig,
@@ -79,6 +85,7 @@ __all__ = [
     "FieldConfig",
     "Interpolation",
     "LawnmowerConfig",
+    "LinkConfig",
     "MissionConfig",
     "MissionFile",
     "NoiseConfig",
@@ -87,6 +94,7 @@ __all__ = [
     "RasterConfig",
     "SensorCalibration",
     "SensorConfig",
+    "SigningConfig",
     "SimConfig",
     "SimMissionFile",
     "Steering",
@@ -100,6 +108,8 @@ __all__ = [
     "load_mission",
     "load_sim_mission",
     "mission_context",
+    "passphrase_key",
+    "read_signing_key",
     "read_yaml",
     "to_uSv_h",
 ]

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo
 
 __all__ = [
     "ConfigError",
@@ -20,6 +20,7 @@ __all__ = [
     "Positive",
     "Vec2",
     "format_validation_error",
+    "mission_relative",
     "read_yaml",
 ]
 
@@ -56,6 +57,15 @@ def format_validation_error(path: str | Path, exc: ValidationError) -> ConfigErr
     elif message.startswith("Value error, "):
         message = message.removeprefix("Value error, ")
     return ConfigError(path, field, message)
+
+
+def mission_relative(value: str | Path, info: ValidationInfo) -> Path:
+    """A path a mission file names, relative to that file's folder (the validation context's)."""
+    folder = (info.context or {}).get("mission_dir")
+    path = Path(value).expanduser()
+    if folder is not None and not path.is_absolute():
+        path = Path(folder) / path
+    return path
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:

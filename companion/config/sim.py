@@ -45,6 +45,7 @@ from companion.config.base import (
     Positive,
     Vec2,
     format_validation_error,
+    mission_relative,
     read_yaml,
 )
 from companion.config.dose import DOSE_UNITS
@@ -130,10 +131,7 @@ class RasterConfig(Frozen):
     @field_validator("path")
     @classmethod
     def _resolved(cls, value: Path, info: ValidationInfo) -> Path:
-        folder = (info.context or {}).get("mission_dir")
-        path = Path(value).expanduser()
-        if folder is not None and not path.is_absolute():
-            path = Path(folder) / path
+        path = mission_relative(value, info)
         if not path.is_file():
             raise ValueError(f"no such file: {path}")
         if path.suffix.lower() not in (".csv", ".txt", ".tif", ".tiff"):

@@ -118,6 +118,9 @@ class VehicleConfig(BaseModel):
     gps_accuracy_m: NonNegative = 0.01
     gps_error_correlation_s: Positive = 60.0
     gps_error_seed: int = 0
+    # PX4 MAV_SIGN_CFG: 0 no signing, 1 signing on every link but USB, 2 on every link
+    # (with a key from fakeautopilot --signing-key; the fake has no USB link)
+    sign_cfg: int = Field(default=0, ge=0, le=2)
 
     @model_validator(mode="after")
     def _consistent(self) -> VehicleConfig:
