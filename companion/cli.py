@@ -14,7 +14,16 @@ import typing
 from collections.abc import Sequence
 from pathlib import Path
 
-from companion.config import ConfigError, MissionConfig, MissionFile, TrackerMethod, load_mission
+from companion.config import (
+    ConfigError,
+    LinkConfig,
+    MissionConfig,
+    MissionFile,
+    SigningConfig,
+    TrackerMethod,
+    load_mission,
+    read_signing_key,
+)
 from companion.errors import LinkNotOpened, LinkUrlError
 from companion.mavlink.url import parse_url
 from fakeautopilot.truth import FieldTooLargeError
@@ -63,6 +72,14 @@ def _parser() -> argparse.ArgumentParser:
         "companion's first guess until it hears the autopilot's own clock, which its rates, "
         "waits and timeouts then follow (demo: the fake runs in lockstep with it)",
     )
+    common.add_argument(
+        "--signing-key",
+        type=Path,
+        metavar="FILE",
+        help="sign the link with MAVLink 2 signing and drop every frame that is not signed "
+        "with this key (32 bytes, or a passphrase hashed with SHA-256 as MAVProxy and "
+        "QGroundControl do); overrides the mission's link.signing (demo: the fake holds it too)",
+    )
     f = sub.add_parser(
         "fly",
         parents=[common],
@@ -101,7 +118,7 @@ def _fly(args: argparse.Namespace) -> int:
     if args.speedup <= 0:
         print("error: --speedup must be > 0", file=sys.stderr)
         return EXIT_BAD_INPUT
-    mission = _load(args.mission, args.method, args.seed)
+    mission = _with_signing_key(_load(args.mission, args.method, args.seed), args.signing_key)
     m = mission.mission
     if args.command == "fly":
         try:
@@ -151,6 +168,8 @@ def _fly(args: argparse.Namespace) -> int:
     rejected = summary.get("readings_rejected") or {}
     if rejected:
         print(f"  readings rejected: {rejected}")
+    for line in link_lines(summary.get("link") or {}):
+        print(f"  {line}")
     if (pace := _pace_line(summary, args.speedup, lockstep=args.command == "demo")) is not None:
         print(f"  {pace}")
     print(f"  wrote {', '.join(summary['files'])}")
@@ -174,6 +193,23 @@ def _pace_line(summary: dict[str, typing.Any], asked: float, *, lockstep: bool) 
         else "the host could not keep up (the companion followed its clock)"
     )
     return f"the simulator ran at {rate:.1f}x, not the {asked:g}x asked: {why}"
+
+
+def link_lines(link: dict[str, typing.Any]) -> list[str]:
+    """What the link's signing dropped, and the senders it did not listen to.
+
+    >>> link_lines({"signing": "required", "frames_dropped": {"unsigned": 3, "replayed": 0},
+    ...             "other_senders": {"2/1": 40}})
+    ['link signed (required): dropped unsigned 3, replayed 0', 'ignored senders: 2/1 (40)']
+    """
+    lines = []
+    if link.get("signing", "off") != "off":
+        dropped = ", ".join(f"{k} {v}" for k, v in link.get("frames_dropped", {}).items())
+        lines.append(f"link signed ({link['signing']}): dropped {dropped}")
+    others = link.get("other_senders") or {}
+    if others:
+        lines.append("ignored senders: " + ", ".join(f"{k} ({v})" for k, v in others.items()))
+    return lines
 
 
 def quality_lines(summary: dict[str, typing.Any]) -> list[str]:
@@ -285,6 +321,18 @@ class UsageError(Exception):
 def _load(path: Path, method: str | None, seed: int | None) -> MissionFile:
     mission = load_mission(path)
     return mission.with_overrides(method=method, seed=seed)  # type: ignore[arg-type]
+
+
+def _with_signing_key(mission: MissionFile, key_file: Path | None) -> MissionFile:
+    """The mission with ``--signing-key`` as its ``link.signing`` (required), if given."""
+    if key_file is None:
+        return mission
+    try:
+        read_signing_key(key_file)
+    except ValueError as exc:
+        raise UsageError(f"--signing-key {exc}") from exc
+    signing = SigningConfig(key_file=key_file.expanduser().resolve())
+    return mission.model_copy(update={"link": LinkConfig(signing=signing)})
 
 
 def _ready_out(out: Path) -> None:

@@ -33,6 +33,7 @@ from companion.config import ConfigError, DoseThreshold, MissionFile, format_val
 from companion.errors import LinkLost, LinkNotOpened
 from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.connection import MavLink
+from companion.mavlink.signing import LinkSigning, signing_timestamp
 from companion.mission.flight_outputs import (
     estimate_details,
     estimate_outputs,
@@ -103,9 +104,10 @@ def _run_flight(
 
     async def go() -> MissionOutcome:
         async with contextlib.AsyncExitStack() as stack:
+            clock = AutopilotClock(speedup, lockstep=lockstep)
             try:
                 link = await stack.enter_async_context(
-                    MavLink.from_url(url, clock=AutopilotClock(speedup, lockstep=lockstep))
+                    MavLink.from_url(url, clock=clock, signing=link_signing(mission))
                 )
             except LinkLost as exc:  # from the transport's open: the vehicle is untouched
                 raise LinkNotOpened(f"cannot open the link: {exc}") from exc
@@ -118,6 +120,14 @@ def _run_flight(
                     return await runner.run()
 
     return asyncio.run(go())
+
+
+def link_signing(mission: MissionFile) -> LinkSigning | None:
+    """The signing of the mission's link (``link.signing``), from the wall clock now; or None."""
+    cfg = mission.link.signing
+    if cfg is None:
+        return None
+    return LinkSigning(cfg.key(), timestamp=signing_timestamp(time.time()), required=cfg.required)
 
 
 @contextlib.contextmanager
@@ -178,9 +188,16 @@ def _free_udp_port() -> int:
 
 @contextlib.contextmanager
 def fake_autopilot(
-    mission_path: Path, *, flavour: str, speedup: float, port: int, log: Path
+    mission_path: Path,
+    *,
+    flavour: str,
+    speedup: float,
+    port: int,
+    log: Path,
+    signing_key: Path | None = None,
 ) -> Iterator[subprocess.Popen[bytes]]:
     """The bundled fake autopilot as a child process, listening on loopback."""
+    signing = [] if signing_key is None else ["--signing-key", str(signing_key)]
     cmd = [
         sys.executable,
         "-m",
@@ -194,6 +211,7 @@ def fake_autopilot(
         f"{speedup:g}",
         "--lockstep",
         "--no-status",
+        *signing,
     ]
     with log.open("wb") as fh:
         # its own session: a Ctrl-C at the terminal is the companion's to act on (it flies
@@ -237,12 +255,22 @@ def demo(
 
     out.mkdir(parents=True, exist_ok=True)
     port = _free_udp_port()
-    # the child reads the same mission, with the CLI's overrides applied
+    # the child reads the same mission, with the CLI's overrides applied; with a signing
+    # key, it holds the same key and (PX4) requires signing, MAV_SIGN_CFG 2
+    signing = mission.link.signing
+    data = mission.model_dump(mode="json")
+    if signing is not None:
+        data["sim"]["vehicle"]["sign_cfg"] = 2
     resolved = out / "mission.resolved.yaml"
-    resolved.write_text(yaml.safe_dump(mission.model_dump(mode="json"), sort_keys=False))
+    resolved.write_text(yaml.safe_dump(data, sort_keys=False))
     the_field = mission_field(mission)
     with fake_autopilot(
-        resolved, flavour=flavour, speedup=speedup, port=port, log=out / "fakeautopilot.log"
+        resolved,
+        flavour=flavour,
+        speedup=speedup,
+        port=port,
+        log=out / "fakeautopilot.log",
+        signing_key=None if signing is None else signing.key_file,
     ):
         outcome = _run_flight(mission, f"udpout:127.0.0.1:{port}", out, speedup, lockstep=True)
     truth = None

@@ -40,6 +40,7 @@ from companion.config.base import (
     read_yaml,
 )
 from companion.config.dose import count_rate_at_height, to_uSv_h
+from companion.config.link import LinkConfig
 from companion.config.scale import Derived, derive_defaults, mission_scale
 from companion.config.sim import SimConfig, check_detector, mission_context
 from companion.config.vehicle import Origin, SensorConfig
@@ -345,6 +346,7 @@ class MissionFile(Frozen):
     sensor: SensorConfig = SensorConfig()
     mission: MissionConfig
     sim: SimConfig = SimConfig()
+    link: LinkConfig = LinkConfig()
 
     @model_validator(mode="after")
     def _threshold_readable(self) -> MissionFile:

@@ -38,10 +38,13 @@ from __future__ import annotations
 
 import re
 import struct
-from dataclasses import dataclass
+from collections import Counter
+from dataclasses import dataclass, field
 from typing import TypeAlias
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from companion.mavlink.signing import LinkSigning
 
 __all__ = ["DEFAULT_COMPONENT_ID", "DEFAULT_SYSTEM_ID", "Codec", "CodecStats", "Message"]
 
@@ -79,6 +82,9 @@ class CodecStats:
         Bytes that were not part of a returned message.
     sent
         Frames encoded.
+    dropped
+        Good frames dropped by the link's signing, by reason (``unsigned``,
+        ``bad_signature``, ``replayed``; see `companion.mavlink.signing`).
     """
 
     messages: int = 0
@@ -86,6 +92,7 @@ class CodecStats:
     unknown_messages: int = 0
     skipped_bytes: int = 0
     sent: int = 0
+    dropped: Counter[str] = field(default_factory=Counter)
 
 
 class Codec:
@@ -98,6 +105,10 @@ class Codec:
         the vehicle's system id.
     component_id
         Our MAVLink component id, 1..255; 191 is MAV_COMP_ID_ONBOARD_COMPUTER.
+    signing
+        MAVLink 2 signing: every frame encoded is signed with its key, and
+        every frame received is checked (and dropped, counted in
+        ``stats.dropped``, if it fails). None: no signing.
 
     Attributes
     ----------
@@ -113,11 +124,17 @@ class Codec:
         self,
         system_id: int = DEFAULT_SYSTEM_ID,
         component_id: int = DEFAULT_COMPONENT_ID,
+        *,
+        signing: LinkSigning | None = None,
     ) -> None:
         for name, value in (("system_id", system_id), ("component_id", component_id)):
             if not 1 <= value <= 255:
                 raise ValueError(f"{name} must be in 1..255, got {value}")
         self.mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+        self.signing = signing
+        if signing is not None:
+            signing.sign_with(self.mav)
+        self._parser = mavlink.MAVLink(None)  # no key: the signature is checked by `signing`
         self.stats = CodecStats()
         self._buffer = bytearray()
 
@@ -188,13 +205,19 @@ class Codec:
                     pos += 1
                     continue
                 break  # frame not complete yet
-            msg = self._decode(bytearray(buf[pos : pos + frame_len]))
+            frame = bytearray(buf[pos : pos + frame_len])
+            msg = self._decode(frame)
             if msg is None:
                 # Not a frame after all: look for the next marker after this one.
                 self.stats.skipped_bytes += 1
                 pos += 1
                 continue
             pos += frame_len
+            reason = None if self.signing is None else self.signing.check(frame)
+            if reason is not None:  # a real frame, but not one we trust: all of it goes
+                self.stats.dropped[reason] += 1
+                self.stats.skipped_bytes += frame_len
+                continue
             self.stats.messages += 1
             out.append(msg)
         del buf[:pos]
@@ -219,7 +242,7 @@ class Codec:
     def _decode(self, frame: bytearray) -> Message | None:
         """Check and decode one candidate frame; None (and counted) if it is not good."""
         try:
-            msg = self.mav.decode(frame)
+            msg = self._parser.decode(frame)
         except (mavlink.MAVError, struct.error, ValueError, IndexError):
             self.stats.bad_frames += 1
             return None

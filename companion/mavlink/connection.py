@@ -22,6 +22,7 @@ from __future__ import annotations
 import asyncio
 import enum
 import logging
+from collections import Counter
 from types import TracebackType
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -30,6 +31,7 @@ from companion.errors import LinkClosed, LinkError, LinkLost
 from companion.mavlink.clock import AutopilotClock, Clock, ScaledClock
 from companion.mavlink.codec import DEFAULT_COMPONENT_ID, DEFAULT_SYSTEM_ID, Codec, Message
 from companion.mavlink.fanout import DEFAULT_QUEUE_SIZE, MessageFilter, Subscription
+from companion.mavlink.signing import LinkSigning
 from companion.mavlink.transport import Transport, open_transport
 from companion.mavlink.url import LinkUrl
 
@@ -65,6 +67,9 @@ class MavLink:
         default. Use ``ScaledClock(N)`` for a simulator at N x real time.
     heartbeat_rate_hz
         Our HEARTBEAT rate [Hz, clock time]; 0 sends none.
+    signing
+        MAVLink 2 signing of everything sent and checked on everything
+        received (`LinkSigning`); None: none.
 
     Attributes
     ----------
@@ -76,12 +81,14 @@ class MavLink:
         The clock.
     failure
         The `LinkLost` that ended the reader, or None.
+    sources
+        Messages received from each ``(system_id, component_id)`` (ours excluded).
 
     Examples
     --------
     ::
 
-        async with MavLink.from_url("udpin:0.0.0.0:14540") as link:
+        async with MavLink.from_url("udpin:10.41.1.2:14540") as link:
             with link.subscribe("HEARTBEAT") as heartbeats:
                 msg = await heartbeats.get()
     """
@@ -94,15 +101,17 @@ class MavLink:
         component_id: int = DEFAULT_COMPONENT_ID,
         clock: Clock | None = None,
         heartbeat_rate_hz: float = 1.0,
+        signing: LinkSigning | None = None,
     ) -> None:
         if heartbeat_rate_hz < 0:
             raise ValueError(f"heartbeat_rate_hz must be >= 0, got {heartbeat_rate_hz}")
         self.transport = transport
-        self.codec = Codec(system_id, component_id)
+        self.codec = Codec(system_id, component_id, signing=signing)
         self.clock: Clock = clock or ScaledClock()
         self._observe = self.clock.observe if isinstance(self.clock, AutopilotClock) else None
         self.heartbeat_rate_hz = heartbeat_rate_hz
         self.failure: LinkLost | None = None
+        self.sources: Counter[tuple[int, int]] = Counter()
         self._state = LinkState.UNOPENED
         self._subscriptions: list[Subscription] = []
         self._latest: dict[tuple[str, int, int], Received] = {}
@@ -118,6 +127,7 @@ class MavLink:
         component_id: int = DEFAULT_COMPONENT_ID,
         clock: Clock | None = None,
         heartbeat_rate_hz: float = 1.0,
+        signing: LinkSigning | None = None,
     ) -> MavLink:
         """A link over the transport `url` names (see `companion.mavlink.url`).
 
@@ -132,6 +142,7 @@ class MavLink:
             component_id=component_id,
             clock=clock,
             heartbeat_rate_hz=heartbeat_rate_hz,
+            signing=signing,
         )
 
     @property
@@ -302,6 +313,7 @@ class MavLink:
         source = (msg.get_srcSystem(), msg.get_srcComponent())
         if source == (self.system_id, self.component_id):
             return  # our own message looped back by a router
+        self.sources[source] += 1
         self._latest[(msg.get_type(), *source)] = (msg, t)
         for subscription in tuple(self._subscriptions):
             subscription.push(msg)

@@ -51,7 +51,8 @@ from companion.mavlink.setpoint import global_position_target, local_position_ta
 from companion.mavlink.state import Alert
 from companion.mavlink.vehicle import Vehicle
 from companion.mission.arrival import arrived, lead_point
-from companion.mission.flight_outputs import estimate_details, position_band_m
+from companion.mission.counters import flight_counters
+from companion.mission.flight_outputs import position_band_m
 from companion.mission.frame import MissionFrame
 from companion.mission.geofence import Geofence
 from companion.mission.intake import RawReading, Reading, ReadingIntake
@@ -631,41 +632,12 @@ class MissionRunner:
             utc_end=utc_now(),
             track_m=list(self.track),
             flight_time_s=0.0 if self._flight_start_t is None else end - self._flight_start_t,
-            counters=self._counters(),
+            counters=flight_counters(self),
             events=list(self.events),
             quality=self.quality if self._judged else quality_record(self.tracker, None),
         )
         self.record.write("end", end, **outcome.summary())
         return outcome
-
-    def _counters(self) -> dict[str, Any]:
-        intake = self.intake
-        return {
-            "readings_accepted": 0 if intake is None else intake.accepted,
-            "readings_rejected": {} if intake is None else dict(intake.rejected),
-            "messages_ignored": {} if intake is None else dict(intake.ignored),
-            "geofence_clamps": self.fence_clamps,
-            # GLOBAL_POSITION_INT from before a GPS fix (lat = lon = 0 and the like): not taken
-            "positions_before_fix": 0 if self.vehicle is None else self.vehicle.tracker.before_fix,
-            # where the vehicle took off, in the mission's frame [m] (None: never heard)
-            "home_m": self._home_or_none(),
-            "setpoints_sent": self.setpoints_sent,
-            **estimate_details(self.tracker),
-            "compute_s": self.compute_s,
-            "step_compute_s": self.step_compute_s,
-            "reading_to_setpoint_median_s": (
-                float(np.median(self.latencies_s)) if self.latencies_s else None
-            ),
-            # the autopilot's time per wall second, as the companion's clock measured it
-            # (a simulator's achieved speed-up; None: not on the autopilot's clock)
-            "autopilot_time_rate": (
-                round(self.clock.rate, 3) if isinstance(self.clock, AutopilotClock) else None
-            ),
-            # the autopilot's own horizontal accuracy over the readings (None: not reported)
-            "position_accuracy_m": (
-                float(np.median(self.position_accuracies_m)) if self.position_accuracies_m else None
-            ),
-        }
 
     # -- waiting, with the failsafes -----------------------------------------------
 
@@ -1077,7 +1049,8 @@ class MissionRunner:
             raise StateTimeout("a position fix", 0.0)
         return self.frame.to_local(p.lat_deg, p.lon_deg)
 
-    def _home_or_none(self) -> list[float] | None:
+    def home_or_none(self) -> list[float] | None:
+        """Where the vehicle took off, in the mission's frame [m]; None if never heard."""
         if self.vehicle is None or self.vehicle.state.home is None:
             return None
         return list(self._home_m())

@@ -25,6 +25,7 @@ import yaml
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.config import MissionFile, load_mission, load_sim_mission
+from companion.flight import link_signing
 from companion.mavlink.clock import FakeClock
 from companion.mavlink.connection import MavLink
 from companion.mavlink.transport import memory_pair
@@ -120,6 +121,7 @@ async def fly_in_memory(
     settle_rounds: int = 8,
     tick_s: float = 0.05,
     mangle: Callable[[bytes], list[bytes]] | None = None,
+    fake_signing_key: bytes | None = None,
 ) -> Flight:
     """Fly ``mission_path`` against the fake autopilot in memory; see the module docstring.
 
@@ -148,13 +150,22 @@ async def fly_in_memory(
     tick_s
         The fake autopilot's tick [s] (its default is 20 ms; 50 ms still serves every
         stream of a ground-station link, at a third less CPU).
+    fake_signing_key
+        The key the fake autopilot holds at boot (PX4 signs and checks with it when the
+        mission's ``sim.vehicle.sign_cfg`` is 1 or 2). The companion signs as the mission's
+        ``link.signing`` says.
     """
     mission = load_mission(mission_path)
     sim_mission = load_sim_mission(mission_path)
     clock = FakeClock(settle_rounds=settle_rounds)
     companion_end, vehicle_end = memory_pair("companion", "vehicle")
     fake = FakeAutopilot(
-        sim_mission, flavour=Flavour(flavour), listen=[], ticking=False, tick_s=tick_s
+        sim_mission,
+        flavour=Flavour(flavour),
+        listen=[],
+        ticking=False,
+        tick_s=tick_s,
+        signing_key=fake_signing_key,
     )
     wire = Wire()
     lines: list[str] = []
@@ -182,7 +193,7 @@ async def fly_in_memory(
                     wire.up.append((clock.now(), msg))
                 fake.receive(link, data)
 
-        async with MavLink(companion_end, clock=clock) as mav:
+        async with MavLink(companion_end, clock=clock, signing=link_signing(mission)) as mav:
             with FlightRecord(record_path) as record:
                 runner = MissionRunner(
                     mission, mav, record, say=lines.append, offload_compute=False

@@ -1,0 +1,44 @@
+"""The command line's side of signing: --signing-key, and the mission's key file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+from harness import write_mission
+
+import companion.flight
+from companion.cli import main
+from companion.errors import LinkNotOpened
+
+
+def _no_autopilot(mission: Any, url: str, out: Path, **kwargs: Any) -> Any:
+    _no_autopilot.mission = mission  # type: ignore[attr-defined]
+    raise LinkNotOpened(f"no autopilot on {url} (nothing flew)")
+
+
+@pytest.fixture
+def nothing_flies(monkeypatch: pytest.MonkeyPatch) -> Any:
+    monkeypatch.setattr(companion.flight, "fly", _no_autopilot)
+    return _no_autopilot
+
+
+def test_a_signing_key_that_will_not_read_is_refused_before_anything_flies(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], nothing_flies: Any
+) -> None:
+    path = write_mission(tmp_path)
+    argv = ["fly", str(path), "--connect", "udpin:127.0.0.1:14540", "--out", str(tmp_path / "o")]
+    assert main([*argv, "--signing-key", str(tmp_path / "missing.key")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --signing-key ") and "missing.key: cannot read" in err
+
+
+def test_the_missions_key_file_is_checked_when_it_is_loaded(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "empty.key").write_text("\n")
+    path = write_mission(tmp_path, {"link": {"signing": {"key_file": "empty.key"}}})
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "mission.yaml: link.signing.key_file: " in err and "the file is empty" in err
