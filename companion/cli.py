@@ -25,7 +25,7 @@ from companion.config import (
     read_signing_key,
 )
 from companion.errors import LinkNotOpened, LinkUrlError
-from companion.mavlink.url import parse_url
+from companion.mavlink.url import listens_everywhere, parse_url
 from fakeautopilot.truth import FieldTooLargeError
 
 __all__ = ["main"]
@@ -122,9 +122,16 @@ def _fly(args: argparse.Namespace) -> int:
     m = mission.mission
     if args.command == "fly":
         try:
-            parse_url(args.connect)
+            url = parse_url(args.connect)
         except LinkUrlError as exc:
             raise UsageError(f"--connect: {exc}") from exc
+        if listens_everywhere(url) and mission.link.signing is None:
+            print(
+                f"warning: --connect {url} listens on every interface without MAVLink signing: "
+                "whoever reaches that port can speak for the autopilot and the sensor; bind the "
+                "interface the autopilot is on (udpin:IP:PORT) or sign the link (--signing-key)",
+                file=sys.stderr,
+            )
     truth = None
     if getattr(args, "truth", None):
         try:

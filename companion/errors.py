@@ -76,7 +76,7 @@ class LinkError(IsolineError):
 
 
 class LinkUrlError(LinkError, ValueError):
-    """A connection URL such as ``udpin:0.0.0.0:14540`` does not parse.
+    """A connection URL such as ``udpin:10.41.1.2:14540`` does not parse.
 
     Parameters
     ----------

@@ -43,7 +43,7 @@ class Transport(Protocol):
     """What the link needs from a byte transport."""
 
     description: str
-    """For logs, e.g. ``"udpin:0.0.0.0:14540"``."""
+    """For logs, e.g. ``"udpin:10.41.1.2:14540"``."""
 
     async def open(self) -> None:
         """Bind, connect or open the device; raise `LinkLost` if that fails."""
@@ -151,7 +151,7 @@ def open_transport(url: str | LinkUrl, *, clock: Clock | None = None) -> Transpo
     Parameters
     ----------
     url
-        E.g. ``"udpin:0.0.0.0:14540"``; see `companion.mavlink.url`.
+        E.g. ``"udpin:10.41.1.2:14540"``; see `companion.mavlink.url`.
     clock
         Time source for the TCP reconnect delay; real time by default.
 

@@ -105,7 +105,8 @@ class UdpInTransport(_UdpTransport):
     Parameters
     ----------
     host
-        Address to bind, e.g. ``"0.0.0.0"`` or ``"127.0.0.1"``.
+        Address to bind: the interface the autopilot's link comes in on
+        (``"10.41.1.2"``, ``"127.0.0.1"``); ``"0.0.0.0"`` takes every interface.
     port
         Port to bind; 0 picks a free one (see `local_address`).
 

@@ -5,7 +5,9 @@ guesses: the scheme is required, and ``udp:`` is refused because it means
 "listen" in one tool and "send" in another.
 
 =========================  ==============================================
-``udpin:0.0.0.0:14540``    listen on a UDP port; reply to the last sender
+``udpin:10.41.1.2:14540``  listen on a UDP port of one interface (the one
+                           the autopilot's link comes in on); reply to
+                           the last sender
 ``udpout:127.0.0.1:14580`` send to a UDP address; answers come back to us
 ``tcp:127.0.0.1:5760``     TCP client (ArduPilot SITL), reconnects
 ``serial:/dev/ttyACM0:57600`` serial port at a baud rate
@@ -13,8 +15,10 @@ guesses: the scheme is required, and ``udp:`` is refused because it means
 
 Examples
 --------
->>> parse_url("udpin:0.0.0.0:14540")
-LinkUrl(scheme='udpin', host='0.0.0.0', port=14540)
+>>> parse_url("udpin:10.41.1.2:14540")
+LinkUrl(scheme='udpin', host='10.41.1.2', port=14540)
+>>> listens_everywhere(parse_url("udpin:0.0.0.0:14540"))
+True
 >>> parse_url("serial:/dev/ttyUSB0:921600").baud
 921600
 >>> parse_url("tcp:[::1]:5760").host
@@ -32,7 +36,7 @@ from typing import Literal, cast
 
 from companion.errors import LinkUrlError
 
-__all__ = ["LinkUrl", "Scheme", "parse_url"]
+__all__ = ["LinkUrl", "Scheme", "listens_everywhere", "parse_url"]
 
 Scheme = Literal["udpin", "udpout", "tcp", "serial"]
 _SCHEMES: tuple[Scheme, ...] = ("udpin", "udpout", "tcp", "serial")
@@ -77,7 +81,7 @@ def parse_url(url: str) -> LinkUrl:
     Parameters
     ----------
     url
-        E.g. ``"udpin:0.0.0.0:14540"`` or ``"serial:/dev/ttyACM0:57600"``.
+        E.g. ``"udpin:10.41.1.2:14540"`` or ``"serial:/dev/ttyACM0:57600"``.
 
     Returns
     -------
@@ -122,3 +126,15 @@ def parse_url(url: str) -> LinkUrl:
         if not lowest <= value <= 65535:
             raise LinkUrlError(url, f"port must be in {lowest}..65535, got {value}")
     return LinkUrl(cast(Scheme, scheme), host, value)
+
+
+_EVERY_INTERFACE = ("0.0.0.0", "::", "*")
+
+
+def listens_everywhere(url: LinkUrl) -> bool:
+    """Whether `url` listens on every interface (``udpin:0.0.0.0``, ``udpin:[::]``).
+
+    Anyone who can reach the port can then speak for the autopilot and the
+    sensor: without MAVLink 2 signing, bind the autopilot's interface instead.
+    """
+    return url.scheme == "udpin" and url.host in _EVERY_INTERFACE

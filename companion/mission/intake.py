@@ -67,8 +67,10 @@ class ReadingIntake:
         ``duplicate``, ``no_position_yet`` (taken before the autopilot gave
         any position), ``unplaced`` (no position will cover its time).
     ignored : Counter
-        Messages that were not ours at all: ``echo`` (right name, another
-        component, e.g. PX4's re-emission) and ``other_name``.
+        Messages that were not ours at all: ``echo`` (right name, from the
+        autopilot itself: PX4's re-emission), ``other_sender`` (right name,
+        from any other system or component than the configured sensor's:
+        a second sensor, another vehicle, a spoofer) and ``other_name``.
     """
 
     def __init__(self, cfg: SensorConfig, *, autopilot_system_id: int) -> None:
@@ -88,7 +90,8 @@ class ReadingIntake:
             self.ignored["other_name"] += 1
             return None
         if source_component != self.cfg.component_id or source_system != self.system_id:
-            self.ignored["echo"] += 1
+            echo = (source_system, source_component) == (self.system_id, 1)
+            self.ignored["echo" if echo else "other_sender"] += 1
             return None
         value = float(msg.value)
         reason = self._invalid(value)

@@ -1,4 +1,4 @@
-"""The command line's side of signing: --signing-key, and the mission's key file."""
+"""The command line's side of signing and binding: --signing-key, and the 0.0.0.0 warning."""
 
 from __future__ import annotations
 
@@ -22,6 +22,32 @@ def _no_autopilot(mission: Any, url: str, out: Path, **kwargs: Any) -> Any:
 def nothing_flies(monkeypatch: pytest.MonkeyPatch) -> Any:
     monkeypatch.setattr(companion.flight, "fly", _no_autopilot)
     return _no_autopilot
+
+
+def test_listening_on_every_interface_unsigned_is_warned_of(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], nothing_flies: Any
+) -> None:
+    path = write_mission(tmp_path)
+    argv = ["fly", str(path), "--connect", "udpin:0.0.0.0:14540", "--out", str(tmp_path / "o")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "warning: --connect udpin:0.0.0.0:14540 listens on every interface" in err
+    assert "--signing-key" in err
+
+
+def test_a_signed_link_or_one_interface_is_not_warned_of(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], nothing_flies: Any
+) -> None:
+    path = write_mission(tmp_path)
+    key = tmp_path / "isoline.key"
+    key.write_bytes(bytes(range(32)))
+    out = str(tmp_path / "o")
+    assert main(["fly", str(path), "--connect", "udpin:127.0.0.1:14540", "--out", out]) == 2
+    signed = ["--connect", "udpin:0.0.0.0:14540", "--out", out, "--signing-key", str(key)]
+    assert main(["fly", str(path), *signed]) == 2
+    assert "warning" not in capsys.readouterr().err
+    signing = nothing_flies.mission.link.signing
+    assert signing.required and signing.key() == bytes(range(32))
 
 
 def test_a_signing_key_that_will_not_read_is_refused_before_anything_flies(
