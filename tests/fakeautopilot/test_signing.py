@@ -6,6 +6,7 @@ companion's), on an attached in-memory link of a `FakeAutopilot`.
 
 from __future__ import annotations
 
+import asyncio
 import struct
 from typing import Any
 
@@ -150,3 +151,35 @@ async def test_the_sensor_and_everything_else_the_fake_sends_is_signed(flavour: 
         fake.run_until(3.0)
         sources = {(m.get_srcComponent(), m._signed) for m in gcs.heard}
         assert sources == {(1, True), (158, True)}
+
+
+@pytest.mark.parametrize(("sensor_key", "heard"), [(KEY, True), (bytes(range(9, 41)), False)])
+async def test_the_standalone_sensor_signs_over_udp_and_a_wrong_key_is_not_heard(
+    sensor_key: bytes, heard: bool
+) -> None:
+    from fakeautopilot.sensor_node import SensorNode
+
+    mission = load_sim_mission(MISSIONS / "paper-scene2.yaml")
+    fake = FakeAutopilot(
+        mission,
+        flavour=Flavour.ARDUPILOT,
+        listen=["udpin:127.0.0.1:0"],
+        speedup=10.0,
+        with_sensor=False,
+        signing_key=KEY,
+    )
+    async with fake:
+        port = fake.address("udpin:127.0.0.1:0")[1]
+        node = SensorNode(mission, f"udpout:127.0.0.1:{port}", speedup=10.0, signing_key=sensor_key)
+        async with node:
+            for _ in range(100):  # up to 10 s of wall time, on a loaded host
+                await asyncio.sleep(0.1)
+                if node.tracker.fix is not None or fake.signing.dropped["bad_signature"] > 20:
+                    break
+        link = next(iter(fake.links.values()))
+    assert (link.received > 0) is heard
+    assert (node.tracker.fix is not None) is heard  # it heard the autopilot's signed position
+    if heard:
+        assert not fake.signing.dropped and not node.signing.dropped
+    else:
+        assert fake.signing.dropped["bad_signature"] > 0 and node.signing.dropped
