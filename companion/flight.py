@@ -35,6 +35,7 @@ from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.connection import MavLink
 from companion.mavlink.signing import LinkSigning, signing_timestamp
 from companion.mission.flight_outputs import (
+    EstimateOutputs,
     estimate_details,
     estimate_outputs,
     mission_output_args,
@@ -297,6 +298,48 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
     """Re-run the tracker and the estimation from a flight record; write the outputs."""
     from companion.outputs import write_outputs
 
+    r = replay_record(flight)
+    write_outputs(
+        out,
+        **mission_output_args(r.mission),
+        summary=r.summary,
+        path=r.path,
+        estimate_m=r.shown.ring_m,
+        reference_m=r.reference_m,
+        band_m=r.shown.band_m,
+        partial=r.shown.partial,
+        title=r.shown.title,
+        home_m=r.home_m,
+        path_rows=r.rows,
+    )
+    return r.summary
+
+
+@dataclass(frozen=True)
+class Replayed:
+    """What `replay_record` made of a flight record, for `replay` to write."""
+
+    mission: MissionFile
+    summary: dict[str, Any]
+    path: list[tuple[float, float, float]]
+    rows: list[tuple[float, str, float]]
+    reference_m: tuple[float, float] | None
+    shown: EstimateOutputs  # the ring, band, partial line and title the files show
+    home_m: tuple[float, float] | None
+
+
+_EARTH_M = 2.0e7  # [m]: half the Earth's circumference, the farthest a local x or y can be
+
+
+def replay_record(flight: Path) -> Replayed:
+    """Re-run the tracker and the estimation from a flight record (no files written).
+
+    Raises
+    ------
+    ConfigError
+        The file cannot be read, or is not a flight record (the message names
+        the file, and the record at fault).
+    """
     try:
         records = [r for r in read_records(flight) if isinstance(r, dict)]
     except (OSError, UnicodeDecodeError) as exc:
@@ -322,6 +365,18 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
             raise ConfigError(
                 flight, f"record {i + 1}", f"a measurement without t, xy_m and value: {exc!r}"
             ) from exc
+        low, high = mission.sensor.valid_range
+        if not (
+            all(math.isfinite(v) for v in (m.t, *m.xy_m))
+            and max(map(abs, m.xy_m)) <= _EARTH_M
+            and low <= m.value <= high
+        ):  # not a reading the flight's intake would have taken, nor a place on Earth
+            raise ConfigError(
+                flight,
+                f"record {i + 1}",
+                f"a measurement with t or xy_m not finite, xy_m off the Earth, or a value "
+                f"outside sensor.valid_range {list(mission.sensor.valid_range)}: {r}",
+            )
         path.append((m.xy_m[0], m.xy_m[1], m.value))
         rows.append((m.t, str(r.get("utc", "")), mission.mission.altitude_m))
         status = tracker.step(m)
@@ -347,20 +402,8 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
     summary.update(estimate_details(tracker))
     summary["position_accuracy_m"] = end.get("position_accuracy_m")
     shown = estimate_outputs(mission, estimate, partial, summary, f"replay of {flight}")
-    write_outputs(
-        out,
-        **mission_output_args(mission),
-        summary=summary,
-        path=path,
-        estimate_m=shown.ring_m,
-        reference_m=tracker.reference_m,
-        band_m=shown.band_m,
-        partial=shown.partial,
-        title=shown.title,
-        home_m=None if end.get("home_m") is None else tuple(end["home_m"]),
-        path_rows=rows,
-    )
-    return summary
+    home = None if end.get("home_m") is None else tuple(end["home_m"])
+    return Replayed(mission, summary, path, rows, tracker.reference_m, shown, home)
 
 
 def check(mission: MissionFile, *, resolved: bool = False, simulate_loop: bool = False) -> str:

@@ -80,6 +80,8 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ConfigError(path, "", f"not valid YAML: {exc}") from exc
+    except ValueError as exc:  # PyYAML's own, e.g. a "\U0011FFFF" escape past Unicode's end
+        raise ConfigError(path, "", f"not valid YAML: {exc}") from exc
     if data is None:
         data = {}
     if not isinstance(data, dict):

@@ -199,9 +199,9 @@ def _get(raw: Mapping[str, Any], dotted: str) -> tuple[bool, Mapping[str, Any] |
     for part in parents:
         if not isinstance(node, Mapping):
             return True, None  # not a mapping: validation's to report, nothing to fill
-        node = node.get(part)
-        if node is None:
+        if part not in node:
             return False, None
+        node = node[part]  # a section given as null is given: validation's to report
     if not isinstance(node, Mapping):
         return True, None
     return leaf in node, node
