@@ -173,12 +173,28 @@ def fly(
     outcome = _run_flight(mission, url, out, speedup)
     if outcome.failsafe is not None and outcome.failsafe.kind == "connect":
         (out / "flight.jsonl").unlink(missing_ok=True)
+        link = outcome.counters.get("link", {})
         said = {"outcome": "no_link", "connect": url, "message": outcome.failsafe.message}
+        said["link"] = link
         (out / "summary.json").write_text(json.dumps(said, indent=2) + "\n", encoding="utf-8")
-        raise LinkNotOpened(f"{outcome.failsafe.message} on {url} (nothing flew)")
+        raise LinkNotOpened(f"{outcome.failsafe.message} on {url} (nothing flew){_why(link)}")
     summary, written = write_flight_outputs(out, mission, outcome, truth_m=truth_m, title=title)
     summary["files"] = [str(p) for p in [*written, out / "flight.jsonl"]]
     return outcome, summary
+
+
+def _why(link: dict[str, Any]) -> str:
+    """What the link's signing dropped while no autopilot was found, as a hint; or ''.
+
+    >>> _why({"frames_dropped": {"unsigned": 40, "bad_signature": 0, "replayed": 0}})
+    '; signing dropped 40 frames (unsigned 40): does the autopilot sign, with this key?'
+    """
+    dropped = {k: n for k, n in link.get("frames_dropped", {}).items() if n}
+    if not dropped:
+        return ""
+    each = ", ".join(f"{k} {n}" for k, n in dropped.items())
+    total = sum(dropped.values())
+    return f"; signing dropped {total} frames ({each}): does the autopilot sign, with this key?"
 
 
 def _free_udp_port() -> int:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -68,3 +69,24 @@ def test_the_missions_key_file_is_checked_when_it_is_loaded(
     assert main(["check", str(path)]) == 2
     err = capsys.readouterr().err
     assert "mission.yaml: link.signing.key_file: " in err and "the file is empty" in err
+
+
+def test_an_autopilot_that_does_not_sign_is_named_as_the_likely_cause(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Over loopback UDP, a fake PX4 without a key: every frame is dropped as unsigned."""
+    from companion.flight import _free_udp_port, fake_autopilot
+
+    path = write_mission(tmp_path)
+    key = tmp_path / "isoline.key"
+    key.write_text("only the companion has this\n")
+    port = _free_udp_port()
+    out = tmp_path / "o"
+    with fake_autopilot(path, flavour="px4", speedup=50, port=port, log=tmp_path / "fake.log"):
+        argv = ["fly", str(path), "--connect", f"udpout:127.0.0.1:{port}", "--out", str(out)]
+        assert main([*argv, "--speedup", "50", "--signing-key", str(key)]) == 2
+    err = capsys.readouterr().err
+    assert "signing dropped" in err and "unsigned" in err
+    assert "does the autopilot sign, with this key?" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "no_link" and summary["link"]["frames_dropped"]["unsigned"] > 0
