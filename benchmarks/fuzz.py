@@ -34,13 +34,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "fuzz"))
-
-import flight_cases
-import frame_cases
-import mission_cases
 from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "fuzz"))
 
 
 class Hang(Exception):
@@ -74,6 +71,10 @@ def _limit(seconds: float) -> Iterator[None]:
 
 
 def _targets(work: Path) -> dict[str, tuple[st.SearchStrategy[Any], Callable[[Any], Any]]]:
+    import flight_cases
+    import frame_cases
+    import mission_cases
+
     return {
         "missions": (
             mission_cases.mission_cases(),
@@ -89,7 +90,7 @@ def _targets(work: Path) -> dict[str, tuple[st.SearchStrategy[Any], Callable[[An
 
 def _save(out: Path, name: str, k: int, case: Any, error: BaseException) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    data = b"".join(case.chunks) if isinstance(case, frame_cases.FrameCase) else case
+    data = b"".join(case.chunks) if hasattr(case, "chunks") else case
     (out / f"{name}-{k}.bin").write_bytes(data)
     (out / f"{name}-{k}.txt").write_text("".join(traceback.format_exception(error)))
 
@@ -131,26 +132,44 @@ def run_hypothesis(name: str, cases: int, seed_: int, hang_s: float, out: Path) 
 
 
 def run_atheris(name: str, cases: int, seed_: int) -> int:
-    """Drive target `name` (frames or missions) with atheris for `cases` runs; libFuzzer reports."""
+    """Drive target `name` (frames or missions) with atheris for `cases` runs; libFuzzer reports.
+
+    The corpus starts from real inputs, so libFuzzer mutates from there: the
+    mission files of ``missions/``, or frames the companion reads, signed
+    and not. A frames input's first byte picks the signing (off, required,
+    optional), the rest is the stream, delivered in three chunks.
+    """
     import atheris  # optional: only where it installs
 
+    # coverage of our own code and the YAML parser: what the targets are for
+    with atheris.instrument_imports(include=["companion", "yaml"]):
+        import frame_cases
+        import mission_cases
+
     work = Path(tempfile.mkdtemp(prefix=f"isoline-atheris-{name}-"))
+    corpus = work / "corpus"
+    corpus.mkdir()
+    if name == "missions":
+        for path in mission_cases.MISSIONS.glob("*.yaml"):
+            (corpus / path.name).write_bytes(path.read_bytes())
+    else:
+        for k, data in enumerate(frame_cases.seed_streams()):
+            (corpus / f"stream-{k}").write_bytes(bytes([k % 3]) + data)
 
     def frames(data: bytes) -> None:
-        provider = atheris.FuzzedDataProvider(data)
-        cuts = sorted(provider.ConsumeIntListInRange(4, 0, len(data)))
-        stream = provider.ConsumeBytes(len(data))
-        pieces = [stream[a:b] for a, b in zip([0, *cuts], [*cuts, len(stream)], strict=False)]
-        signing = ["off", "required", "optional"][provider.ConsumeIntInRange(0, 2)]
-        case = frame_cases.FrameCase(tuple(pieces), signing, frame_cases.Autopilot.PX4)
-        frame_cases.run(case)
+        if not data:
+            return
+        stream, third = data[1:], max(1, (len(data) - 1) // 3)
+        pieces = (stream[:third], stream[third : 2 * third], stream[2 * third :])
+        signing = ("off", "required", "optional")[data[0] % 3]
+        frame_cases.run(frame_cases.FrameCase(pieces, signing, frame_cases.Autopilot.PX4))
 
     def missions(data: bytes) -> None:
         mission_cases.run(data, work / "m.yaml")
 
     one = {"frames": frames, "missions": missions}[name]
-    atheris.instrument_all()  # coverage of every module loaded: the codec's, pydantic's...
-    atheris.Setup([sys.argv[0], f"-runs={cases}", "-max_len=4096", f"-seed={seed_ + 1}"], one)
+    flags = [f"-runs={cases}", "-max_len=8192", "-len_control=0", f"-seed={seed_ + 1}"]
+    atheris.Setup([sys.argv[0], *flags, str(corpus)], one)
     atheris.Fuzz()
     return 0
 

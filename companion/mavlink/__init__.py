@@ -5,7 +5,8 @@ Pure core (no I/O, no clock, time passed in): `Codec`, `CommandTransaction`,
 Thin asyncio shell: the transports, `MavLink` (one reader that fans out, our
 heartbeat), `Commander`, `discover_autopilot`, `Vehicle`.
 
-Modules: ``codec`` (frames <-> messages), ``url`` (connection URLs),
+Modules: ``codec`` (frames <-> messages), ``signing`` (MAVLink 2 signing:
+sign, check, drop and count), ``url`` (connection URLs),
 ``transport``/``udp``/``tcp``/``serial_port`` (byte transports, the in-memory
 pair), ``clock`` (real, scaled and fake time), ``fanout`` (subscriptions),
 ``connection`` (`MavLink`), ``command`` (COMMAND_LONG/ACK), ``autopilot``

@@ -126,6 +126,31 @@ def _piece(draw: st.DrawFn) -> bytes:
     return frame
 
 
+def seed_streams() -> list[bytes]:
+    """A few real streams (telemetry, readings, from the right and wrong ids, signed with
+    the case's key and not): the start of a coverage-guided fuzzer's corpus."""
+    streams = []
+    for signed in (False, True):
+        frames = []
+        for source in SOURCES:
+            mav = mavlink.MAVLink(None, *source)
+            if signed:
+                LinkSigning(KEY, timestamp=T0 + 1).sign_with(mav)
+            for msg in (
+                mavlink.MAVLink_heartbeat_message(2, 12, 0x81, 6 << 16, 4, 3),
+                mavlink.MAVLink_global_position_int_message(
+                    1000, 364440000, 1365930000, 3000, 3000, 0, 0, 0, 0
+                ),
+                mavlink.MAVLink_named_value_float_message(1000, b"RAD_CPS", 812.0),
+                mavlink.MAVLink_gps_raw_int_message(
+                    10**6, 3, 364440000, 1365930000, 3000, 100, 100, 0, 0, 12
+                ),
+            ):
+                frames.append(bytes(msg.pack(mav)))
+        streams.append(b"".join(frames))
+    return streams
+
+
 @dataclass(frozen=True)
 class FrameCase:
     """One stream: its chunks as delivered, and the link's signing."""
