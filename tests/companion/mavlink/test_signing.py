@@ -123,3 +123,17 @@ def test_what_the_codec_sends_is_signed_and_checks_at_the_other_end() -> None:
     assert len(vehicle.receive_data(b"".join(frames))) == 5
     assert frames[0][-13] == 3  # our link id
     assert not vehicle.stats.dropped
+
+
+def test_a_companion_whose_clock_is_behind_is_heard_once_it_has_heard_the_autopilot() -> None:
+    """Refused as a stale new stream at first; then it takes the autopilot's timestamp."""
+    autopilot, companion = (
+        LinkSigning(KEY, timestamp=T0 + 120 * 100_000),
+        LinkSigning(KEY, timestamp=T0),
+    )
+    ours, theirs = mavlink.MAVLink(None, 1, 191), mavlink.MAVLink(None, 1, 1)
+    companion.sign_with(ours)
+    autopilot.sign_with(theirs)
+    assert autopilot.check(bytes(ours.heartbeat_encode(18, 8, 0, 0, 4).pack(ours))) == "replayed"
+    assert companion.check(bytes(theirs.heartbeat_encode(2, 12, 0, 0, 4).pack(theirs))) is None
+    assert autopilot.check(bytes(ours.heartbeat_encode(18, 8, 0, 0, 4).pack(ours))) is None
