@@ -33,7 +33,9 @@ from companion.config import ConfigError, DoseThreshold, MissionFile, format_val
 from companion.errors import LinkLost, LinkNotOpened
 from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.connection import MavLink
+from companion.mavlink.signing import LinkSigning, signing_timestamp
 from companion.mission.flight_outputs import (
+    EstimateOutputs,
     estimate_details,
     estimate_outputs,
     mission_output_args,
@@ -104,9 +106,10 @@ def _run_flight(
 
     async def go() -> MissionOutcome:
         async with contextlib.AsyncExitStack() as stack:
+            clock = AutopilotClock(speedup, lockstep=lockstep)
             try:
                 link = await stack.enter_async_context(
-                    MavLink.from_url(url, clock=AutopilotClock(speedup, lockstep=lockstep))
+                    MavLink.from_url(url, clock=clock, signing=link_signing(mission))
                 )
             except LinkLost as exc:  # from the transport's open: the vehicle is untouched
                 raise LinkNotOpened(f"cannot open the link: {exc}") from exc
@@ -119,6 +122,14 @@ def _run_flight(
                     return await runner.run()
 
     return asyncio.run(go())
+
+
+def link_signing(mission: MissionFile) -> LinkSigning | None:
+    """The signing of the mission's link (``link.signing``), from the wall clock now; or None."""
+    cfg = mission.link.signing
+    if cfg is None:
+        return None
+    return LinkSigning(cfg.key(), timestamp=signing_timestamp(time.time()), required=cfg.required)
 
 
 @contextlib.contextmanager
@@ -163,12 +174,28 @@ def fly(
     outcome = _run_flight(mission, url, out, speedup)
     if outcome.failsafe is not None and outcome.failsafe.kind == "connect":
         (out / "flight.jsonl").unlink(missing_ok=True)
+        link = outcome.counters.get("link", {})
         said = {"outcome": "no_link", "connect": url, "message": outcome.failsafe.message}
+        said["link"] = link
         (out / "summary.json").write_text(json.dumps(said, indent=2) + "\n", encoding="utf-8")
-        raise LinkNotOpened(f"{outcome.failsafe.message} on {url} (nothing flew)")
+        raise LinkNotOpened(f"{outcome.failsafe.message} on {url} (nothing flew){_why(link)}")
     summary, written = write_flight_outputs(out, mission, outcome, truth_m=truth_m, title=title)
     summary["files"] = [str(p) for p in [*written, out / "flight.jsonl"]]
     return outcome, summary
+
+
+def _why(link: dict[str, Any]) -> str:
+    """What the link's signing dropped while no autopilot was found, as a hint; or ''.
+
+    >>> _why({"frames_dropped": {"unsigned": 40, "bad_signature": 0, "replayed": 0}})
+    '; signing dropped 40 frames (unsigned 40): does the autopilot sign, with this key?'
+    """
+    dropped = {k: n for k, n in link.get("frames_dropped", {}).items() if n}
+    if not dropped:
+        return ""
+    each = ", ".join(f"{k} {n}" for k, n in dropped.items())
+    total = sum(dropped.values())
+    return f"; signing dropped {total} frames ({each}): does the autopilot sign, with this key?"
 
 
 def _free_udp_port() -> int:
@@ -179,9 +206,16 @@ def _free_udp_port() -> int:
 
 @contextlib.contextmanager
 def fake_autopilot(
-    mission_path: Path, *, flavour: str, speedup: float, port: int, log: Path
+    mission_path: Path,
+    *,
+    flavour: str,
+    speedup: float,
+    port: int,
+    log: Path,
+    signing_key: Path | None = None,
 ) -> Iterator[subprocess.Popen[bytes]]:
     """The bundled fake autopilot as a child process, listening on loopback."""
+    signing = [] if signing_key is None else ["--signing-key", str(signing_key)]
     cmd = [
         sys.executable,
         "-m",
@@ -195,6 +229,7 @@ def fake_autopilot(
         f"{speedup:g}",
         "--lockstep",
         "--no-status",
+        *signing,
     ]
     with log.open("wb") as fh:
         # its own session: a Ctrl-C at the terminal is the companion's to act on (it flies
@@ -238,12 +273,22 @@ def demo(
 
     out.mkdir(parents=True, exist_ok=True)
     port = _free_udp_port()
-    # the child reads the same mission, with the CLI's overrides applied
+    # the child reads the same mission, with the CLI's overrides applied; with a signing
+    # key, it holds the same key and (PX4) requires signing, MAV_SIGN_CFG 2
+    signing = mission.link.signing
+    data = mission.model_dump(mode="json")
+    if signing is not None:
+        data["sim"]["vehicle"]["sign_cfg"] = 2
     resolved = out / "mission.resolved.yaml"
-    resolved.write_text(yaml.safe_dump(mission.model_dump(mode="json"), sort_keys=False))
+    resolved.write_text(yaml.safe_dump(data, sort_keys=False))
     the_field = mission_field(mission)
     with fake_autopilot(
-        resolved, flavour=flavour, speedup=speedup, port=port, log=out / "fakeautopilot.log"
+        resolved,
+        flavour=flavour,
+        speedup=speedup,
+        port=port,
+        log=out / "fakeautopilot.log",
+        signing_key=None if signing is None else signing.key_file,
     ):
         outcome = _run_flight(mission, f"udpout:127.0.0.1:{port}", out, speedup, lockstep=True)
     truth = None
@@ -270,6 +315,48 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
     """Re-run the tracker and the estimation from a flight record; write the outputs."""
     from companion.outputs import write_outputs
 
+    r = replay_record(flight)
+    write_outputs(
+        out,
+        **mission_output_args(r.mission),
+        summary=r.summary,
+        path=r.path,
+        estimate_m=r.shown.ring_m,
+        reference_m=r.reference_m,
+        band_m=r.shown.band_m,
+        partial=r.shown.partial,
+        title=r.shown.title,
+        home_m=r.home_m,
+        path_rows=r.rows,
+    )
+    return r.summary
+
+
+@dataclass(frozen=True)
+class Replayed:
+    """What `replay_record` made of a flight record, for `replay` to write."""
+
+    mission: MissionFile
+    summary: dict[str, Any]
+    path: list[tuple[float, float, float]]
+    rows: list[tuple[float, str, float]]
+    reference_m: tuple[float, float] | None
+    shown: EstimateOutputs  # the ring, band, partial line and title the files show
+    home_m: tuple[float, float] | None
+
+
+_EARTH_M = 2.0e7  # [m]: half the Earth's circumference, the farthest a local x or y can be
+
+
+def replay_record(flight: Path) -> Replayed:
+    """Re-run the tracker and the estimation from a flight record (no files written).
+
+    Raises
+    ------
+    ConfigError
+        The file cannot be read, or is not a flight record (the message names
+        the file, and the record at fault).
+    """
     try:
         records = [r for r in read_records(flight) if isinstance(r, dict)]
     except (OSError, UnicodeDecodeError) as exc:
@@ -295,6 +382,18 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
             raise ConfigError(
                 flight, f"record {i + 1}", f"a measurement without t, xy_m and value: {exc!r}"
             ) from exc
+        low, high = mission.sensor.valid_range
+        if not (
+            all(math.isfinite(v) for v in (m.t, *m.xy_m))
+            and max(map(abs, m.xy_m)) <= _EARTH_M
+            and low <= m.value <= high
+        ):  # not a reading the flight's intake would have taken, nor a place on Earth
+            raise ConfigError(
+                flight,
+                f"record {i + 1}",
+                f"a measurement with t or xy_m not finite, xy_m off the Earth, or a value "
+                f"outside sensor.valid_range {list(mission.sensor.valid_range)}: {r}",
+            )
         path.append((m.xy_m[0], m.xy_m[1], m.value))
         rows.append((m.t, str(r.get("utc", "")), mission.mission.altitude_m))
         status = tracker.step(m)
@@ -320,20 +419,8 @@ def replay(flight: Path, out: Path) -> dict[str, Any]:
     summary.update(estimate_details(tracker))
     summary["position_accuracy_m"] = end.get("position_accuracy_m")
     shown = estimate_outputs(mission, estimate, partial, summary, f"replay of {flight}")
-    write_outputs(
-        out,
-        **mission_output_args(mission),
-        summary=summary,
-        path=path,
-        estimate_m=shown.ring_m,
-        reference_m=tracker.reference_m,
-        band_m=shown.band_m,
-        partial=shown.partial,
-        title=shown.title,
-        home_m=None if end.get("home_m") is None else tuple(end["home_m"]),
-        path_rows=rows,
-    )
-    return summary
+    home = None if end.get("home_m") is None else tuple(end["home_m"])
+    return Replayed(mission, summary, path, rows, tracker.reference_m, shown, home)
 
 
 def check(mission: MissionFile, *, resolved: bool = False, simulate_loop: bool = False) -> str:

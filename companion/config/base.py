@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo
 
 __all__ = [
     "ConfigError",
@@ -20,6 +20,7 @@ __all__ = [
     "Positive",
     "Vec2",
     "format_validation_error",
+    "mission_relative",
     "read_yaml",
 ]
 
@@ -58,6 +59,15 @@ def format_validation_error(path: str | Path, exc: ValidationError) -> ConfigErr
     return ConfigError(path, field, message)
 
 
+def mission_relative(value: str | Path, info: ValidationInfo) -> Path:
+    """A path a mission file names, relative to that file's folder (the validation context's)."""
+    folder = (info.context or {}).get("mission_dir")
+    path = Path(value).expanduser()
+    if folder is not None and not path.is_absolute():
+        path = Path(folder) / path
+    return path
+
+
 def read_yaml(path: str | Path) -> dict[str, Any]:
     """Read a YAML mapping, naming the file in every failure."""
     try:
@@ -69,6 +79,8 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
+        raise ConfigError(path, "", f"not valid YAML: {exc}") from exc
+    except ValueError as exc:  # PyYAML's own, e.g. a "\U0011FFFF" escape past Unicode's end
         raise ConfigError(path, "", f"not valid YAML: {exc}") from exc
     if data is None:
         data = {}
