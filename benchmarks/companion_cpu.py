@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from companion.config import load_mission
-from companion.flight import _free_udp_port, fake_autopilot
+from companion.flight import fake_autopilot
 from companion.mavlink.clock import ScaledClock
 from companion.mavlink.connection import MavLink
 from companion.mission.record import FlightRecord
@@ -45,20 +45,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--speedup", type=float, default=1.0)
     args = parser.parse_args(argv)
     mission = load_mission(args.mission)
-    with tempfile.TemporaryDirectory() as tmp:
-        port = _free_udp_port()
-        with fake_autopilot(
-            args.mission,
-            flavour=args.flavour,
-            speedup=args.speedup,
-            port=port,
-            log=Path(tmp) / "fake.log",
-        ):
-            wall0, cpu0 = time.monotonic(), time.process_time()
-            outcome, latencies = asyncio.run(
-                flight(mission, port, args.speedup, Path(tmp) / "flight.jsonl")
-            )
-            wall, cpu = time.monotonic() - wall0, time.process_time() - cpu0
+    with (
+        tempfile.TemporaryDirectory() as tmp,
+        fake_autopilot(
+            args.mission, flavour=args.flavour, speedup=args.speedup, log=Path(tmp) / "fake.log"
+        ) as port,
+    ):
+        wall0, cpu0 = time.monotonic(), time.process_time()
+        outcome, latencies = asyncio.run(
+            flight(mission, port, args.speedup, Path(tmp) / "flight.jsonl")
+        )
+        wall, cpu = time.monotonic() - wall0, time.process_time() - cpu0
     lat_ms = 1000.0 * np.asarray(latencies) / args.speedup  # wall milliseconds
     print(f"mission {args.mission} ({args.flavour}, {args.speedup:g}x): {outcome.phase.value}")
     print(f"flight wall time {wall:.1f} s, companion CPU {cpu:.2f} s")

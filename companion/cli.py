@@ -14,7 +14,7 @@ import typing
 from collections.abc import Sequence
 from pathlib import Path
 
-from companion.config import ConfigError, MissionConfig, MissionFile, TrackerMethod, load_mission
+from companion.config import ConfigError, MissionFile, TrackerMethod, load_mission
 from companion.errors import LinkNotOpened, LinkUrlError
 from companion.mavlink.url import parse_url
 from fakeautopilot.truth import FieldTooLargeError
@@ -92,7 +92,42 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument(
         "--simulate", action="store_true", help="price the loop by flying it offline (slower)"
     )
+    w = sub.add_parser(
+        "sweep",
+        help="fly many missions, methods, seeds and starts on a Dask cluster; tabulate them",
+        description="Expand a sweep spec (docs/sweeps.md) into flights, run them on an "
+        "embedded Dask cluster (a worker a core) or an existing one, and write "
+        "results.parquet, results.csv, summary.md and box plots into --out. Stopped and "
+        "run again, it flies only what was left.",
+    )
+    w.add_argument("spec", type=Path, help="sweep spec (YAML)")
+    w.add_argument("--out", type=Path, required=True, help="directory for the results")
+    w.add_argument(
+        "--workers", type=int, help="the embedded cluster's worker processes (default: cores)"
+    )
+    w.add_argument(
+        "--scheduler", metavar="tcp://HOST:8786", help="run on this Dask scheduler's workers"
+    )
+    w.add_argument(
+        "--dashboard", metavar="ADDRESS", help="the embedded cluster's dashboard (e.g. :8787)"
+    )
     return parser
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from companion.sweep import ClusterSpec, SchedulerUnreachable
+    from companion.sweep.command import sweep
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError("--workers must be >= 1")
+    if args.scheduler is not None and (args.workers is not None or args.dashboard):
+        raise UsageError("--workers and --dashboard are the embedded cluster's, not --scheduler's")
+    _ready_out(args.out)
+    cluster = ClusterSpec(workers=args.workers, scheduler=args.scheduler, dashboard=args.dashboard)
+    try:
+        return sweep(args.spec, args.out, cluster=cluster)
+    except SchedulerUnreachable as exc:
+        raise UsageError(str(exc)) from exc
 
 
 def _fly(args: argparse.Namespace) -> int:
@@ -236,19 +271,6 @@ def _band_line(summary: dict[str, typing.Any]) -> str:
     return f"band +/- {band:.2f} m: the field's +/- {field:.2f} m and the {where}"
 
 
-def _estimate_label(summary: dict[str, typing.Any], m: MissionConfig) -> str:
-    """What the estimate is, for a plot's title: the fit, or the field model's level set;
-    for the lawnmower, the level set of its map."""
-    if m.tracker.method == "lawnmower":
-        how = m.tracker.lawnmower.interpolation
-        return f"level set of the {'kriged' if how == 'kriging' else how} map"
-    looks = summary.get("second_look", {}).get("looks", 0)
-    after = f" after {looks} second look{'s' if looks > 1 else ''}" if looks else ""
-    if summary.get("estimate_from") == "level set":
-        return f"field model's level set{after}"
-    return f"{m.estimator.method} fit{after}"
-
-
 def _replay(args: argparse.Namespace) -> int:
     from companion.flight import replay
 
@@ -296,10 +318,7 @@ def _ready_out(out: Path) -> None:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from companion.mission.flight_outputs import mission_output_args
-    from companion.mission.record import utc_now
-    from companion.outputs import write_outputs
-    from companion.simulation import map_grid, mission_field, simulate
+    from companion.flight import simulate_to
 
     mission = _load(args.mission, args.method, args.seed)
     _ready_out(args.out)
@@ -313,35 +332,7 @@ def _simulate(args: argparse.Namespace) -> int:
         f"simulate {args.mission}: method {m.tracker.method}, {estimator}, "
         f"field seed {mission.sim.field.seed}"
     )
-    utc_start = utc_now()
-    result = simulate(mission)
-    summary = {"mission_name": mission.name, **result.summary()}
-    summary["mission"] = str(args.mission)
-    summary["utc_start"], summary["utc_end"] = utc_start, utc_now()
-    times = [t for t, _ in result.delta_theta]  # each reading's, in continuous mode
-    rows = [(t, "", m.altitude_m) for t in times] if len(times) == len(result.path) else None
-    grid, label = map_grid(mission_field(mission))
-    written = write_outputs(
-        args.out,
-        **mission_output_args(mission),
-        summary=summary,
-        path=result.path,
-        estimate_m=result.estimate_m,
-        truth_m=result.truth_m,
-        field_grid=grid,
-        field_label=label,
-        reference_m=result.reference_m,
-        band_m=None
-        if result.inner_m is None or result.outer_m is None
-        else (
-            result.inner_m,
-            result.outer_m,
-        ),
-        partial=result.partial,
-        title=f"{args.mission.name}: {m.tracker.label} + {_estimate_label(summary, m)}",
-        home_m=mission.sim.vehicle.home_m,
-        path_rows=rows,
-    )
+    result, summary, written = simulate_to(args.mission, mission, args.out)
     status = result.status
     print(f"  beta = {result.beta:g} counts, O_ref = {_fmt(result.reference_m)}")
     print(
@@ -401,6 +392,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _replay(args)
         if args.command == "check":
             return _check(args)
+        if args.command == "sweep":
+            return _sweep(args)
     except (ConfigError, UsageError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -11,25 +11,33 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import csv
+import ctypes
 import functools
 import json
 import math
+import os
+import re
 import signal
-import socket
 import subprocess
 import sys
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
 from numpy.typing import NDArray
 from pydantic import ValidationError
 
-from companion.config import ConfigError, DoseThreshold, MissionFile, format_validation_error
+from companion.config import (
+    ConfigError,
+    DoseThreshold,
+    MissionConfig,
+    MissionFile,
+    format_validation_error,
+)
 from companion.errors import LinkLost, LinkNotOpened
 from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.connection import MavLink
@@ -42,13 +50,26 @@ from companion.mission.flight_outputs import (
 )
 from companion.mission.geofence import Geofence
 from companion.mission.outcome import MissionOutcome
-from companion.mission.record import FlightRecord, read_records
+from companion.mission.record import FlightRecord, read_records, utc_now
 from companion.mission.runner import MissionRunner
 from companion.tracking.base import make_tracker
 from companion.tracking.records import Measurement
 from companion.tracking.verify import judged_estimate, outcome_label
 
-__all__ = ["Overheads", "check", "demo", "fly", "overheads", "read_truth", "replay"]
+if TYPE_CHECKING:
+    from companion.simulation import SensorTiming, SimulationResult
+
+__all__ = [
+    "FlightLimits",
+    "Overheads",
+    "check",
+    "demo",
+    "fly",
+    "overheads",
+    "read_truth",
+    "replay",
+    "simulate_to",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -91,12 +112,20 @@ def read_truth(path: Path) -> FloatArray:
 
 
 def _run_flight(
-    mission: MissionFile, url: str, out: Path, speedup: float, *, lockstep: bool = False
+    mission: MissionFile,
+    url: str,
+    out: Path,
+    speedup: float,
+    *,
+    lockstep: bool = False,
+    unattended: FlightLimits | None = None,
 ) -> MissionOutcome:
     """Fly over the link at ``url``, recording into ``out/flight.jsonl``.
 
     On the autopilot's clock; in ``lockstep``, reporting its progress to the
-    fake autopilot (`companion.mavlink.lockstep`).
+    fake autopilot (`companion.mavlink.lockstep`). ``unattended`` (a sweep's
+    task, off the main thread): nothing said, no signal handlers, and the
+    flight given at most its ``timeout_s`` of wall time.
     """
     out.mkdir(parents=True, exist_ok=True)
     record_path = out / "flight.jsonl"
@@ -112,8 +141,16 @@ def _run_flight(
             record_path.unlink(missing_ok=True)  # a last flight's record stays until this one's
             with FlightRecord(record_path) as record:
                 runner = MissionRunner(
-                    mission, link, record, progress_every_s=2.0 * speedup, lockstep=lockstep
+                    mission,
+                    link,
+                    record,
+                    progress_every_s=2.0 * speedup,
+                    lockstep=lockstep,
+                    say=print if unattended is None else _silent,
                 )
+                if unattended is not None:
+                    async with asyncio.timeout(unattended.timeout_s):
+                        return await runner.run()
                 with _interrupts_abort(runner):
                     return await runner.run()
 
@@ -170,24 +207,28 @@ def fly(
     return outcome, summary
 
 
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+_SERVING_PORT = re.compile(rb"serving on udpin:127\.0\.0\.1:0 -> \('127\.0\.0\.1', (\d+)\)")
 
 
 @contextlib.contextmanager
-def fake_autopilot(
-    mission_path: Path, *, flavour: str, speedup: float, port: int, log: Path
-) -> Iterator[subprocess.Popen[bytes]]:
-    """The bundled fake autopilot as a child process, listening on loopback."""
+def fake_autopilot(mission_path: Path, *, flavour: str, speedup: float, log: Path) -> Iterator[int]:
+    """The bundled fake autopilot as a child process on loopback; yields its UDP port.
+
+    The child binds a port the kernel picks (``udpin:127.0.0.1:0``) and says
+    which in its log, so two flights on one host never race for one. It runs
+    in a session of its own (a Ctrl-C at the terminal is the companion's to
+    act on: it flies the vehicle home), is stopped with its whole process
+    group when the flight ends, however it ends, and on Linux dies with the
+    process that started it (``PR_SET_PDEATHSIG``), so a companion killed
+    outright (a sweep's worker SIGKILLed) leaves no fake behind.
+    """
     cmd = [
         sys.executable,
         "-m",
         "fakeautopilot.cli",
         str(mission_path),
         "--listen",
-        f"udpin:127.0.0.1:{port}",
+        "udpin:127.0.0.1:0",
         "--flavour",
         flavour,
         "--speedup",
@@ -196,55 +237,101 @@ def fake_autopilot(
         "--no-status",
     ]
     with log.open("wb") as fh:
-        # its own session: a Ctrl-C at the terminal is the companion's to act on (it flies
-        # the vehicle home), not the vehicle's to die of
-        child = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True)
+        child = subprocess.Popen(
+            cmd,
+            stdout=fh,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+            preexec_fn=_die_with_parent,  # one prctl between fork and exec
+        )
         try:
-            _wait_until_serving(child, log)
-            yield child
+            yield _wait_until_serving(child, log)
         finally:
-            child.terminate()
-            try:
-                child.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                child.kill()
-                child.wait()
+            _stop_group(child)
+
+
+def _die_with_parent() -> None:
+    """In the child, before exec: SIGKILL it when its parent thread exits (Linux only).
+
+    ``prctl`` is looked up in the parent (:data:`_PRCTL`): between fork and exec
+    the child only calls it.
+    """
+    if _PRCTL is not None:
+        _PRCTL(_PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+_PRCTL = ctypes.CDLL(None).prctl if sys.platform.startswith("linux") else None
+
+
+def _stop_group(child: subprocess.Popen[bytes]) -> None:
+    """SIGTERM the child's process group, SIGKILL it after 10 s, and reap the child."""
+    for sig, wait_s in ((signal.SIGTERM, 10.0), (signal.SIGKILL, None)):
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(child.pid, sig)
+        try:
+            child.wait(timeout=wait_s)
+            return
+        except subprocess.TimeoutExpired:
+            continue
 
 
 def _wait_until_serving(
     child: subprocess.Popen[bytes], log: Path, timeout_s: float = _CHILD_START_TIMEOUT_S
-) -> None:
-    """Block until the child says it serves (its log line), in wall time.
+) -> int:
+    """Block until the child says it serves (its log line), in wall time; its UDP port.
 
     The flight's own connect timeout runs on the sim clock: at ``--speedup
     25`` its 30 s are 1.2 s of wall time, less than a loaded machine needs to
     start a Python process.
     """
     deadline = time.monotonic() + timeout_s
-    while b"serving on" not in log.read_bytes():
+    while (found := _SERVING_PORT.search(log.read_bytes())) is None:
         if child.poll() is not None:
             raise RuntimeError(f"fakeautopilot exited with {child.returncode}; see {log}")
         if time.monotonic() > deadline:
             raise RuntimeError(f"fakeautopilot did not start within {timeout_s:g} s; see {log}")
         time.sleep(0.05)
+    return int(found.group(1))
+
+
+@dataclass(frozen=True)
+class FlightLimits:
+    """A flight run unattended (a sweep's task): its wall-time limit [s]."""
+
+    timeout_s: float
+
+
+def _silent(line: str) -> None:
+    """The progress lines of a flight nobody watches."""
 
 
 def demo(
-    mission_path: Path, mission: MissionFile, out: Path, *, flavour: str, speedup: float
+    mission_path: Path,
+    mission: MissionFile,
+    out: Path,
+    *,
+    flavour: str,
+    speedup: float,
+    unattended: FlightLimits | None = None,
 ) -> tuple[MissionOutcome, dict[str, Any]]:
-    """Start the fake autopilot for ``mission``, fly it, stop it, score the result."""
+    """Start the fake autopilot for ``mission``, fly it, stop it, score the result.
+
+    ``unattended``: as a sweep's task (:func:`_run_flight`).
+    """
     from companion.simulation import map_grid, mission_field, truth_rings
 
     out.mkdir(parents=True, exist_ok=True)
-    port = _free_udp_port()
     # the child reads the same mission, with the CLI's overrides applied
     resolved = out / "mission.resolved.yaml"
     resolved.write_text(yaml.safe_dump(mission.model_dump(mode="json"), sort_keys=False))
     the_field = mission_field(mission)
     with fake_autopilot(
-        resolved, flavour=flavour, speedup=speedup, port=port, log=out / "fakeautopilot.log"
-    ):
-        outcome = _run_flight(mission, f"udpout:127.0.0.1:{port}", out, speedup, lockstep=True)
+        resolved, flavour=flavour, speedup=speedup, log=out / "fakeautopilot.log"
+    ) as port:
+        outcome = _run_flight(
+            mission, f"udpout:127.0.0.1:{port}", out, speedup, lockstep=True, unattended=unattended
+        )
     truth = None
     if outcome.beta is not None:
         rings = truth_rings(
@@ -263,6 +350,66 @@ def demo(
     )
     summary["files"] = [str(p) for p in [*written, out / "flight.jsonl"]]
     return outcome, summary
+
+
+def _estimate_label(summary: dict[str, Any], m: MissionConfig) -> str:
+    """What the estimate is, for a plot's title: the fit, or the field model's level set;
+    for the lawnmower, the level set of its map."""
+    if m.tracker.method == "lawnmower":
+        how = m.tracker.lawnmower.interpolation
+        return f"level set of the {'kriged' if how == 'kriging' else how} map"
+    looks = summary.get("second_look", {}).get("looks", 0)
+    after = f" after {looks} second look{'s' if looks > 1 else ''}" if looks else ""
+    if summary.get("estimate_from") == "level set":
+        return f"field model's level set{after}"
+    return f"{m.estimator.method} fit{after}"
+
+
+def simulate_to(
+    mission_path: Path, mission: MissionFile, out: Path, *, timing: SensorTiming | None = None
+) -> tuple[SimulationResult, dict[str, Any], list[Path]]:
+    """Fly ``mission`` offline (``companion simulate``), write its files into ``out``.
+
+    ``timing``: the sensor's and the link's (``SensorTiming``), continuous
+    trackers only. Returns the result, the summary written and the files.
+    """
+    from companion.outputs import write_outputs
+    from companion.simulation import map_grid, mission_field, simulate
+
+    m = mission.mission
+    utc_start = utc_now()
+    result = simulate(mission, timing=timing)
+    summary = {"mission_name": mission.name, **result.summary()}
+    summary["mission"] = str(mission_path)
+    summary["utc_start"], summary["utc_end"] = utc_start, utc_now()
+    times = [t for t, _ in result.delta_theta]  # each reading's, in continuous mode
+    rows = [(t, "", m.altitude_m) for t in times] if len(times) == len(result.path) else None
+    grid, label = map_grid(mission_field(mission))
+    band = (
+        None
+        if result.inner_m is None or result.outer_m is None
+        else (
+            result.inner_m,
+            result.outer_m,
+        )
+    )
+    written = write_outputs(
+        out,
+        **mission_output_args(mission),
+        summary=summary,
+        path=result.path,
+        estimate_m=result.estimate_m,
+        truth_m=result.truth_m,
+        field_grid=grid,
+        field_label=label,
+        reference_m=result.reference_m,
+        band_m=band,
+        partial=result.partial,
+        title=f"{mission_path.name}: {m.tracker.label} + {_estimate_label(summary, m)}",
+        home_m=mission.sim.vehicle.home_m,
+        path_rows=rows,
+    )
+    return result, summary, written
 
 
 def replay(flight: Path, out: Path) -> dict[str, Any]:

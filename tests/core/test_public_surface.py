@@ -10,6 +10,7 @@ MODULES = [
     "companion.evaluation",
     "companion.outputs",
     "companion.simulation",
+    "companion.sweep",
     "companion.tracking",
     "companion.config.sim",
     "companion.config.faults",
