@@ -12,7 +12,14 @@
 """
 
 from companion.sweep.flights import FlightRun
-from companion.sweep.runner import ClusterSpec, SchedulerUnreachable, open_client, run_sweep
+from companion.sweep.runner import (
+    ClusterSpec,
+    SchedulerUnreachable,
+    SweepFailed,
+    open_client,
+    run_sweep,
+    sweep_rows,
+)
 from companion.sweep.spec import SweepSpec, load_spec
 from companion.sweep.store import ResultStore
 from companion.sweep.tasks import Task, build_mission, expand_tasks
@@ -22,6 +29,7 @@ __all__ = [
     "FlightRun",
     "ResultStore",
     "SchedulerUnreachable",
+    "SweepFailed",
     "SweepSpec",
     "Task",
     "build_mission",
@@ -29,4 +37,5 @@ __all__ = [
     "load_spec",
     "open_client",
     "run_sweep",
+    "sweep_rows",
 ]

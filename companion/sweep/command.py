@@ -16,7 +16,7 @@ from typing import IO, Any
 from companion.sweep.flights import FlightRun
 from companion.sweep.progress import progress_line
 from companion.sweep.report import write_report
-from companion.sweep.runner import ClusterSpec, SweepTally, open_client, run_sweep
+from companion.sweep.runner import MAX_ATTEMPTS, ClusterSpec, SweepTally, open_client, run_sweep
 from companion.sweep.spec import load_spec
 from companion.sweep.store import ResultStore
 from companion.sweep.tasks import expand_tasks
@@ -39,27 +39,31 @@ def sweep(
     spec = load_spec(spec_path)
     tasks = expand_tasks(spec, spec_path)
     out.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(spec_path, out / "spec.yaml")
+    if not (out / "spec.yaml").exists() or not (out / "spec.yaml").samefile(spec_path):
+        shutil.copyfile(spec_path, out / "spec.yaml")
     flight = FlightRun(out, outputs=spec.outputs, speedup=spec.mavlink.speedup)
     where = cluster.scheduler or f"an embedded cluster of {cluster.workers or 'all the'} workers"
     print(f"sweep {spec_path}: {len(tasks)} {spec.mode} flights on {where}", flush=True)
     progress = _Progress(stream)
     interrupted = False
     with ResultStore(out) as store:
+        ids = list(dict.fromkeys(t.task_id for t in tasks))
+        left = set(ids) - store.finished(max_attempts=MAX_ATTEMPTS)
+        tally = SweepTally(total=len(ids), before=len(ids) - len(left))
         try:
-            with open_client(cluster) as client:
-                tally = run_sweep(
-                    tasks,
-                    flight,
-                    store,
-                    client=client,
-                    timeout_s=spec.timeout_s,
-                    on_record=progress,
-                )
+            if left:  # else no cluster: nothing to run
+                with open_client(cluster) as client:
+                    tally = run_sweep(
+                        tasks,
+                        flight,
+                        store,
+                        client=client,
+                        timeout_s=spec.timeout_s,
+                        on_record=progress,
+                    )
         except KeyboardInterrupt:
             interrupted = True
         progress.end()
-        ids = [t.task_id for t in tasks]
         rows = store.rows(ids)
         tables = store.write_tables(ids)
     keys = list(spec.overrides)
@@ -75,7 +79,8 @@ def sweep(
     else:
         print(table)
         print(
-            f"{ok} flights ran, {failed} failed ({tally.before} from before); wrote "
+            f"{ok} flights ok, {failed} failed: {tally.ok + tally.failed} flown now, "
+            f"{tally.before} finished before; wrote "
             + ", ".join(str(p) for p in [*tables, *written]),
             flush=True,
         )
@@ -85,8 +90,6 @@ def sweep(
 
 
 def _final(row: dict[str, Any]) -> bool:
-    from companion.sweep.runner import MAX_ATTEMPTS
-
     return int(row.get("attempt", 1)) >= MAX_ATTEMPTS
 
 
@@ -101,15 +104,7 @@ class _Progress:
         self.drawn = False
 
     def __call__(self, record: dict[str, Any], tally: SweepTally) -> None:
-        line = progress_line(
-            done=tally.done,
-            total=tally.total,
-            ok=tally.ok,
-            failed=tally.failed,
-            retried=tally.retried,
-            before=tally.before,
-            elapsed_s=time.monotonic() - self.started,
-        )
+        line = progress_line(**tally.counts(), elapsed_s=time.monotonic() - self.started)
         if record["status"] != "ok":
             self._clear()
             print(

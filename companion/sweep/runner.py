@@ -35,11 +35,13 @@ __all__ = [
     "ClusterSpec",
     "Flight",
     "SchedulerUnreachable",
+    "SweepFailed",
     "SweepTally",
     "attempt_task",
     "failed_record",
     "open_client",
     "run_sweep",
+    "sweep_rows",
 ]
 
 logger = logging.getLogger(__name__)
@@ -78,6 +80,17 @@ class SweepTally:
     @property
     def done(self) -> int:
         return self.before + self.ok + self.failed
+
+    def counts(self) -> dict[str, int]:
+        """The figures of the progress line (``progress.progress_line``'s keywords)."""
+        return {
+            "done": self.done,
+            "total": self.total,
+            "ok": self.ok,
+            "failed": self.failed,
+            "retried": self.retried,
+            "before": self.before,
+        }
 
 
 @contextlib.contextmanager
@@ -185,6 +198,46 @@ def run_sweep(
         if futures:
             client.cancel(list(futures))
     return tally
+
+
+def sweep_rows(
+    tasks: Sequence[Task],
+    flight: Flight,
+    *,
+    cluster: ClusterSpec | None = None,
+    timeout_s: float = 3600.0,
+    say: Callable[[str], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run ``tasks`` on a cluster of their own and return their rows, in their order.
+
+    For a benchmark: nothing is written, every task runs; ``say`` hears the
+    progress line at every tenth. A task that failed twice raises
+    :class:`SweepFailed` naming each.
+    """
+    from companion.sweep.progress import progress_line
+
+    tenths: set[int] = set()
+
+    def progress(record: dict[str, Any], tally: SweepTally) -> None:
+        tenth = 10 * tally.done // max(tally.total, 1)
+        if say is not None and tenth not in tenths:
+            tenths.add(tenth)
+            elapsed_s = time.monotonic() - tally.started_s
+            say(progress_line(**tally.counts(), elapsed_s=elapsed_s))
+
+    store = ResultStore(None)
+    with open_client(cluster or ClusterSpec()) as client:
+        run_sweep(tasks, flight, store, client=client, timeout_s=timeout_s, on_record=progress)
+    rows = store.rows(dict.fromkeys(t.task_id for t in tasks))
+    by_id = {r["task_id"]: r for r in rows}
+    failed = [r for r in rows if r["status"] != "ok"]
+    if failed:
+        raise SweepFailed("; ".join(f"{r['task_id']}: {r['error']}" for r in failed))
+    return [by_id[t.task_id] for t in tasks]
+
+
+class SweepFailed(RuntimeError):
+    """A benchmark's task failed twice: the message names each and its error."""
 
 
 def attempt_task(flight: Flight, task: Task, timeout_s: float, attempt: int) -> dict[str, Any]:

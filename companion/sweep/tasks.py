@@ -60,6 +60,20 @@ class Task:
         text = json.dumps(inputs, sort_keys=True, default=list)
         object.__setattr__(self, "task_id", hashlib.sha256(text.encode()).hexdigest()[:16])
 
+    @classmethod
+    def of_mission(cls, path: str | Path, method: str, **inputs: Any) -> Task:
+        """A task of the mission file at ``path``: its bytes hashed, its name its scene."""
+        mission = load_mission(path)
+        sha = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        defaults: dict[str, Any] = {"seed": None, "start_index": None, "start_m": None}
+        return cls(
+            mission=str(path),
+            mission_sha256=sha,
+            scene=mission.name or Path(path).stem,
+            method=method,
+            **{**defaults, **inputs},
+        )
+
     def row(self) -> dict[str, Any]:
         """The task's columns in the results table (an override's list value as JSON)."""
         x, y = self.start_m if self.start_m is not None else (None, None)

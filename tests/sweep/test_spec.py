@@ -99,3 +99,30 @@ def test_the_command_refuses_workers_below_one(tmp_path, capsys):
     path = write_spec(tmp_path)
     assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--workers", "0"]) == 2
     assert "--workers" in capsys.readouterr().err
+
+
+def test_docs_sweeps_md_holds_every_key_and_its_example_is_a_spec(tmp_path):
+    import re
+    from pathlib import Path
+
+    import yaml
+    from pydantic import BaseModel
+
+    from companion.sweep import SweepSpec
+    from companion.sweep.spec import MavlinkSettings, OfflineSettings, RandomStarts
+
+    text = (Path(__file__).resolve().parents[2] / "docs" / "sweeps.md").read_text()
+    nested: dict[str, type[BaseModel]] = {
+        "mavlink": MavlinkSettings,
+        "offline": OfflineSettings,
+        "starts": RandomStarts,
+    }
+    keys = [*SweepSpec.model_fields]
+    keys += [f"{k}.{sub}" for k, model in nested.items() for sub in model.model_fields]
+    missing = [k for k in keys if f"`{k}`" not in text]
+    assert not missing, f"docs/sweeps.md lacks {missing}"
+    example = yaml.safe_load(re.findall(r"```yaml\n(.*?)```", text, re.S)[0])
+    example["missions"] = [str(MISSIONS / "paper-scene*.yaml")]
+    path = tmp_path / "speeds.yaml"
+    path.write_text(yaml.safe_dump(example))
+    assert len(expand_tasks(load_spec(path), path)) == 90  # as its comment says

@@ -69,7 +69,7 @@ def test_a_sweep_stopped_with_ctrl_c_runs_only_what_was_left_when_run_again(tmp_
 
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stdout + again.stderr
-    assert f"({len(before)} from before)" in again.stdout
+    assert f"{len(before)} finished before" in again.stdout
     records = jsonl(out)
     assert len(records) == 8 and len({r["task_id"] for r in records}) == 8  # none flown twice
     assert len(table(out)) == 8
