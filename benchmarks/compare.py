@@ -27,11 +27,14 @@ MAVLink (about 0.1 s against the fake PX4: ``compare_delayed.md``). The
 lawnmower surveys the true region's bounding box ``--box-margin`` (0.5 m)
 wider on every side, and maps its readings by each mission's
 ``lawnmower.interpolation`` (kriging) unless ``--interpolation`` says otherwise.
+Every flight is a task of the sweep runner (``companion.sweep``, a worker a
+core unless ``--workers``; with ``--mavlink`` one, as in ``contour_mavlink.py``).
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import shlex
 import sys
@@ -55,6 +58,7 @@ from companion.simulation import (
     score_against_truth,
     simulate,
 )
+from companion.sweep import ClusterSpec, Task, sweep_rows
 from fakeautopilot.field import RadiationField
 
 RESULTS = Path("docs/results")
@@ -230,40 +234,64 @@ def stats(rows: list[dict[str, float]]) -> dict[str, tuple[float, float]]:
     return out
 
 
-@dataclass
-class SceneFlights:
-    """One scene's starts, flown by any method; the first flight of each is kept."""
+@functools.cache
+def scene_setup(
+    k: int, runs: int, seed: int, box_margin_m: float
+) -> tuple[MissionFile, RadiationField, list[tuple[float, float]], list[Any]]:
+    """Scene ``k``'s mission, field, ``runs`` starts and survey boxes (once per worker)."""
+    scene = SCENES[k]
+    base = load_mission(scene.path)
+    the_field = RadiationField.from_config(base.sim.field)
+    starts = random_starts(
+        the_field, runs, np.random.default_rng(seed + k), level_range=scene.level_range
+    )
+    return base, the_field, starts, [survey_box(the_field, s, box_margin_m) for s in starts]
 
-    base: MissionFile
-    the_field: RadiationField
-    starts: list[tuple[float, float]]
-    boxes: list[tuple[tuple[float, float], tuple[float, float]]]
+
+@dataclass(frozen=True)
+class SceneFlights:
+    """The sweep runner's task of this benchmark: one start of one scene, flown by one method
+    (and lawnmower spacing, ``task.params``); its scores, and the flight itself for start 0."""
+
+    runs: int
     seed: int
     flight: Flight
-    examples: dict[str, SimulationResult]
     cruise_speed_m_s: float | None = None  # every mission at this speed; None: the file's
     steering: Steering | None = None  # the contour follower's guidance law; None: the file's
     interpolation: Interpolation | None = None  # the lawnmower's map; None: the file's
+    box_margin_m: float = BOX_MARGIN_M
 
-    def fly(self, method: str, spacing: float | None = None) -> list[dict[str, float]]:
-        rows = []
-        for i, start in enumerate(self.starts):
-            mission = configure(
-                self.base,
-                method,
-                start,
-                box_m=self.boxes[i],
-                spacing_m=spacing,
-                cruise_speed_m_s=self.cruise_speed_m_s,
-                steering=self.steering,
-                interpolation=self.interpolation,
-            )
-            result = self.flight(mission, self.the_field, self.seed * 100 + i)
-            score_against_truth(result, self.the_field, start)
-            rows.append(row(result, mission.mission.cruise_speed_m_s))
-            if i == 0 and method not in self.examples:
-                self.examples[method] = result
-        return rows
+    def task(self, k: int, method: str, i: int, spacing: float | None) -> Task:
+        _, _, starts, _ = scene_setup(k, self.runs, self.seed, self.box_margin_m)
+        return Task.of_mission(
+            SCENES[k].path,
+            method,
+            start_index=i,
+            start_m=starts[i],
+            params=(("scene_index", k), ("spacing_m", spacing)),
+        )
+
+    def __call__(self, task: Task, timeout_s: float) -> dict[str, Any]:
+        p = dict(task.params)
+        i = task.start_index
+        assert i is not None
+        base, the_field, starts, boxes = scene_setup(
+            p["scene_index"], self.runs, self.seed, self.box_margin_m
+        )
+        mission = configure(
+            base,
+            task.method,
+            starts[i],
+            box_m=boxes[i],
+            spacing_m=p["spacing_m"],
+            cruise_speed_m_s=self.cruise_speed_m_s,
+            steering=self.steering,
+            interpolation=self.interpolation,
+        )
+        result = self.flight(mission, the_field, self.seed * 100 + i)
+        score_against_truth(result, the_field, starts[i])
+        scores: dict[str, Any] = row(result, mission.mission.cruise_speed_m_s)
+        return {"scores": scores, "example": result if i == 0 else None}
 
 
 def run(
@@ -278,10 +306,13 @@ def run(
     steering: Steering | None = None,
     box_margin_m: float = BOX_MARGIN_M,
     interpolation: Interpolation | None = None,
+    workers: int | None = None,
 ) -> dict[str, Any]:
     """Fly everything asked for; return the table (and one example flight per scene and method).
 
-    The lawnmower's match to the contour follower needs both in ``methods``.
+    Every flight is a task of the sweep runner (``companion.sweep``), on an
+    embedded cluster of ``workers`` (one a core if None). The lawnmower's
+    match to the contour follower needs both in ``methods``.
     ``cruise_speed_m_s`` flies every mission at that speed instead of its file's,
     ``steering`` the contour follower with that guidance law, and the lawnmower
     surveys the true region's bounding box ``box_margin_m`` wider on every side.
@@ -295,41 +326,43 @@ def run(
         table["cruise_speed_m_s"] = cruise_speed_m_s
     if steering is not None:
         table["steering"] = steering
+    flights = SceneFlights(
+        runs, seed, flight, cruise_speed_m_s, steering, interpolation, box_margin_m
+    )
+    asked = [  # k stays the scene's index: the same starts as a full run
+        k for k, scene in enumerate(SCENES) if scenes is None or scene.name in scenes
+    ]
+    groups: dict[tuple[int, str, float | None], list[Task]] = {}
+    for k in asked:
+        for method in methods:
+            for spacing in spacings if method == "lawnmower" else (None,):
+                groups[k, method, spacing] = [
+                    flights.task(k, method, i, spacing) for i in range(runs)
+                ]
+    everything = [t for group in groups.values() for t in group]
+    found = sweep_rows(everything, flights, cluster=ClusterSpec(workers=workers))
+    by_id = {r["task_id"]: r for r in found}
     examples: dict[str, dict[str, SimulationResult]] = {}
-    for k, scene in enumerate(SCENES):
-        if scenes is not None and scene.name not in scenes:
-            continue  # k stays the scene's index: the same starts as a full run
-        base = load_mission(scene.path)
-        the_field = RadiationField.from_config(base.sim.field)
-        starts = random_starts(
-            the_field, runs, np.random.default_rng(seed + k), level_range=scene.level_range
-        )
-        boxes = [survey_box(the_field, s, box_margin_m) for s in starts]
+    for k in asked:
+        scene = SCENES[k]
         cells: dict[str, Any] = {}
         examples[scene.name] = {}
-        flown = SceneFlights(
-            base,
-            the_field,
-            starts,
-            boxes,
-            seed,
-            flight,
-            examples[scene.name],
-            cruise_speed_m_s,
-            steering,
-            interpolation,
-        )
+
+        def flown(method: str, spacing: float | None = None) -> list[dict[str, float]]:
+            group = [by_id[t.task_id] for t in groups[k, method, spacing]]  # noqa: B023
+            examples[scene.name].setdefault(method, group[0]["example"])  # noqa: B023
+            return [r["scores"] for r in group]
+
         for method in methods:
             if method == "lawnmower":
-                sweep = {sp: stats(flown.fly(method, sp)) for sp in spacings}
+                sweep = {sp: stats(flown(method, sp)) for sp in spacings}
                 shown = LAWNMOWER_SPACING_M if LAWNMOWER_SPACING_M in sweep else spacings[0]
                 cells[method] = sweep[shown]
                 cells["lawnmower_sweep"] = {str(sp): c for sp, c in sweep.items()}
                 if "contour" in cells:
                     cells["lawnmower_match"] = match(sweep, cells["contour"])
             else:
-                cells[method] = stats(flown.fly(method))
-            print(f"{scene.name:10s} {method:13s} done", file=sys.stderr, flush=True)
+                cells[method] = stats(flown(method))
         table["scenes"][scene.name] = cells
     table["_examples"] = examples
     return table
@@ -516,6 +549,9 @@ def main(argv: list[str] | None = None) -> int:
         default=0.0,
         help="offline: each tracker answer takes effect this long after its reading [s]",
     )
+    parser.add_argument(
+        "--workers", type=int, help="the sweep's worker processes (default: one a core)"
+    )
     args = parser.parse_args(argv)
     if args.command_delay < 0 or (args.command_delay > 0 and args.mavlink):
         parser.error("--command-delay must be >= 0, and is for offline flights only")
@@ -528,13 +564,11 @@ def main(argv: list[str] | None = None) -> int:
     scenes = None if args.scenes is None else tuple(n.strip() for n in args.scenes.split(","))
     spacings = tuple(float(sp) for sp in args.spacings.split(","))
 
-    def through_mavlink(mission: MissionFile, the_field: RadiationField, seed: int):
-        return fly_mavlink(mission, the_field, seed, speedup=args.speedup)
-
-    def offline(mission: MissionFile, the_field: RadiationField, seed: int):
-        return fly_offline(mission, the_field, seed, command_delay_s=args.command_delay)
-
-    flight: Flight = through_mavlink if args.mavlink else offline
+    flight: Flight = (
+        functools.partial(fly_mavlink, speedup=args.speedup)
+        if args.mavlink
+        else functools.partial(fly_offline, command_delay_s=args.command_delay)
+    )
     table = run(
         args.runs,
         args.seed,
@@ -546,6 +580,8 @@ def main(argv: list[str] | None = None) -> int:
         steering=args.steering,
         box_margin_m=args.box_margin,
         interpolation=args.interpolation,
+        # through MAVLink, not in lockstep: a flight a free core (contour_mavlink.py's --workers)
+        workers=1 if args.mavlink and args.workers is None else args.workers,
     )
     examples = table.pop("_examples")
     text = "## Every method\n\n" + render(table)

@@ -28,16 +28,25 @@ each scene's mean Hausdorff distance against its bound, and the path and
 both readings of the time against 1.3x. ``--check`` does that for runs
 already flown, from their ``--json`` files, without flying, and says in
 how many of them each target held.
+
+Every mission is a task of the sweep runner (``companion.sweep``), its fake
+autopilot in the worker on a port the kernel picks. One worker unless
+``--workers``: these flights are not in lockstep, so each needs a free core,
+or its companion falls behind the fake and flies another flight (on this
+2-core host beside other work, 2 workers flew paper 2 at path / perimeter 4.0
+where 1 flew 2.9 and an idle host 1.5).
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import functools
 import json
 import math
 import sys
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, get_args
 
@@ -53,6 +62,7 @@ from companion.mavlink.connection import MavLink
 from companion.mission.record import FlightRecord
 from companion.mission.runner import MissionOutcome, MissionRunner
 from companion.simulation import random_starts
+from companion.sweep import ClusterSpec, Task, sweep_rows
 from companion.tracking.contour import PLANNED_AT_EDGE
 from fakeautopilot.field import RadiationField
 from fakeautopilot.modes import Flavour
@@ -230,6 +240,49 @@ def check(paths: list[Path]) -> int:
     return 0
 
 
+@functools.cache
+def scene_setup(
+    k: int, runs: int, seed: int
+) -> tuple[MissionFile, RadiationField, list[tuple[float, float]]]:
+    """Scene ``k`` at 2 m, its field and its ``runs`` starts (compare.py's), once per worker."""
+    scene = SCENES[k]
+    base = load_mission(scene.path)
+    base = base.model_copy(update={"mission": base.mission.model_copy(update={"altitude_m": 2.0})})
+    the_field = RadiationField.from_config(base.sim.field)
+    starts = random_starts(
+        the_field, runs, np.random.default_rng(seed + k), level_range=scene.level_range
+    )
+    return base, the_field, starts
+
+
+@dataclass(frozen=True)
+class ScenesThroughMavlink:
+    """The sweep runner's task of this benchmark: one start of one scene, a whole mission
+    through MAVLink against an in-process fake autopilot (on a port the kernel picks)."""
+
+    runs: int
+    seed: int
+    flavour: str
+    speedup: float
+    steering: Steering | None
+
+    def task(self, k: int, i: int) -> Task:
+        _, _, starts = scene_setup(k, self.runs, self.seed)
+        return Task.of_mission(
+            SCENES[k].path, "contour", start_index=i, start_m=starts[i], params=(("k", k),)
+        )
+
+    def __call__(self, task: Task, timeout_s: float) -> dict[str, Any]:
+        base, the_field, starts = scene_setup(dict(task.params)["k"], self.runs, self.seed)
+        assert task.start_index is not None
+        start = starts[task.start_index]
+        mission = configure(base, "contour", start, steering=self.steering)
+        with tempfile.TemporaryDirectory() as tmp:
+            outcome = asyncio.run(fly(mission, Flavour(self.flavour), self.speedup, Path(tmp)))
+            phases = phase_times(Path(tmp) / "flight.jsonl")
+        return {"score": score(outcome, mission, the_field, start, phases, self.speedup)}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=10)
@@ -250,6 +303,13 @@ def main(argv: list[str] | None = None) -> int:
         metavar="FILE",
         help="fly nothing: check these runs' --json files against issue 5's targets",
     )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="the sweep's worker processes; a flight not in lockstep needs a free core of its "
+        "own, or its companion falls behind and flies another flight (default 1)",
+    )
     args = parser.parse_args(argv)
     if args.check:
         return check(args.check)
@@ -262,27 +322,15 @@ def main(argv: list[str] | None = None) -> int:
         "| starts with a second look |"
     )
     print("|---|---|---|---|---|---|---|---|---|")
-    for k, scene in enumerate(SCENES):
-        if wanted is not None and scene.name not in wanted:
-            continue  # k stays the scene's index: the same starts as a full run
-        base = load_mission(scene.path)
-        base = base.model_copy(
-            update={"mission": base.mission.model_copy(update={"altitude_m": 2.0})}
-        )
-        the_field = RadiationField.from_config(base.sim.field)
-        starts = random_starts(
-            the_field,
-            args.runs,
-            np.random.default_rng(args.seed + k),
-            level_range=scene.level_range,
-        )
-        rows = []
-        for start in starts:
-            mission = configure(base, "contour", start, steering=args.steering)
-            with tempfile.TemporaryDirectory() as tmp:
-                outcome = asyncio.run(fly(mission, Flavour(args.flavour), args.speedup, Path(tmp)))
-                phases = phase_times(Path(tmp) / "flight.jsonl")
-            rows.append(score(outcome, mission, the_field, start, phases, args.speedup))
+    flights = ScenesThroughMavlink(args.runs, args.seed, args.flavour, args.speedup, args.steering)
+    asked = [k for k, scene in enumerate(SCENES) if wanted is None or scene.name in wanted]
+    tasks = {k: [flights.task(k, i) for i in range(args.runs)] for k in asked}
+    everything = [t for group in tasks.values() for t in group]
+    found = sweep_rows(everything, flights, cluster=ClusterSpec(workers=args.workers))
+    by_id = {r["task_id"]: r for r in found}
+    for k in asked:  # k stays the scene's index: the same starts as a full run
+        scene = SCENES[k]
+        rows = [by_id[t.task_id]["score"] for t in tasks[k]]
         done = [r for r in rows if r is not None]
         cell: dict[str, Any] = (
             {

@@ -11,15 +11,18 @@ kriged map, ``contour``), with the same aerial detector and counts, and
 scored against the map's own isoline on the ground. "Fits" is one battery
 of the simulated vehicle, down to ``mission.failsafes.battery_reserve_fraction``,
 for the whole flight: take-off, transit, the survey or loop, return, landing
-(each at its speed; ``companion check``'s overheads).
+(each at its speed; ``companion check``'s overheads). Every flight is a task
+of the sweep runner (``companion.sweep``, a worker a core unless ``--workers``).
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -28,6 +31,8 @@ from companion.config import MissionFile, load_mission  # noqa: E402
 from companion.estimation import signed_area  # noqa: E402
 from companion.flight import overheads  # noqa: E402
 from companion.simulation import mission_field, simulate, truth_rings  # noqa: E402
+from companion.sweep import ClusterSpec, Task, sweep_rows  # noqa: E402
+from companion.sweep.deadline import deadline  # noqa: E402
 
 
 def battery_s(mission: MissionFile) -> float:
@@ -75,34 +80,36 @@ def main(argv: list[str] | None = None) -> int:
         ],
     )
     parser.add_argument("--spacings", nargs="*", type=float, default=[10.0, 20.0, 40.0, 80.0])
+    parser.add_argument(
+        "--workers", type=int, help="the sweep's worker processes (default: one a core)"
+    )
     args = parser.parse_args(argv)
     print(
         "| mission | method | spacing m | outcome | samples | path m | path / follower's | "
         "whole flight s | fits a battery | Hausdorff m | H / R_eq |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
+    tasks = [
+        Task.of_mission(path, method, params=(("spacing_m", spacing),))
+        for path in args.missions
+        for method, spacing in [("contour", None), *(("lawnmower", sp) for sp in args.spacings)]
+    ]
+    found = sweep_rows(tasks, lawnmower_task, cluster=ClusterSpec(workers=args.workers))
+    by_id = {r["task_id"]: r for r in found}
     for path in args.missions:
-        mission = load_mission(path)
-        m = mission.mission
-        ground, _ = truth_rings(mission_field(mission), mission.beta(), m.start_m, m.threshold)
+        mission, ground = setup(path)
         radius_m = math.sqrt(abs(signed_area(ground)) / math.pi)
         budget_s = battery_s(mission)
-        follower = fly(mission, ground)
-        rows = [("contour", "-", follower)]
-        box = crews_box(ground)
-        for spacing in args.spacings:
-            lawnmower = m.tracker.lawnmower.model_copy(
-                update={"box_m": box, "line_spacing_m": spacing}
-            )
-            tracker = m.tracker.model_copy(update={"method": "lawnmower", "lawnmower": lawnmower})
-            survey = mission.model_copy(
-                update={"mission": m.model_copy(update={"tracker": tracker, "start_m": box[0]})}
-            )
-            rows.append(("lawnmower", f"{spacing:g}", fly(survey, ground)))
-        for method, spacing, r in rows:
+        mine = [t for t in tasks if t.mission == path]
+        follower = by_id[mine[0].task_id]
+        for task in mine:
+            r = by_id[task.task_id]
+            spacing = dict(task.params)["spacing_m"]
+            shown = "-" if spacing is None else f"{spacing:g}"
             fits = "yes" if float(r["flight_s"]) <= budget_s else "no"
             print(
-                f"| {Path(path).stem} | {method} | {spacing} | {r['outcome']} | {r['samples']} | "
+                f"| {Path(path).stem} | {task.method} | {shown} "
+                f"| {r['outcome']} | {r['samples']} | "
                 f"{float(r['path_m']):.0f} | "
                 f"{float(r['path_m']) / float(follower['path_m']):.1f} | "
                 f"{float(r['flight_s']):.0f} | {fits} ({budget_s:.0f} s) | "
@@ -110,6 +117,32 @@ def main(argv: list[str] | None = None) -> int:
                 flush=True,
             )
     return 0
+
+
+@functools.cache
+def setup(path: str) -> tuple[MissionFile, Any]:
+    """A mission and its isoline on the ground (once per worker)."""
+    mission = load_mission(path)
+    m = mission.mission
+    ground, _ = truth_rings(mission_field(mission), mission.beta(), m.start_m, m.threshold)
+    return mission, ground
+
+
+def lawnmower_task(task: Task, timeout_s: float) -> dict[str, float | str]:
+    """The sweep runner's task: the follower, or the lawnmower over the crew's box at one
+    line spacing (``task.params``)."""
+    mission, ground = setup(task.mission)
+    spacing = dict(task.params)["spacing_m"]
+    if task.method == "lawnmower":
+        m = mission.mission
+        box = crews_box(ground)
+        lawnmower = m.tracker.lawnmower.model_copy(update={"box_m": box, "line_spacing_m": spacing})
+        tracker = m.tracker.model_copy(update={"method": "lawnmower", "lawnmower": lawnmower})
+        mission = mission.model_copy(
+            update={"mission": m.model_copy(update={"tracker": tracker, "start_m": box[0]})}
+        )
+    with deadline(timeout_s):
+        return fly(mission, ground)
 
 
 if __name__ == "__main__":

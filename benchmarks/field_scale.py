@@ -19,7 +19,8 @@ compute columns are then empty), and scored:
   apart, and the median of the loop's last 100 readings over its first 100;
 - through MAVLink, the whole flight over perimeter / cruise plus take-off,
   transit, return and landing (``companion check``'s overheads);
-- the process's peak resident memory.
+- the peak resident memory of a worker process (every flight is a task of the
+  sweep runner, ``companion.sweep``, a worker a core unless ``--workers``).
 
 Issue 20 asks for Hausdorff <= 3 % of R_eq, path and flight <= 1.3x,
 compute median <= 1 ms and p99 <= 10 ms growing < 2x, memory <= 1 GB.
@@ -54,6 +55,8 @@ from companion.mavlink.connection import MavLink  # noqa: E402
 from companion.mission.record import FlightRecord  # noqa: E402
 from companion.mission.runner import MissionOutcome, MissionRunner  # noqa: E402
 from companion.simulation import mission_field, simulate, truth_rings  # noqa: E402
+from companion.sweep import ClusterSpec, Task, sweep_rows  # noqa: E402
+from companion.sweep.deadline import deadline  # noqa: E402
 from companion.tracking.base import make_tracker  # noqa: E402
 from companion.tracking.records import Measurement, TrackerStatus  # noqa: E402
 from fakeautopilot.modes import Flavour  # noqa: E402
@@ -182,6 +185,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--starts", type=int, default=10)
     parser.add_argument("--mavlink", action="store_true", help="fly through MAVLink, whole")
+    parser.add_argument(
+        "--workers", type=int, help="the sweep's worker processes (default: one a core)"
+    )
     args = parser.parse_args(argv)
     time_column = "whole flight ratio" if args.mavlink else "loop time ratio"
     print(
@@ -190,28 +196,51 @@ def main(argv: list[str] | None = None) -> int:
         "last/first 100 | closing s |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    tasks = []
     for path in args.missions:
         mission = load_mission(path)
         f = mission_field(mission)
         ground, _ = truth_rings(
             f, mission.beta(), mission.mission.start_m, mission.mission.threshold
         )
-        for i, start in enumerate(starts_round(ground, args.starts, mission.mission.start_m)):
-            r = fly_through_mavlink(mission, start) if args.mavlink else fly(mission, start)
-            R = r["radius_m"]
-            h = r.get("hausdorff_m", math.nan) / R
-            hv = r.get("hausdorff_visible_m", math.nan) / R
-            closing = "-" if r["closing_s"] is None else f"{r['closing_s']:.2f}"
-            print(
-                f"| {Path(path).stem} | {i} ({start[0]:.0f}, {start[1]:.0f}) | {r['outcome']} | "
-                f"{r['samples']} | {R:.0f} | {h:.3f} | {hv:.3f} | {r['footprint_m'] / R:.3f} | "
-                f"{r['path_ratio']:.2f} | {r['loop_time_ratio']:.2f} | {r['step_median_ms']:.2f} | "
-                f"{r['step_p99_ms']:.1f} | {r['growth']:.2f} | {closing} |",
-                flush=True,
-            )
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    print(f"peak resident memory of this process: {peak_mb:.0f} MB")
+        starts = starts_round(ground, args.starts, mission.mission.start_m)
+        mode = "mavlink" if args.mavlink else "offline"
+        tasks += [
+            Task.of_mission(path, mission.mission.tracker.method, start_index=i, start_m=start,
+                            mode=mode)
+            for i, start in enumerate(starts)
+        ]  # fmt: skip
+    found = sweep_rows(tasks, field_task, cluster=ClusterSpec(workers=args.workers))
+    for task, r in zip(tasks, found, strict=True):
+        start, R = task.start_m, r["radius_m"]
+        assert start is not None
+        h = r.get("hausdorff_m", math.nan) / R
+        hv = r.get("hausdorff_visible_m", math.nan) / R
+        closing = "-" if r["closing_s"] is None else f"{r['closing_s']:.2f}"
+        print(
+            f"| {Path(task.mission).stem} | {task.start_index} ({start[0]:.0f}, {start[1]:.0f}) "
+            f"| {r['outcome']} | {r['samples']} | {R:.0f} | {h:.3f} | {hv:.3f} "
+            f"| {r['footprint_m'] / R:.3f} | {r['path_ratio']:.2f} | {r['loop_time_ratio']:.2f} "
+            f"| {r['step_median_ms']:.2f} | {r['step_p99_ms']:.1f} | {r['growth']:.2f} "
+            f"| {closing} |",
+            flush=True,
+        )
+    peak_mb = max(r["peak_mb"] for r in found)
+    print(f"peak resident memory of a worker process: {peak_mb:.0f} MB")
     return 0
+
+
+def field_task(task: Task, timeout_s: float) -> dict[str, Any]:
+    """The sweep runner's task: one start of one mission, offline or through MAVLink; its row
+    and the worker's peak resident memory so far [MB]."""
+    mission = load_mission(task.mission)
+    assert task.start_m is not None
+    if task.mode == "mavlink":
+        row = fly_through_mavlink(mission, task.start_m)
+    else:
+        with deadline(timeout_s):
+            row = fly(mission, task.start_m)
+    return {**row, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
 
 
 if __name__ == "__main__":

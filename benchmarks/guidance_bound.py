@@ -22,6 +22,8 @@ distance, the tracked path over the true perimeter, the tracking time over
 boundary (the cross-track error, ``(ln E[z] - ln beta) / abs(grad ln E[z])``).
 With ``--command-delay 0.1`` each answer takes effect 0.1 s after its reading,
 as through MAVLink (``SensorTiming.command_delay_s``, docs/contour.md).
+Every flight is a task of the sweep runner (``companion.sweep``, a worker a
+core unless ``--workers``).
 """
 
 from __future__ import annotations
@@ -31,7 +33,6 @@ import functools
 import json
 import math
 import sys
-from multiprocessing import Pool
 from pathlib import Path
 from typing import Any
 
@@ -41,12 +42,15 @@ from compare import SCENES, configure  # the sibling script: same scenes, same s
 from companion.config import MissionFile, load_mission
 from companion.evaluation import path_length_m
 from companion.simulation import SensorTiming, random_starts, score_against_truth, simulate
+from companion.sweep import ClusterSpec, Task, sweep_rows
+from companion.sweep.deadline import deadline
 from companion.tracking.base import make_tracker
 from companion.tracking.contour import ContourTracker
 from companion.tracking.records import Measurement
 from fakeautopilot.field import RadiationField
 
 VARIANTS = ("estimated", "plane tangent", "true gradient", "oracle")
+FIGURES = ("hausdorff_m", "path_ratio", "time_ratio", "cross_track_rms_m")
 STEP_M = 1e-3  # central differences of the true field
 
 
@@ -85,6 +89,13 @@ def scene_setup(k: int) -> tuple[MissionFile, RadiationField, list[tuple[float, 
         the_field, 10, np.random.default_rng(2017 + k), level_range=scene.level_range
     )
     return base, the_field, starts
+
+
+def fly_task(task: Task, timeout_s: float) -> dict[str, float]:
+    """The sweep runner's task: one start of one scene, one variant (``task.params``)."""
+    p = dict(task.params)
+    with deadline(timeout_s):
+        return fly((p["scene_name"], p["start"], p["variant"], task.command_delay_s))
 
 
 def fly(args: tuple[str, int, str, float]) -> dict[str, float]:
@@ -140,12 +151,23 @@ def main(argv: list[str] | None = None) -> int:
         "--command-delay", type=float, default=0.0, help="seconds from a reading to its answer"
     )
     parser.add_argument("--json", type=Path)
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument(
+        "--workers", type=int, help="the sweep's worker processes (default: one a core)"
+    )
     args = parser.parse_args(argv)
     runs = range(min(args.runs, 10))
     jobs = [(s.name, i, v, args.command_delay) for s in SCENES for v in VARIANTS for i in runs]
-    with Pool(args.workers) as pool:
-        rows = pool.map(fly, jobs)
+    tasks = [
+        Task.of_mission(
+            next(s.path for s in SCENES if s.name == scene),
+            "contour",
+            command_delay_s=delay,
+            params=(("scene_name", scene), ("start", i), ("variant", variant)),
+        )
+        for scene, i, variant, delay in jobs
+    ]
+    found = sweep_rows(tasks, fly_task, cluster=ClusterSpec(workers=args.workers))
+    rows = [{key: r[key] for key in FIGURES} for r in found]
     table: dict[str, dict[str, dict[str, float]]] = {}
     for (scene, _, variant, _), row in zip(jobs, rows, strict=True):
         cell = table.setdefault(scene, {}).setdefault(variant, {})

@@ -10,11 +10,15 @@ periodic fit (same flight, better estimator).
 
 prints the table, writes the JSON, ``docs/results/table1.md``,
 ``docs/results/fig3_delta_theta.png`` and ``docs/results/fig4_estimates.png``.
+Every flight is a task of the sweep runner (``companion.sweep``, a worker a
+core unless ``--workers``); the figures' example flights (each cell's first
+start) are flown again here, the same flights.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 from pathlib import Path
@@ -30,6 +34,8 @@ from companion.config import MissionFile, load_mission
 from companion.estimation import fit_periodic, fit_polynomial
 from companion.evaluation import hausdorff_m, mean_distance_m, path_length_m
 from companion.simulation import SimulationResult, random_starts, score_against_truth, simulate
+from companion.sweep import ClusterSpec, Task, sweep_rows
+from companion.sweep.deadline import deadline
 from fakeautopilot.field import RadiationField
 
 METHODS = ("adaptive", "deterministic", "adaptive_ekf")  # the paper's column order
@@ -44,6 +50,16 @@ PAPER = {  # Table 1 of the paper: Hausdorff mean, std [m]
     3: {"adaptive": (0.29, 0.20), "deterministic": (0.87, 0.11), "adaptive_ekf": (0.29, 0.00)},
 }
 RESULTS = Path("docs/results")
+ROW_KEYS = (  # score()'s, in its order: a cell's keys
+    "samples",
+    "path_length_m",
+    "perimeter_ratio",
+    "closed",
+    "hausdorff_poly_m",
+    "mean_poly_m",
+    "hausdorff_periodic_m",
+    "mean_periodic_m",
+)
 
 
 def fly(base: MissionFile, the_field: RadiationField, method: str, start, seed: int):
@@ -54,6 +70,20 @@ def fly(base: MissionFile, the_field: RadiationField, method: str, start, seed: 
     result = simulate(mission, field_model=the_field, rng=np.random.default_rng(seed), score=False)
     score_against_truth(result, the_field, start)
     return result
+
+
+@functools.cache
+def scene_setup(path: str) -> tuple[MissionFile, RadiationField]:
+    """A scene's mission and field (once per worker)."""
+    base = load_mission(path)
+    return base, RadiationField.from_config(base.sim.field)
+
+
+def table1_task(task: Task, timeout_s: float) -> dict[str, float]:
+    """The sweep runner's task: one start of one scene, one method, both fits scored."""
+    base, the_field = scene_setup(task.mission)
+    with deadline(timeout_s):
+        return score(fly(base, the_field, task.method, task.start_m, seed=task.seed))
 
 
 def score(result: SimulationResult) -> dict[str, float]:
@@ -88,27 +118,37 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, help="write the numbers here")
     parser.add_argument("--seed", type=int, default=2017, help="seed of the random starts")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNGs and table1.md")
+    parser.add_argument(
+        "--workers", type=int, help="the sweep's worker processes (default: one a core)"
+    )
     args = parser.parse_args(argv)
 
     table: dict[str, Any] = {"runs": args.runs, "seed": args.seed, "scenes": {}}
     examples: dict[int, dict[str, SimulationResult]] = {}
+    tasks: dict[tuple[int, str], list[Task]] = {}
     for scene in (1, 2, 3):
-        base = load_mission(f"missions/paper-scene{scene}.yaml")
-        the_field = RadiationField.from_config(base.sim.field)
+        path = f"missions/paper-scene{scene}.yaml"
+        base, the_field = scene_setup(path)
         starts = random_starts(the_field, args.runs, np.random.default_rng(args.seed + scene))
-        table["scenes"][scene] = {}
         examples[scene] = {}
         for method in METHODS:
-            rows = []
-            for i, start in enumerate(starts):
-                result = fly(base, the_field, method, start, seed=args.seed * 100 + i)
-                rows.append(score(result))
-                if i == 0:
-                    examples[scene][method] = result
-            cell = {key: stats([r[key] for r in rows]) for key in rows[0]}
-            cell["paper_hausdorff_m"] = PAPER[scene][method]
-            table["scenes"][scene][method] = cell
-            print(f"scene {scene} {method:13s} done", file=sys.stderr, flush=True)
+            # the task's seed is the flight's noise generator's, as before
+            tasks[scene, method] = [
+                Task.of_mission(
+                    path, method, seed=args.seed * 100 + i, start_index=i, start_m=start
+                )
+                for i, start in enumerate(starts)
+            ]
+            first = tasks[scene, method][0]
+            examples[scene][method] = fly(base, the_field, method, first.start_m, first.seed)
+    everything = [t for group in tasks.values() for t in group]
+    found = sweep_rows(everything, table1_task, cluster=ClusterSpec(workers=args.workers))
+    by_id = {r["task_id"]: r for r in found}
+    for (scene, method), group in tasks.items():
+        rows = [{key: by_id[t.task_id].get(key, np.nan) for key in ROW_KEYS} for t in group]
+        cell = {key: stats([r[key] for r in rows]) for key in rows[0]}
+        cell["paper_hausdorff_m"] = PAPER[scene][method]
+        table["scenes"].setdefault(scene, {})[method] = cell
 
     text = render(table)
     print(text)

@@ -20,6 +20,7 @@ import contextlib
 import logging
 import os
 import signal
+import sys
 import threading
 import time
 import uuid
@@ -211,16 +212,17 @@ def sweep_rows(
     """Run ``tasks`` on a cluster of their own and return their rows, in their order.
 
     For a benchmark: nothing is written, every task runs; ``say`` hears the
-    progress line at every tenth. A task that failed twice raises
+    progress line at every tenth (stderr if None). A task that failed twice raises
     :class:`SweepFailed` naming each.
     """
     from companion.sweep.progress import progress_line
 
     tenths: set[int] = set()
+    say = say or _to_stderr
 
     def progress(record: dict[str, Any], tally: SweepTally) -> None:
         tenth = 10 * tally.done // max(tally.total, 1)
-        if say is not None and tenth not in tenths:
+        if tenth not in tenths:
             tenths.add(tenth)
             elapsed_s = time.monotonic() - tally.started_s
             say(progress_line(**tally.counts(), elapsed_s=elapsed_s))
@@ -234,6 +236,10 @@ def sweep_rows(
     if failed:
         raise SweepFailed("; ".join(f"{r['task_id']}: {r['error']}" for r in failed))
     return [by_id[t.task_id] for t in tasks]
+
+
+def _to_stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
 
 
 class SweepFailed(RuntimeError):

@@ -78,3 +78,19 @@ def test_a_worker_killed_mid_sweep_loses_nothing_and_doubles_nothing(tmp_path):
     theirs = next(r for r in rows if r["task_id"] == tasks[5].task_id)
     same = ("hausdorff_m", "samples", "path_length_m", "flight_time_s", "outcome")
     assert {k: mine[k] for k in same} == {k: theirs[k] for k in same}
+
+
+def test_a_benchmark_s_rows_come_in_its_order_and_a_task_failed_twice_raises(tmp_path, capsys):
+    import pytest
+
+    from companion.sweep import SweepFailed, sweep_rows
+
+    tasks = tasks_of(tmp_path, seeds=[3, 1, 2])
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    flight = FailingFlight(marks, failures={1: 1, 2: 2})  # seed 1 once, seed 2 twice
+    with pytest.raises(SweepFailed, match="seed 2 attempt 2 broke"):
+        sweep_rows(tasks, flight, cluster=ClusterSpec(workers=1))
+    rows = sweep_rows(tasks, flight, cluster=ClusterSpec(workers=1))  # every attempt now fine
+    assert [r["figure"] for r in rows] == [3.0, 1.0, 2.0]
+    assert "3/3  ok 3" in capsys.readouterr().err  # the progress line, on stderr
