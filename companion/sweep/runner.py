@@ -16,6 +16,7 @@ benchmark passes its own).
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import logging
 import os
@@ -181,7 +182,7 @@ def run_sweep(
             if future.status == "finished":
                 record = future.result()
             else:  # the worker died more often than the scheduler allows, or was cancelled
-                record = failed_record(task, attempt, future.exception())
+                record = failed_record(task, attempt, _why(future))
             future.release()
             store.add(record)
             if record["status"] == "ok":
@@ -259,6 +260,14 @@ def attempt_task(flight: Flight, task: Task, timeout_s: float, attempt: int) -> 
     record["wall_s"] = time.monotonic() - begun
     record["worker"] = _worker_name()
     return record
+
+
+def _why(future: Any) -> BaseException | None:
+    """What ended a future that did not finish (asking a cancelled one raises)."""
+    try:
+        return future.exception()
+    except (Exception, asyncio.CancelledError) as exc:
+        return exc
 
 
 def failed_record(task: Task, attempt: int, exc: BaseException | None) -> dict[str, Any]:
