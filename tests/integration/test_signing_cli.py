@@ -75,14 +75,13 @@ def test_an_autopilot_that_does_not_sign_is_named_as_the_likely_cause(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """Over loopback UDP, a fake PX4 without a key: every frame is dropped as unsigned."""
-    from companion.flight import _free_udp_port, fake_autopilot
+    from companion.flight import fake_autopilot
 
     path = write_mission(tmp_path)
     key = tmp_path / "isoline.key"
     key.write_text("only the companion has this\n")
-    port = _free_udp_port()
     out = tmp_path / "o"
-    with fake_autopilot(path, flavour="px4", speedup=50, port=port, log=tmp_path / "fake.log"):
+    with fake_autopilot(path, flavour="px4", speedup=50, log=tmp_path / "fake.log") as port:
         argv = ["fly", str(path), "--connect", f"udpout:127.0.0.1:{port}", "--out", str(out)]
         assert main([*argv, "--speedup", "50", "--signing-key", str(key)]) == 2
     err = capsys.readouterr().err
