@@ -26,9 +26,15 @@ def _fly(out: Path, speedup: float) -> dict:
 def test_a_demo_at_200x_flies_the_demo_at_5x(tmp_path: Path) -> None:
     slow, fast = _fly(tmp_path / "5x", 5.0), _fly(tmp_path / "200x", 200.0)
     assert fast["outcome"] == slow["outcome"] == "done"
-    assert fast["samples"] == pytest.approx(slow["samples"], rel=0.10)
-    assert fast["path_length_m"] == pytest.approx(slow["path_length_m"], rel=0.10)
-    assert fast["flight_time_s"] == pytest.approx(slow["flight_time_s"], rel=0.10)
+    # the loop is the same flight: its readings to the closure within 10 %
+    loop = [f["second_look"]["stretches"][0]["first_reading"] for f in (fast, slow)]
+    assert loop[0] == pytest.approx(loop[1], rel=0.10)
+    # the second looks after it are planned on a ratio of bands, and amplify the
+    # lockstep's 50 ms of slack: whole flights of 132-174 samples against 163-165 at
+    # 5x (issue 19's checking looks; before them, 81 against 82)
+    assert fast["samples"] == pytest.approx(slow["samples"], rel=0.25)
+    assert fast["path_length_m"] == pytest.approx(slow["path_length_m"], rel=0.25)
+    assert fast["flight_time_s"] == pytest.approx(slow["flight_time_s"], rel=0.25)
     assert fast["hausdorff_m"] < 0.15 and slow["hausdorff_m"] < 0.15
     # it ran as fast as it could, and said how fast that was
     assert fast["autopilot_time_rate"] > slow["autopilot_time_rate"]
