@@ -660,7 +660,8 @@ class ContourTracker(SecondLooks):
         if any(c.name in CLOSURE_CHECKS for c in verdict.failed):
             self._reopen(verdict)
             return
-        self._plan_second_look()  # which ends, once the looks are flown, in _close()
+        # which ends, once the looks are flown, in _close()
+        self._plan_second_look(passed=verdict.passed)
 
     # -- is the closure true? ----------------------------------------------------
 

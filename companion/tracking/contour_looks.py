@@ -63,7 +63,7 @@ class SecondLooks(LoopBoundary):
 
         def _ahead(self, m: Measurement) -> PositionTarget: ...
 
-    def _plan_second_look(self) -> None:
+    def _plan_second_look(self, passed: bool | None = None) -> None:
         """After closing (or a second look): fly to the stretch with the widest band, or end.
 
         The stretch is the ``second_look_length_m`` of the estimate (fit or
@@ -90,7 +90,9 @@ class SecondLooks(LoopBoundary):
         if not self.second_looks:
             self.first_estimate = estimate
         wanted = self.cfg.second_look_min_band_ratio
-        if estimate is not None and self._judge(estimate).passed:
+        if passed is None:  # the closure judged this estimate already, and says so
+            passed = estimate is not None and self._judge(estimate).passed
+        if passed:
             wanted = min(wanted, self.cfg.second_look_check_ratio)
         # the band that says where a look would buy most is the level set's, the
         # estimate a look leads to: where the loop cut something off, it runs where
