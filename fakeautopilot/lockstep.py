@@ -76,13 +76,18 @@ class Lockstep:
             known.reached_ms = max(known.reached_ms, reached_ms)
             known.heard_wall_s = wall_s
 
+    def live(self, client: str, *, wall_s: float) -> bool:
+        """Whether ``client`` is a lockstep client, and one still waited for."""
+        known = self.clients.get(client)
+        return known is not None and wall_s - known.heard_wall_s <= self.grace_s
+
     def forget(self, client: str) -> None:
         self.clients.pop(client, None)
 
     def may_step(self, t: float, *, wall_s: float) -> bool:
         """Whether the sim may step to ``t`` [s]: every live client is within ``lead_s``."""
-        for client in self.clients.values():
-            if wall_s - client.heard_wall_s > self.grace_s:
+        for name, client in self.clients.items():
+            if not self.live(name, wall_s=wall_s):
                 continue
             if client.reached_ms < round((t - self.lead_s) * 1000.0):
                 return False

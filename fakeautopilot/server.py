@@ -66,6 +66,8 @@ logger = logging.getLogger(__name__)
 
 INTERNAL_SENSOR_LINK = "internal:sensor"
 DEFAULT_TICK_S = 0.02
+FIRST_CLIENT_WAIT_S = 10.0  # lockstep: the sim waits this long at its start for a client [s, wall]
+FIRST_REPORT_GRACE_S = 1.0  # ... or this long after a link first spoke without reporting [s, wall]
 
 
 class ServerState(enum.Enum):
@@ -194,6 +196,8 @@ class FakeAutopilot:
         self.handler_errors = 0
         self.lockstep = Lockstep() if lockstep else None
         self._reported = asyncio.Event()  # a lockstep client said how far it has got
+        self._answers: dict[str, list[mavlink.MAVLink_message]] = {}  # a client's, not yet in
+        self._heard_any = False  # whether any link has said anything yet
 
     # -- lifetime ----------------------------------------------------------------
 
@@ -292,14 +296,46 @@ class FakeAutopilot:
                 tasks.create_task(self._status_loop(), name="status")
 
     async def _tick_loop(self) -> None:
+        if self.lockstep is not None:
+            await self._wait_for_first_client(self.lockstep)
         for k in itertools.count(1):
             t = k * self.tick_s
             if self.lockstep is not None:
                 await self._wait_for_clients(self.lockstep, t)
+                self._flush_answers()
             delay = self.clock.deadline_s(t) - time.monotonic()
             await asyncio.sleep(delay if delay > 0 else 0)
             self.clock.advance(t)
             self._step(t)
+
+    async def _wait_for_first_client(self, lock: Lockstep) -> None:
+        """Hold the sim at its start until a lockstep client first reports.
+
+        So the flight starts at the same sim time on any host: at 200x, the
+        second a companion takes to start would otherwise be 200 s of sim
+        time gone. Meanwhile the autopilot says it is there, a heartbeat a
+        second of sim time, as one that has just booted. A client that
+        speaks but does not report within ``FIRST_REPORT_GRACE_S`` (MAVSDK,
+        ``companion fly``) is not a lockstep client: the sim starts then,
+        and in any case after ``FIRST_CLIENT_WAIT_S`` of wall time.
+        """
+        started = time.monotonic()
+        beat_s = min(1.0, 1.0 / self.clock.speedup)
+        spoke: float | None = None  # when a link first said something [s, wall]
+        while not lock.clients:
+            now = time.monotonic()
+            if spoke is None and self._heard_any:
+                spoke = now
+            if now - started > FIRST_CLIENT_WAIT_S or (
+                spoke is not None and now - spoke > FIRST_REPORT_GRACE_S
+            ):
+                logger.info("lockstep: no client has reported yet; the sim starts without one")
+                break
+            self._emit([Outgoing(self.vehicle.heartbeat(0.0), None)], 0.0)
+            self._reported.clear()
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._reported.wait(), beat_s)
+        self.clock.wall_start_s = time.monotonic()  # the schedule starts from here
 
     async def _wait_for_clients(self, lock: Lockstep, t: float) -> None:
         """Hold step ``t`` until every live lockstep client is within its lead of it."""
@@ -370,20 +406,57 @@ class FakeAutopilot:
         self.router.forget(link.link_id)
         if self.lockstep is not None:
             self.lockstep.forget(link.link_id)
+            self._answers.pop(link.link_id, None)
             self._reported.set()
         logger.info("link %s closed", link.link_id)
 
     def _on_message(self, link: Link, msg: mavlink.MAVLink_message) -> None:
-        if self.lockstep is not None and _is_lockstep_report(msg):
-            self.lockstep.report(link.link_id, int(msg.time_boot_ms), wall_s=time.monotonic())
+        self._heard_any = True
+        lock = self.lockstep
+        if lock is not None and _is_lockstep_report(msg):
+            lock.report(link.link_id, int(msg.time_boot_ms), wall_s=time.monotonic())
             self._reported.set()
+            self._take_answers(link, int(msg.time_boot_ms))
             return  # the sim's own business, not the vehicle's
+        if lock is not None and lock.live(link.link_id, wall_s=time.monotonic()):
+            # what a lockstep client sends answers what it had heard: it is taken in
+            # at a time its next report fixes, not when this host got it here
+            self._answers.setdefault(link.link_id, []).append(msg)
+            return
+        self._uplink(link, msg, self.clock.t)
+
+    def _take_answers(self, link: Link, reached_ms: int) -> None:
+        """A lockstep client's messages, sent before it said it had reached ``reached_ms``.
+
+        The sim has not stepped past that time plus the lead (`Lockstep`), so
+        they go in at that time, on any host, whatever the sim's pace.
+        """
+        answers = self._answers.pop(link.link_id, None)
+        if not answers:
+            return
+        assert self.lockstep is not None
+        at = max(reached_ms / 1000.0 + self.lockstep.lead_s, self.clock.t)
+        for msg in answers:
+            self._uplink(link, msg, at)
+
+    def _flush_answers(self) -> None:
+        """Messages of clients no longer waited for (silent, or gone) go in now."""
+        assert self.lockstep is not None
+        wall_s = time.monotonic()
+        for link_id in [k for k in self._answers if not self.lockstep.live(k, wall_s=wall_s)]:
+            link = self.links.get(link_id)
+            for msg in self._answers.pop(link_id):
+                if link is not None:
+                    self._uplink(link, msg, self.clock.t)
+
+    def _uplink(self, link: Link, msg: mavlink.MAVLink_message, at: float) -> None:
+        """``msg`` from ``link`` into the autopilot at sim time ``at``, through its faults."""
         now = self.clock.t
-        for delay in self.faults.uplink(now):
-            if delay <= 0:
+        for delay in self.faults.uplink(at):
+            if at + delay <= now:
                 self._deliver(link, msg)
             else:
-                heapq.heappush(self._heap, (now + delay, next(self._order), "up", link, msg))
+                heapq.heappush(self._heap, (at + delay, next(self._order), "up", link, msg))
 
     def _deliver(self, link: Link, msg: mavlink.MAVLink_message) -> None:
         if self.vehicle.rebooting:

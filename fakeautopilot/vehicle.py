@@ -1014,6 +1014,12 @@ class FakeVehicle:
             )
         return build(name, snap)
 
+    def heartbeat(self, now: float) -> mavlink.MAVLink_message:
+        """The HEARTBEAT it would send at ``now``, outside the streams (a sim held at its start)."""
+        message = build("HEARTBEAT", self._snapshot(now))
+        assert message is not None
+        return message
+
     def _streams(self, now: float) -> list[Outgoing]:
         out: list[Outgoing] = []
         snap: Snapshot | None = None

@@ -174,6 +174,9 @@ class AutopilotClock:
         self._samples: deque[tuple[float, float]] = deque()  # (wall, boot time) [s]
         self._last = 0.0
         self.reboots = 0
+        # lockstep: sleepers (deadline [s], order, future), woken by the messages' time
+        self._timers: list[tuple[float, int, asyncio.Future[None]]] = []
+        self._order = itertools.count()
 
     @property
     def rate(self) -> float:
@@ -196,18 +199,40 @@ class AutopilotClock:
             self._system_id = system_id
             self._samples.clear()  # its time, not another's, from here
 
+    def _boot_s_of(self, msg: Any) -> float | None:
+        """The autopilot's boot time [s] ``msg`` carries, if it is one of its timed ones."""
+        if msg.get_srcComponent() != 1 or msg.get_type() not in self.TIMED:
+            return None
+        if self._system_id is not None and msg.get_srcSystem() != self._system_id:
+            return None
+        return int(msg.time_boot_ms) / 1000.0
+
+    def boot_s_of(self, msg: Any) -> float | None:
+        """The autopilot's boot time [s] that ``msg`` would set the clock to; None if none."""
+        return self._boot_s_of(msg)
+
+    @classmethod
+    def later(cls, boot_s: float, than_s: float | None) -> bool:
+        """Whether boot time ``boot_s`` moves the clock on from ``than_s`` (a reboot too)."""
+        return than_s is None or not than_s - cls.REBOOT_JUMP_S <= boot_s <= than_s
+
     def observe(self, msg: Any) -> None:
         """Take one received message: the autopilot's timed ones set the clock."""
-        if msg.get_srcComponent() != 1 or msg.get_type() not in self.TIMED:
+        boot_s = self._boot_s_of(msg)
+        if boot_s is None:
             return
         if self._system_id is None:
             self._system_id = msg.get_srcSystem()
-        elif msg.get_srcSystem() != self._system_id:
-            return
-        boot_s = int(msg.time_boot_ms) / 1000.0
         wall = self._wall()
         if self._boot_s is None or self._offset_s is None:
-            self._offset_s = self._scaled(wall) - boot_s  # continuous with the hint's time
+            if self.lockstep:
+                # the autopilot's boot time itself, once going back to it: an offset
+                # set by the host's start-up would round each run's sums differently,
+                # and a timer due at 13.78 s would fire at 13.80 s on one run only
+                self._offset_s = 0.0
+                self._last = boot_s
+            else:
+                self._offset_s = self._scaled(wall) - boot_s  # continuous with the hint's time
         elif boot_s < self._boot_s - self.REBOOT_JUMP_S:
             self._offset_s = self.now() - boot_s  # rebooted: carry on from where we are
             self._samples.clear()
@@ -217,6 +242,18 @@ class AutopilotClock:
         self._boot_s, self._boot_wall = boot_s, wall
         self._measure(wall, boot_s)
         self.heard.set()
+        self._wake_due()
+
+    def _wake_due(self) -> None:
+        """Lockstep: wake, in deadline order, the sleepers this message's time has reached."""
+        timers = self._timers
+        if not timers:
+            return
+        now = self.now()
+        while timers and timers[0][0] <= now:
+            _, _, woken = heapq.heappop(timers)
+            if not woken.done():
+                woken.set_result(None)
 
     def _measure(self, wall: float, boot_s: float) -> None:
         samples = self._samples
@@ -258,8 +295,27 @@ class AutopilotClock:
             await asyncio.sleep(0)
             return
         deadline = self.now() + dt
+        if self.lockstep:
+            await self._sleep_in_lockstep(deadline)
+            return
         while (left := deadline - self.now()) > 0:
             await asyncio.sleep(min(max(left / self._rate, _MIN_WAIT_S), _MAX_WAIT_S))
+
+    async def _sleep_in_lockstep(self, deadline: float) -> None:
+        """Woken by the message whose time reaches ``deadline``, and by nothing else.
+
+        So a timer fires at a time fixed by the messages, not by when the
+        host got round to looking (`companion.mavlink.lockstep`). The look
+        every ``_MAX_WAIT_S`` is for a link that went quiet: the time then
+        runs on by itself after ``stall_s``, and the link failsafe must fire.
+        """
+        woken: asyncio.Future[None] = asyncio.get_running_loop().create_future()
+        heapq.heappush(self._timers, (deadline, next(self._order), woken))
+        try:
+            while not woken.done() and deadline > self.now():
+                await asyncio.wait((woken,), timeout=_MAX_WAIT_S)
+        finally:
+            woken.cancel()
 
     def timeout(self, dt: float | None) -> AbstractAsyncContextManager[object]:
         """Raise ``TimeoutError`` in the block once our time passes ``now + dt``."""

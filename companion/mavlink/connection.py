@@ -23,6 +23,7 @@ import asyncio
 import enum
 import logging
 from collections import Counter
+from collections.abc import Awaitable, Callable
 from types import TracebackType
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -117,6 +118,12 @@ class MavLink:
         self._latest: dict[tuple[str, int, int], Received] = {}
         self._task_group: asyncio.TaskGroup | None = None
         self._tasks: list[asyncio.Task[None]] = []
+        # lockstep (`companion.mavlink.lockstep`): awaited before a message of a later
+        # autopilot time is taken in, so that each time is handled before the next
+        self.gate: Callable[[], Awaitable[None]] | None = None
+        self._listeners: list[tuple[MessageFilter, Callable[[Message, float], None]]] = []
+        self._step: list[Message] = []  # lockstep: the messages of the latest time, held ...
+        self._step_s: float | None = None  # ... and that time [s, the autopilot's boot time]
 
     @classmethod
     def from_url(
@@ -258,6 +265,24 @@ class MavLink:
             subscription.attach(self._subscriptions)
         return subscription
 
+    def listen(
+        self,
+        callback: Callable[[Message, float], None],
+        *,
+        system_id: int | None = None,
+        component_id: int | None = None,
+    ) -> Callable[[], None]:
+        """Call ``callback(msg, arrival_t)`` on each message from the source, as it is taken in.
+
+        Before any subscriber sees the message: what a listener keeps (a
+        vehicle's state) is then never behind the messages a task is handed,
+        however many came in at once. It must not block; what it raises is
+        logged, not the reader's end. Returns the call that stops it.
+        """
+        entry = (MessageFilter.of(system_id=system_id, component_id=component_id), callback)
+        self._listeners.append(entry)
+        return lambda: self._listeners.remove(entry) if entry in self._listeners else None
+
     def latest(
         self, msg_type: str, *, system_id: int | None = None, component_id: int | None = None
     ) -> Received | None:
@@ -315,6 +340,12 @@ class MavLink:
             return  # our own message looped back by a router
         self.sources[source] += 1
         self._latest[(msg.get_type(), *source)] = (msg, t)
+        for wanted, callback in tuple(self._listeners):
+            if wanted.matches(msg):
+                try:
+                    callback(msg, t)
+                except Exception:
+                    logger.exception("%s: a listener failed on %s", self.transport.description, msg)
         for subscription in tuple(self._subscriptions):
             subscription.push(msg)
 
@@ -323,6 +354,11 @@ class MavLink:
             while True:
                 data = await self.transport.recv()
                 messages = self.codec.receive_data(data)
+                if self.gate is not None:
+                    await self._take_in_steps(messages)
+                    continue
+                if self._step:  # the gate was taken off: what it held goes first
+                    self._take_in_step()
                 if self._observe is not None:  # the clock follows the autopilot's time
                     for msg in messages:
                         self._observe(msg)
@@ -336,6 +372,37 @@ class MavLink:
             self.failure = exc
             for subscription in tuple(self._subscriptions):
                 subscription.end(LinkLost, str(exc))
+
+    async def _take_in_steps(self, messages: list[Message]) -> None:
+        """Lockstep: each of the autopilot's times taken in whole, and handled, before the next.
+
+        The messages of one time are held until the first of a later time
+        comes, then dispatched together, however the host's socket delivered
+        them (one by one at 5x, in bursts at 200x); then the gate lets what
+        they set off run to its end. The tasks they wake then run in the
+        same order on every host.
+        """
+        clock = self.clock
+        assert self.gate is not None and isinstance(clock, AutopilotClock)
+        for msg in messages:
+            boot_s = clock.boot_s_of(msg)
+            if boot_s is not None:
+                if self._step_s is None:
+                    self._step_s = clock.latest_boot_ms and clock.latest_boot_ms / 1000.0
+                if clock.later(boot_s, self._step_s):
+                    if self._step:
+                        self._take_in_step()
+                        await self.gate()
+                    self._step_s = boot_s
+            self._step.append(msg)
+
+    def _take_in_step(self) -> None:
+        """Dispatch the held messages of one time, in the order they came."""
+        step, self._step, self._step_s = self._step, [], None
+        for msg in step:
+            if self._observe is not None:
+                self._observe(msg)
+            self._dispatch(msg, self.clock.now())
 
     async def _heartbeat_forever(self) -> None:
         heartbeat = self.codec.mav.heartbeat_encode(

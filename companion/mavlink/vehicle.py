@@ -30,6 +30,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.errors import CommandError, LinkClosed, LinkLost, StateTimeout
 from companion.mavlink.autopilot import Autopilot, AutopilotInfo, decode_mode, encode_mode
+from companion.mavlink.codec import Message
 from companion.mavlink.command import CommandAck, Commander
 from companion.mavlink.connection import LinkState, MavLink
 from companion.mavlink.discovery import discover_autopilot, request_telemetry
@@ -78,6 +79,7 @@ class Vehicle:
         self._changed = asyncio.Event()
         self._task_group: asyncio.TaskGroup | None = None
         self._task: asyncio.Task[None] | None = None
+        self._unlisten: Callable[[], None] = lambda: None
 
     @classmethod
     async def connect(
@@ -113,7 +115,10 @@ class Vehicle:
     async def __aenter__(self) -> Vehicle:
         if self._lifetime is not LinkState.UNOPENED:
             raise LinkClosed("a Vehicle cannot be entered twice")
+        # the state follows each message as the link takes it in; the subscription
+        # (heartbeats only) is there to hear the link end
         subscription = self.link.subscribe(
+            "HEARTBEAT",
             system_id=self.autopilot.system_id,
             component_id=self.autopilot.component_id,
             maxlen=_STATE_QUEUE,
@@ -131,6 +136,11 @@ class Vehicle:
         ]
         for msg, t in sorted(known, key=lambda r: r[1]):
             self.tracker.apply(msg, t)
+        self._unlisten = self.link.listen(
+            self._apply,
+            system_id=self.autopilot.system_id,
+            component_id=self.autopilot.component_id,
+        )
         self._task_group = asyncio.TaskGroup()
         await self._task_group.__aenter__()
         self._lifetime = LinkState.OPENED
@@ -146,6 +156,7 @@ class Vehicle:
         if self._lifetime is not LinkState.OPENED:
             return
         self._lifetime = LinkState.CLOSED
+        self._unlisten()
         assert self._task is not None and self._task_group is not None
         self._task.cancel()
         await self._task_group.__aexit__(exc_type, exc, tb)
@@ -154,13 +165,16 @@ class Vehicle:
     async def _follow(self, subscription: Subscription) -> None:
         with subscription:
             try:
-                async for msg in subscription:
-                    before = self.tracker.state
-                    if self.tracker.apply(msg, self.link.clock.now()) is not before:
-                        self._signal()
+                async for _ in subscription:
+                    pass
             except LinkLost as exc:
                 self.failure = exc
         self._signal()
+
+    def _apply(self, msg: Message, t: float) -> None:
+        before = self.tracker.state
+        if self.tracker.apply(msg, t) is not before:
+            self._signal()
 
     def _signal(self) -> None:
         changed, self._changed = self._changed, asyncio.Event()

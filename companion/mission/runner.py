@@ -46,7 +46,7 @@ from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.command import Commander
 from companion.mavlink.connection import MavLink
 from companion.mavlink.discovery import discover_autopilot
-from companion.mavlink.lockstep import report_progress
+from companion.mavlink.lockstep import LockstepGate
 from companion.mavlink.setpoint import global_position_target, local_position_target
 from companion.mavlink.state import Alert
 from companion.mavlink.vehicle import Vehicle
@@ -143,9 +143,11 @@ class MissionRunner:
         if lockstep and not isinstance(link.clock, AutopilotClock):
             raise ValueError("lockstep needs the link on an AutopilotClock")
         self.lockstep = lockstep
+        self._gate: LockstepGate | None = None
         if isinstance(link.clock, AutopilotClock) and lockstep:
             # the sim waits while we hold it: so does our clock
             link.clock.holding = lambda: self._held_t() is not None
+            self._gate = LockstepGate(link, link.clock, self._held_t)
         self.frame = MissionFrame(mission.origin)
         self.fence = None if self.m.geofence is None else Geofence.from_config(self.m.geofence)
         self.phases = PhaseMachine()
@@ -197,6 +199,8 @@ class MissionRunner:
         failsafe: FailsafeTriggered | None = None
         estimate: BoundaryEstimate | None = None
         self.record.write("mission", self.clock.now(), mission=self.mission.model_dump(mode="json"))
+        if self._gate is not None:
+            self._gate.start()  # from here the fake's sim waits for us
         self.say(f"waiting up to {_CONNECT_TIMEOUT_S:g} s for an autopilot's heartbeat")
         try:
             found = await discover_autopilot(self.link, timeout_s=_CONNECT_TIMEOUT_S)
@@ -216,11 +220,6 @@ class MissionRunner:
                 tasks.create_task(self._stream()),
                 tasks.create_task(self._report()),
             ]
-            if self.lockstep:
-                assert isinstance(self.clock, AutopilotClock)
-                helpers.append(
-                    tasks.create_task(report_progress(self.link, self.clock, self._held_t))
-                )
             try:
                 estimate = await self._fly()
             except FailsafeTriggered as exc:
@@ -615,6 +614,8 @@ class MissionRunner:
         estimate: BoundaryEstimate | None,
         partial: PartialBoundary | None = None,
     ) -> MissionOutcome:
+        if self._gate is not None:
+            self._gate.stop()
         if failsafe is not None and not self.phases.phase.terminal:
             self.phases.advance(MissionPhase.ABORTED)
         end = self.clock.now()
@@ -889,9 +890,8 @@ class MissionRunner:
                 with contextlib.suppress(TimeoutError):
                     async with self.clock.timeout(_POLL_S):
                         msg = await sub.get()
-                        if msg.get_type() == "GLOBAL_POSITION_INT":
-                            await asyncio.sleep(0)  # the vehicle's state task applies it first
-                        else:
+                        # a position is in the vehicle's state already (`MavLink.listen`)
+                        if msg.get_type() != "GLOBAL_POSITION_INT":
                             raw = intake.accept(msg, msg.get_srcSystem(), msg.get_srcComponent())
                             if raw is not None:
                                 pending.append((self.clock.now(), raw))

@@ -33,9 +33,13 @@ def sweep(
     out: Path,
     *,
     cluster: ClusterSpec,
-    stream: IO[str] = sys.stderr,
+    stream: IO[str] | None = None,
 ) -> int:
-    """Run the sweep of ``spec_path`` into ``out``; the exit code."""
+    """Run the sweep of ``spec_path`` into ``out``; the exit code.
+
+    Progress goes to ``stream``, by default the ``sys.stderr`` of the call
+    (not of the import: a test's captured stream is closed by the next).
+    """
     spec = load_spec(spec_path)
     tasks = expand_tasks(spec, spec_path)
     out.mkdir(parents=True, exist_ok=True)
@@ -44,7 +48,7 @@ def sweep(
     flight = FlightRun(out, outputs=spec.outputs, speedup=spec.mavlink.speedup)
     where = cluster.scheduler or f"an embedded cluster of {cluster.workers or 'all the'} workers"
     print(f"sweep {spec_path}: {len(tasks)} {spec.mode} flights on {where}", flush=True)
-    progress = _Progress(stream)
+    progress = _Progress(sys.stderr if stream is None else stream)
     interrupted = False
     with ResultStore(out) as store:
         ids = list(dict.fromkeys(t.task_id for t in tasks))

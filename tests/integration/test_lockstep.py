@@ -1,4 +1,4 @@
-"""A demo at a speed-up the host cannot sustain is the same flight as at 5x (issue 23).
+"""A demo at a speed-up the host cannot sustain is the same flight as at 5x, to the reading.
 
 ``companion demo`` runs the fake autopilot in lockstep with the companion, on
 the autopilot's clock: asked for 200x, the pair runs as fast as the host
@@ -23,24 +23,33 @@ def _fly(out: Path, speedup: float) -> dict:
     return summary
 
 
-def test_a_demo_at_200x_flies_the_demo_at_5x(tmp_path: Path) -> None:
-    slow, fast = _fly(tmp_path / "5x", 5.0), _fly(tmp_path / "200x", 200.0)
-    assert fast["outcome"] == slow["outcome"] == "done"
-    # the loop is the same flight: its readings to the closure within 10 %
-    loop = [f["second_look"]["stretches"][0]["first_reading"] for f in (fast, slow)]
-    assert loop[0] == pytest.approx(loop[1], rel=0.10)
-    # NOT the same after it: the second looks that check the loop (issue 19) are
-    # planned on a ratio of bands near its threshold, and the lockstep's 50 ms of
-    # slack decides whether the second is flown: whole flights of 128-174 samples
-    # at 5x and 200x, where before them the demo flew 81 against 82. A known
-    # regression (docs/results/false_closure.md); both still map the region
-    assert fast["hausdorff_m"] < 0.15 and slow["hausdorff_m"] < 0.15
+@pytest.fixture(scope="module")
+def at_5x(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    return _fly(tmp_path_factory.mktemp("demo") / "5x", 5.0)
+
+
+def _same_flight(a: dict, b: dict) -> None:
+    """The same flight, to the reading: the companion's CPU and the host's load cost no sim time."""
+    for key in ("outcome", "samples", "readings_accepted", "flight_time_s"):
+        assert a[key] == b[key], key
+    for key in ("path_length_m", "tracked_path_length_m", "hausdorff_m", "boundary_area_m2"):
+        assert a[key] == pytest.approx(b[key], rel=1e-9, abs=1e-12), key
+    assert a["second_look"]["stretches"] == b["second_look"]["stretches"]
+
+
+def test_a_demo_at_200x_flies_the_demo_at_5x(tmp_path: Path, at_5x: dict) -> None:
+    fast = _fly(tmp_path / "200x", 200.0)
+    # the whole flight, second looks and all: each of the autopilot's times is taken
+    # in whole and answered before the next, and the fake takes the answers in at a
+    # time the companion's reports fix (companion/mavlink/lockstep.py)
+    _same_flight(fast, at_5x)
+    assert fast["hausdorff_m"] < 0.15
     # it ran as fast as it could, and said how fast that was
-    assert fast["autopilot_time_rate"] > slow["autopilot_time_rate"]
+    assert fast["autopilot_time_rate"] > at_5x["autopilot_time_rate"]
 
 
 def test_a_compute_longer_than_the_fakes_patience_holds_the_flight_not_loses_it(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, at_5x: dict
 ) -> None:
     """A closure's estimate takes seconds at field scale (6-18 s over 1,000 readings).
 
@@ -61,7 +70,4 @@ def test_a_compute_longer_than_the_fakes_patience_holds_the_flight_not_loses_it(
 
     monkeypatch.setattr(ContourTracker, "estimate", slow_estimate)
     held = _fly(tmp_path / "held", 20.0)
-    assert held["outcome"] == "done"
-    # its loop is the demo's: 80-82 readings to the closure at 5x and 200x (the
-    # second looks after it are not the same flight: test_a_demo_at_200x...)
-    assert held["second_look"]["stretches"][0]["first_reading"] == pytest.approx(81, abs=8)
+    _same_flight(held, at_5x)
