@@ -13,7 +13,10 @@ Task tree, all inside one ``asyncio.TaskGroup`` (see docs/architecture.md)::
     ├── _report         progress line and STATUSTEXT
     └── _fly            the phases, in order; failsafes raise out of its waits
 
-Failsafes are checked at every wait of ``_fly`` (:meth:`MissionRunner._guard`).
+Failsafes are checked at every wait of ``_fly`` (:meth:`MissionRunner._guard`,
+in :mod:`companion.mission.guard`; the background tasks are in
+:mod:`companion.mission.streams`, the state all share in
+:mod:`companion.mission.runner_state`).
 A pilot taking over stops the setpoint stream at once: the streamer sends
 only while the heartbeat shows our mode (OFFBOARD on PX4, GUIDED on
 ArduPilot), so the first heartbeat of another mode ends it.
@@ -22,9 +25,6 @@ ArduPilot), so the first heartbeat of another mode ends it.
 from __future__ import annotations
 
 import asyncio
-import collections
-import contextlib
-import logging
 import math
 from collections.abc import Callable
 from typing import Any, TypeVar
@@ -32,7 +32,6 @@ from typing import Any, TypeVar
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from companion.config import MissionFile
 from companion.errors import (
     CommandDenied,
     CommandError,
@@ -40,33 +39,26 @@ from companion.errors import (
     IsolineError,
     StateTimeout,
 )
-from companion.evaluation import path_length_m
-from companion.mavlink.autopilot import Autopilot
 from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.command import Commander
-from companion.mavlink.connection import MavLink
 from companion.mavlink.discovery import discover_autopilot
 from companion.mavlink.lockstep import report_progress
-from companion.mavlink.setpoint import global_position_target, local_position_target
-from companion.mavlink.state import Alert
 from companion.mavlink.vehicle import Vehicle
-from companion.mission.arrival import arrived, lead_point
+from companion.mission.arrival import arrived
 from companion.mission.counters import flight_counters
 from companion.mission.flight_outputs import position_band_m
-from companion.mission.frame import MissionFrame
-from companion.mission.geofence import Geofence
-from companion.mission.intake import RawReading, Reading, ReadingIntake
+from companion.mission.guard import FailsafeGuard
+from companion.mission.intake import Reading, ReadingIntake
 from companion.mission.outcome import MissionOutcome
-from companion.mission.phases import MissionPhase, PhaseMachine
-from companion.mission.progress import doing
-from companion.mission.record import FlightRecord, PathRow, utc_now
-from companion.tracking.base import BoundaryEstimate, PartialBoundary, Tracker, make_tracker
+from companion.mission.phases import MissionPhase
+from companion.mission.record import utc_now
+from companion.mission.runner_state import POLL_S
+from companion.mission.streams import RunnerStreams
+from companion.tracking.base import BoundaryEstimate, PartialBoundary
 from companion.tracking.records import Measurement, TrackerState, TrackerStatus
 from companion.tracking.verify import judged_estimate, quality_record
 
 __all__ = ["MissionOutcome", "MissionRunner"]
-
-logger = logging.getLogger(__name__)
 
 T = TypeVar("T")
 
@@ -77,118 +69,14 @@ _ARM_ATTEMPTS = 4
 _COMMAND_ATTEMPTS = 8
 _TAKEOFF_ATTEMPTS = 3
 _RETRY_WAIT_S = 2.0
-_POLL_S = 0.05  # how often waits look at the state [s, mission clock]
 _PRIME_S = 1.5  # PX4: setpoints streamed this long before OFFBOARD is asked for
 _OFFBOARD_ATTEMPTS = 3
-_LINK_ALIVE_S = 1.0  # the autopilot heard this recently: the link is up [s]
-_SILENCE_S = 0.5  # a silence this long may end PX4's OFFBOARD (COM_OF_LOSS_T 1 s, with losses)
 _CONNECT_TIMEOUT_S = 30.0
 _PREFLIGHT_TIMEOUT_S = 180.0
-_PROGRESS_EVERY_S = 2.0
-_STATUSTEXT_EVERY_S = 10.0
-# our mode lost with an autopilot alert (STATUSTEXT CRITICAL or worse) this recent, or
-# arriving within the wait after: the autopilot's own failsafe, not the pilot [s]
-_ALERT_RECENT_S = 3.0
-_ALERT_WAIT_S = 1.0
 
 
-class MissionRunner:
-    """Flies ``mission`` with the vehicle on ``link``.
-
-    Parameters
-    ----------
-    mission
-        The validated mission file.
-    link
-        An open :class:`MavLink` (its clock is the mission clock: sim time
-        with ``--speedup``).
-    record
-        The open flight record.
-    say
-        Where progress lines go (default: ``print``).
-    progress_every_s
-        Mission-clock seconds between progress lines (on an `AutopilotClock`,
-        scaled by the speed the autopilot is measured to run at over the one
-        its hint asked for).
-    offload_compute
-        Run the tracker's steps and the estimate in a worker thread, so a
-        slow fit never stalls the setpoint stream or the heartbeat (PX4 leaves
-        OFFBOARD after ``COM_OF_LOSS_T`` without setpoints). Tests on a fake
-        clock turn it off to stay deterministic.
-    lockstep
-        Say how far in the autopilot's time the runner has got, for the fake
-        autopilot's lockstep (`companion.mavlink.lockstep`); the link's clock
-        must be an `AutopilotClock`.
-    """
-
-    def __init__(
-        self,
-        mission: MissionFile,
-        link: MavLink,
-        record: FlightRecord,
-        *,
-        say: Callable[[str], None] = print,
-        progress_every_s: float = _PROGRESS_EVERY_S,
-        offload_compute: bool = True,
-        lockstep: bool = False,
-    ) -> None:
-        self.mission = mission
-        self.m = mission.mission
-        self.link = link
-        self.clock = link.clock
-        self.record = record
-        self.say = say
-        self.progress_every_s = progress_every_s
-        self.offload_compute = offload_compute
-        if lockstep and not isinstance(link.clock, AutopilotClock):
-            raise ValueError("lockstep needs the link on an AutopilotClock")
-        self.lockstep = lockstep
-        if isinstance(link.clock, AutopilotClock) and lockstep:
-            # the sim waits while we hold it: so does our clock
-            link.clock.holding = lambda: self._held_t() is not None
-        self.frame = MissionFrame(mission.origin)
-        self.fence = None if self.m.geofence is None else Geofence.from_config(self.m.geofence)
-        self.phases = PhaseMachine()
-        self.tracker: Tracker = make_tracker(mission)
-        self.status: TrackerStatus | None = None
-        self.vehicle: Vehicle | None = None
-        self.intake: ReadingIntake | None = None
-        self.readings: asyncio.Queue[tuple[float, Reading]] = asyncio.Queue()  # (arrival, r)
-        self.path: list[tuple[float, float, float]] = []
-        self.path_rows: list[PathRow] = []  # each reading's (t [s], UTC, height above home [m])
-        self.utc_start = utc_now()
-        self.track: list[tuple[float, float]] = []
-        self.events: list[str] = []
-        self.fence_clamps = 0
-        self.setpoint_m: tuple[float, float] | None = None  # None: stream nothing
-        self.setpoint_speed_m_s: float | None = None  # the tracker's cap on the speed towards it
-        self._looks_reported = 0  # the contour tracker's second looks announced so far
-        self._false_closures_reported = 0  # ... and its closures that failed their checks
-        self.quality: dict[str, Any] | None = None  # the estimate's checks, once judged
-        self._measured: PartialBoundary | None = None  # ... and the line kept where none passed
-        self._judged = False
-        self.position_accuracies_m: list[float] = []  # GPS_RAW_INT h_acc at each reading fed
-        self.priming = False  # PX4: stream before OFFBOARD is ours
-        self.setpoints_sent = 0
-        self.latencies_s: list[float] = []  # reading arrival -> next setpoint [s, clock]
-        self.compute_s = 0.0  # the tracker's and estimator's compute, on the clock [s]
-        self.step_compute_s = 0.0  # ... of which the tracker's steps, while tracking
-        self._fed_arrival_t: float | None = None
-        self._target_changed = asyncio.Event()
-        self._target_set_t = 0.0  # when the target not yet streamed was set [s, clock]
-        self._computing_from: float | None = None  # a compute under way since [s, clock]
-        self._queued_t: collections.deque[float] = collections.deque()  # readings' arrivals
-        self._awaiting_reading = False  # the tracking loop waits on the readings queue
-        self._flight_start_t: float | None = None
-        self._last_reading_t: float | None = None
-        self._sensor_needed_t: float | None = None  # the phase that needs readings began [s]
-        self._silent_since: float | None = None  # the autopilot is silent since [s, clock]
-        self._abort: str | None = None  # abort(): why, until the guard acts on it
-        self._silence: tuple[float, float] | None = None  # the last silence: (ended, lasted) [s]
-        self._control_mode = ""
-        self._waiting = ""  # what a pause waits for, for the progress line ("" while flying)
-        self.speed_limit_m_s: float | None = None  # the autopilot's, as read at preflight
-        self._shown_fraction = 0.0  # the loop's fraction as last shown: it never goes back
+class MissionRunner(FailsafeGuard, RunnerStreams):
+    """Flies ``mission`` with the vehicle on ``link`` (the parameters: :class:`RunnerState`)."""
 
     # -- entry -----------------------------------------------------------------
 
@@ -389,7 +277,7 @@ class MissionRunner:
                     f"the pilot did not switch to {self._control_mode} within {wait_s:g} s",
                     returns=False,
                 )
-            await self.clock.sleep(_POLL_S)
+            await self.clock.sleep(POLL_S)
         self.priming = False
         self._set_target(self._position_m())
         self._event("pilot handed over")
@@ -481,19 +369,6 @@ class MissionRunner:
         finally:
             self._computing_from = None
             self.compute_s += self.clock.now() - started
-
-    def _held_t(self) -> float | None:
-        """The arrival [s, clock] of the oldest thing not yet answered; None if none (lockstep).
-
-        A compute under way, a reading queued for the tracking loop that waits
-        for it, a new target the setpoint stream has not sent yet.
-        """
-        held = [] if self._computing_from is None else [self._computing_from]
-        if self._queued_t and self._awaiting_reading:  # queued, and about to be taken
-            held.append(self._queued_t[0])
-        if self._target_changed.is_set():
-            held.append(self._target_set_t)
-        return min(held) if held else None
 
     def _note_status(self, status: TrackerStatus) -> None:
         previous = self.status
@@ -638,459 +513,3 @@ class MissionRunner:
         )
         self.record.write("end", end, **outcome.summary())
         return outcome
-
-    # -- waiting, with the failsafes -----------------------------------------------
-
-    async def _wait(
-        self, condition: Callable[[Any], bool], what: str, timeout_s: float, *, guarded: bool = True
-    ) -> None:
-        deadline = self.clock.now() + timeout_s
-        while True:
-            if guarded:
-                await self._guard()
-            state = self._vehicle.state
-            if condition(state):
-                return
-            if self.clock.now() > deadline:
-                raise StateTimeout(what, timeout_s)
-            await self.clock.sleep(_POLL_S)
-
-    async def _next_reading(self) -> Reading:
-        """The next accepted reading; the sensor failsafe guards the wait."""
-        while True:
-            await self._guard()
-            with contextlib.suppress(TimeoutError):
-                async with self.clock.timeout(_POLL_S):  # wake on arrival, guard meanwhile
-                    self._awaiting_reading = True
-                    try:
-                        arrival_t, reading = await self.readings.get()
-                    finally:
-                        self._awaiting_reading = False
-                    if self._queued_t:
-                        self._queued_t.popleft()
-                    self._fed_arrival_t = arrival_t
-                    return reading
-
-    def _drain_readings(self) -> None:
-        while not self.readings.empty():
-            self.readings.get_nowait()
-        self._queued_t.clear()
-
-    def abort(self, why: str) -> None:
-        """End the mission at the next check, as a failsafe that returns (the operator's)."""
-        self._abort = why
-
-    async def _guard(self) -> None:
-        """Check every failsafe; pause, or raise :class:`FailsafeTriggered`."""
-        if self._abort is not None:
-            why, self._abort = self._abort, None
-            raise FailsafeTriggered("operator_abort", why, returns=True)
-        s = self._vehicle.state
-        f = self.m.failsafes
-        now = self.clock.now()
-        heard_t = self._last_heard_t()
-        self._note_silence(now, heard_t)
-        # the pilot, or the autopilot's own failsafe, took the vehicle: never fight them
-        if s.mode != self._control_mode and not self.priming and self.setpoint_m is not None:
-            self.setpoint_m = None
-            alert = await self._autopilot_alert(since=now - _ALERT_RECENT_S)
-            if alert is not None:
-                mode = self._vehicle.state.mode
-                self._event(f"the autopilot left {self._control_mode} itself: {alert.text}")
-                raise FailsafeTriggered(
-                    "autopilot_failsafe", f"{alert.text} (now {mode})", returns=False
-                )
-            silence = self._silence
-            if silence is not None and now - silence[0] < _ALERT_RECENT_S:
-                # its alert was lost with the rest: the mode came back changed after a
-                # silence that PX4's offboard timeout (COM_OF_LOSS_T, 1 s) would end
-                why = (
-                    f"the autopilot left {self._control_mode} for {s.mode} after "
-                    f"{silence[1]:.1f} s without a link (its own failsafe, most likely; "
-                    "no alert was heard)"
-                )
-                self._event(why)
-                raise FailsafeTriggered("autopilot_failsafe", why, returns=False)
-            self._event(f"pilot took over (mode {s.mode}): stopped commanding")
-            if not f.resume_after_takeover:
-                raise FailsafeTriggered(
-                    "pilot_takeover", f"mode changed to {s.mode}", returns=False
-                )
-            await self._wait_for_handback()
-        # the link: nothing heard from the autopilot for link_timeout_s
-        if heard_t is not None and now - heard_t > f.link_timeout_s:
-            await self._ride_out_link_loss()
-        # the sensor: silent for sensor_timeout_s while the autopilot is heard (its
-        # readings come over the same link: a quiet link is the link failsafe's)
-        last_reading_t = (
-            self._last_reading_t if self._last_reading_t is not None else self._sensor_needed_t
-        )
-        if (
-            last_reading_t is not None
-            and now - last_reading_t > f.sensor_timeout_s
-            and self._link_alive()
-        ):
-            await self._hold_for_sensor()
-        # budget and battery trigger the return
-        if self._flight_start_t is not None and now - self._flight_start_t > self.m.time_budget_s:
-            raise FailsafeTriggered("time_budget", f"{self.m.time_budget_s:g} s used", returns=True)
-        remaining = None if s.battery is None else s.battery.remaining
-        if remaining is not None and remaining < f.battery_reserve_fraction and self._airborne:
-            raise FailsafeTriggered(
-                "battery_reserve",
-                f"{100 * remaining:.0f} % left, reserve {100 * f.battery_reserve_fraction:.0f} %",
-                returns=True,
-            )
-
-    async def _autopilot_alert(self, *, since: float) -> Alert | None:
-        """The autopilot's alert since ``since`` [s, clock], waiting briefly for one.
-
-        PX4 and ArduPilot announce their own failsafes (offboard or GPS lost,
-        battery, geofence) by a STATUSTEXT of severity CRITICAL or worse, about
-        when their heartbeat shows the new mode: it may come just after it.
-        """
-        deadline = self.clock.now() + _ALERT_WAIT_S
-        while True:
-            alert = self._vehicle.state.alert
-            if alert is not None and alert.t >= since:
-                return alert
-            if self.clock.now() >= deadline:
-                return None
-            await self.clock.sleep(_POLL_S)
-
-    async def _wait_for_handback(self) -> None:
-        """Until the pilot switches back to our mode; the mission ends if they land instead."""
-        self._event(f"waiting for the pilot to switch back to {self._control_mode}")
-        wait_s = self.m.failsafes.handback_wait_s
-        since = self.clock.now()
-        while (s := self._vehicle.state).mode != self._control_mode:
-            if not s.armed:
-                raise FailsafeTriggered(
-                    "pilot_takeover",
-                    f"the pilot landed and disarmed (mode {s.mode})",
-                    returns=False,
-                )
-            if self.clock.now() - since > wait_s:
-                raise FailsafeTriggered(
-                    "pilot_takeover", f"not handed back within {wait_s:g} s", returns=False
-                )
-            await self.clock.sleep(_POLL_S)
-        self._set_target(self._position_m())
-        self._event("pilot handed back: resuming")
-
-    async def _ride_out_link_loss(self) -> None:
-        f = self.m.failsafes
-        held, self.setpoint_m = self.setpoint_m, None
-        self._event("link lost: stopped streaming, keeping the data, waiting")
-        self._waiting = "waiting for the autopilot's link"
-        lost_at = self.clock.now()
-        while True:
-            heard_t = self._last_heard_t()
-            if heard_t is not None and heard_t > lost_at:
-                break
-            if self.clock.now() - lost_at > f.link_wait_s:
-                raise FailsafeTriggered(
-                    "link_lost", f"nothing heard for {f.link_wait_s:g} s", returns=False
-                )
-            await self.clock.sleep(_POLL_S)
-        back_at = self.clock.now()
-        self._event(f"link back after {back_at - lost_at:.1f} s")
-        # judge the mode by a heartbeat sent after the outage, not the one before it
-        # (PX4 may have left OFFBOARD meanwhile: its heartbeat saying so is not here yet)
-        while (self._vehicle.state.last_heartbeat_t or -math.inf) < back_at:
-            if self.clock.now() - back_at > f.link_timeout_s:
-                raise FailsafeTriggered(
-                    "link_lost", "telemetry is back but no heartbeat", returns=False
-                )
-            await self.clock.sleep(_POLL_S)
-        mode = self._vehicle.state.mode
-        if mode != self._control_mode:
-            raise FailsafeTriggered(
-                "link_lost", f"the autopilot left {self._control_mode} (now {mode})", returns=False
-            )
-        self._waiting = ""
-        self.setpoint_m = held
-        self._last_reading_t = self.clock.now()
-
-    async def _hold_for_sensor(self) -> None:
-        f = self.m.failsafes
-        target = self.setpoint_m
-        self._set_target(self._position_m())
-        never = self._last_reading_t is None
-        self._event(
-            f"sensor: no reading in {f.sensor_timeout_s:g} s since {self.phases.phase} began: "
-            "holding position"
-            if never
-            else "sensor silent: holding position"
-        )
-        self._waiting = "holding position, waiting for the sensor"
-        silent_at = self.clock.now()
-        while self.readings.empty():
-            heard_t = self._last_heard_t()
-            if heard_t is not None and self.clock.now() - heard_t > f.link_timeout_s:
-                await self._ride_out_link_loss()  # raises unless the vehicle is still ours
-                silent_at = self.clock.now()
-            if self.clock.now() - silent_at > f.sensor_hold_s:
-                waited_s = f.sensor_timeout_s + f.sensor_hold_s
-                raise FailsafeTriggered(
-                    "sensor_silent",
-                    f"sensor: no reading in {waited_s:g} s (check the sensor's link and "
-                    f"component id {self.mission.sensor.component_id})"
-                    if never
-                    else f"no valid reading for {waited_s:g} s",
-                    returns=True,
-                )
-            await self.clock.sleep(_POLL_S)
-        self._event("sensor back: resuming")
-        self._waiting = ""
-        if target is not None:
-            self._set_target(target)
-
-    def _note_silence(self, now: float, heard_t: float | None) -> None:
-        """Remember the last silence from the autopilot over ``_SILENCE_S``: (ended at, lasted)."""
-        if heard_t is None:
-            return
-        if now - heard_t > _SILENCE_S:
-            self._silent_since = heard_t if self._silent_since is None else self._silent_since
-        elif self._silent_since is not None:
-            self._silence = (now, now - self._silent_since)
-            self._silent_since = None
-
-    def _link_alive(self) -> bool:
-        heard_t = self._last_heard_t()
-        return heard_t is not None and self.clock.now() - heard_t < _LINK_ALIVE_S
-
-    def _last_heard_t(self) -> float | None:
-        """When anything last came from the autopilot [s, clock].
-
-        The heartbeat alone is 1 Hz: on a lossy radio three in a row go
-        missing often enough to call the link lost when it is not (and on PX4
-        the pause in the stream that follows then ends OFFBOARD). Telemetry at
-        5-10 Hz says the link is alive as well.
-        """
-        system_id, component_id = self._vehicle.target
-        times = [self._vehicle.state.last_heartbeat_t]
-        for kind in ("GLOBAL_POSITION_INT", "ATTITUDE"):
-            latest = self.link.latest(kind, system_id=system_id, component_id=component_id)
-            times.append(None if latest is None else latest[1])
-        known = [t for t in times if t is not None]
-        return max(known) if known else None
-
-    # -- background tasks ------------------------------------------------------------
-
-    async def _read_sensor(self) -> None:
-        intake = self.intake
-        assert intake is not None
-        pending: list[tuple[float, RawReading]] = []  # (arrival [s], reading)
-        # Positions wake this task too: a reading is placed as soon as the
-        # position sample that covers its time has arrived.
-        with self.link.subscribe("NAMED_VALUE_FLOAT", "GLOBAL_POSITION_INT", maxlen=1024) as sub:
-            while True:
-                with contextlib.suppress(TimeoutError):
-                    async with self.clock.timeout(_POLL_S):
-                        msg = await sub.get()
-                        if msg.get_type() == "GLOBAL_POSITION_INT":
-                            await asyncio.sleep(0)  # the vehicle's state task applies it first
-                        else:
-                            raw = intake.accept(msg, msg.get_srcSystem(), msg.get_srcComponent())
-                            if raw is not None:
-                                pending.append((self.clock.now(), raw))
-                # place what the position history now covers, in time order
-                latest = self._vehicle.state.global_position
-                latest_ms = None if latest is None else latest.time_boot_ms
-                still: list[tuple[float, RawReading]] = []
-                for arrival_t, raw in pending:
-                    placed = intake.place(raw, self._position_at, latest_ms)
-                    if isinstance(placed, Reading):
-                        self._last_reading_t = self.clock.now()
-                        self.readings.put_nowait((arrival_t, placed))
-                        self._queued_t.append(arrival_t)
-                    elif placed is not None:
-                        still.append((arrival_t, placed))
-                pending = still
-
-    def _position_at(self, time_boot_ms: int) -> tuple[float, float] | None:
-        p = self._vehicle.global_position_at(time_boot_ms)
-        return None if p is None else self.frame.to_local(p.lat_deg, p.lon_deg)
-
-    async def _stream(self) -> None:
-        """Setpoints at the mission's rate, only while we hold the vehicle."""
-        period = 1.0 / self.m.setpoint_rate_hz
-        while True:
-            # at the stream's rate, and at once when a new target is set
-            with contextlib.suppress(TimeoutError):
-                async with self.clock.timeout(period):
-                    await self._target_changed.wait()
-            self._target_changed.clear()
-            s = self._vehicle.state
-            if s.global_position is not None:
-                xy = self.frame.to_local(s.global_position.lat_deg, s.global_position.lon_deg)
-                if not self.track or math.dist(xy, self.track[-1]) > 0.02:
-                    self.track.append(xy)
-            if self.setpoint_m is None or (not self.priming and s.mode != self._control_mode):
-                continue  # nothing to hold, or the pilot (or the autopilot) has it: send nothing
-            goal = self.setpoint_m
-            velocity = None
-            if self._speed_limited:
-                # A continuous tracker's target sits ahead of the vehicle, and an
-                # autopilot flies to a position target at its own top speed. So the
-                # vehicle is sent towards it at cruise speed instead (slower when
-                # the target is near): a point one stream period ahead of it, with
-                # that velocity as the feed-forward (what the offline simulation
-                # flies, and what the tracker expects).
-                speed_m_s = self.m.cruise_speed_m_s
-                if self.setpoint_speed_m_s is not None:
-                    speed_m_s = min(speed_m_s, self.setpoint_speed_m_s)
-                goal, velocity = lead_point(self._position_m(), goal, speed_m_s, period)
-            self._send_setpoint(goal, velocity)
-
-    def _send_setpoint(
-        self, xy_m: tuple[float, float], velocity_m_s: tuple[float, float] | None = None
-    ) -> None:
-        """One setpoint at ``xy_m``; with ``velocity_m_s`` (x east, y north) as feed-forward."""
-        v = self._vehicle
-        alt = self._altitude_m
-        ned = None if velocity_m_s is None else (velocity_m_s[1], velocity_m_s[0], 0.0)
-        if self.m.setpoint_frame == "global":
-            lat, lon = self.frame.to_global(xy_m)
-            msg = global_position_target(
-                lat,
-                lon,
-                alt,
-                target=v.target,
-                time_boot_ms=self.link.time_boot_ms,
-                velocity_ned_m_s=ned,
-            )
-        else:
-            home = v.state.home
-            assert home is not None
-            hx, hy = self._home_m()
-            msg = local_position_target(
-                home.north_m + (xy_m[1] - hy),
-                home.east_m + (xy_m[0] - hx),
-                home.down_m - alt,
-                target=v.target,
-                time_boot_ms=self.link.time_boot_ms,
-                velocity_ned_m_s=ned,
-            )
-        self.link.send(msg)
-        self.setpoints_sent += 1
-        if self._fed_arrival_t is not None:
-            self.latencies_s.append(self.clock.now() - self._fed_arrival_t)
-            self._fed_arrival_t = None
-
-    async def _report(self) -> None:
-        last_text = -math.inf
-        while True:
-            every_s = self.progress_every_s
-            if isinstance(self.clock, AutopilotClock) and self.clock.following:
-                # as often in wall time as asked, at the speed the autopilot really runs
-                every_s *= self.clock.rate / self.clock.speedup_hint
-            await self.clock.sleep(every_s)
-            line = self._progress_line()
-            self.say(line)
-            now = self.clock.now()
-            if now - last_text >= _STATUSTEXT_EVERY_S:
-                self._statustext(line[:50])
-                last_text = now
-
-    def _progress_line(self) -> str:
-        left = ""
-        if self._flight_start_t is not None:
-            remaining = self.m.time_budget_s - (self.clock.now() - self._flight_start_t)
-            left = f", {remaining:.0f} s of budget left"
-        return (
-            f"[{self.phases.phase.value:8s}] {self._doing()}, "
-            f"{len(self.path)} samples, path {path_length_m(self.track):.1f} m{left}"
-        )
-
-    def _doing(self) -> str:
-        """What the progress line says the vehicle is doing, or what it waits for."""
-        text, self._shown_fraction = doing(
-            self.phases.phase,
-            waiting=self._waiting,
-            status=self.status,
-            tracker=self.tracker,
-            altitude_m=self.m.altitude_m,
-            shown_fraction=self._shown_fraction,
-        )
-        return text
-
-    # -- small things -------------------------------------------------------------
-
-    @property
-    def _vehicle(self) -> Vehicle:
-        assert self.vehicle is not None
-        return self.vehicle
-
-    @property
-    def _speed_limited(self) -> bool:
-        return self.tracker.mode == "continuous" and self.phases.phase in (
-            MissionPhase.ACQUIRE,
-            MissionPhase.TRACK,
-        )
-
-    @property
-    def _px4(self) -> bool:
-        return self._vehicle.autopilot.autopilot is Autopilot.PX4
-
-    @property
-    def _airborne(self) -> bool:
-        return self.vehicle is not None and (self.vehicle.state.in_air or self.vehicle.state.armed)
-
-    @property
-    def _altitude_m(self) -> float:
-        limits = self.m.altitude_limits
-        return min(max(self.m.altitude_m, limits.min_m), limits.max_m)
-
-    def _position_m(self) -> tuple[float, float]:
-        p = self._vehicle.state.global_position
-        if p is None:
-            raise StateTimeout("a position fix", 0.0)
-        return self.frame.to_local(p.lat_deg, p.lon_deg)
-
-    def home_or_none(self) -> list[float] | None:
-        """Where the vehicle took off, in the mission's frame [m]; None if never heard."""
-        if self.vehicle is None or self.vehicle.state.home is None:
-            return None
-        return list(self._home_m())
-
-    def _home_m(self) -> tuple[float, float]:
-        home = self._vehicle.state.home
-        assert home is not None
-        return self.frame.to_local(home.lat_deg, home.lon_deg)
-
-    def _set_target(self, xy_m: tuple[float, float]) -> None:
-        if self.fence is not None and not self.fence.contains(xy_m):
-            clamped = self.fence.clamp(xy_m)
-            self.fence_clamps += 1
-            if self.fence_clamps == 1 or self.fence_clamps % 20 == 0:
-                self._event(
-                    f"geofence: target ({xy_m[0]:.1f}, {xy_m[1]:.1f}) moved inside "
-                    f"({self.fence_clamps} so far)",
-                    severity=mavlink.MAV_SEVERITY_WARNING,
-                )
-            xy_m = clamped
-        if xy_m != self.setpoint_m:
-            if not self._target_changed.is_set():
-                self._target_set_t = self.clock.now()
-            self._target_changed.set()
-        self.setpoint_m = xy_m
-
-    def _phase(self, to: MissionPhase) -> None:
-        self.phases.advance(to)
-        self.record.write("phase", self.clock.now(), phase=to.value)
-        self.say(f"phase: {to.value}")
-
-    def _event(self, text: str, *, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
-        logger.info("%s", text)
-        self.events.append(text)
-        self.record.write("event", self.clock.now(), text=text)
-        self.say(text)
-        self._statustext(text)
-
-    def _statustext(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
-        with contextlib.suppress(IsolineError):
-            self.link.send(
-                mavlink.MAVLink_statustext_message(severity, ("Isoline: " + text)[:50].encode())
-            )
