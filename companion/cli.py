@@ -60,7 +60,17 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--seed", type=int, help="override sim.field.seed")
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("mission", type=Path, help="mission file (YAML)")
-    common.add_argument("--out", type=Path, required=True, help="directory for the output files")
+    common.add_argument(
+        "--out", type=Path, help="directory for the output files (with --resume: DIR)"
+    )
+    common.add_argument(
+        "--resume",
+        type=Path,
+        metavar="DIR",
+        help="continue the flight recorded in DIR/flight.jsonl (after a crash or a battery "
+        "swap): take off again or take the vehicle back, fly to where the loop stopped and "
+        "finish it; its records and outputs go to DIR",
+    )
     common.add_argument("--method", choices=METHODS, help="override mission.tracker.method")
     common.add_argument("--seed", type=int, help="override sim.field.seed")
     common.add_argument(
@@ -154,6 +164,14 @@ def _fly(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     mission = _with_signing_key(_load(args.mission, args.method, args.seed), args.signing_key)
     m = mission.mission
+    resume = None
+    if args.resume is not None:
+        if args.out is not None and args.out.resolve() != args.resume.resolve():
+            raise UsageError(f"--out {args.out}: a resumed flight writes to --resume {args.resume}")
+        args.out = args.resume
+        resume = _resume(mission, args.mission, args.resume)
+    elif args.out is None:
+        raise UsageError("--out DIR is required (or --resume DIR)")
     if args.command == "fly":
         try:
             url = parse_url(args.connect)
@@ -179,13 +197,18 @@ def _fly(args: argparse.Namespace) -> int:
             f"{args.speedup:g}x, method {m.tracker.method}"
         )
         outcome, summary = demo(
-            args.mission, mission, args.out, flavour=args.flavour, speedup=args.speedup
+            args.mission,
+            mission,
+            args.out,
+            flavour=args.flavour,
+            speedup=args.speedup,
+            resume=resume,
         )
     else:
         print(f"fly {args.mission} via {args.connect}: method {m.tracker.method}")
         try:
             outcome, summary = fly(
-                mission, args.connect, args.out, speedup=args.speedup, truth_m=truth
+                mission, args.connect, args.out, speedup=args.speedup, truth_m=truth, resume=resume
             )
         except LinkNotOpened as exc:  # nothing flew: a wrong URL, or no autopilot on it
             raise UsageError(f"--connect: {exc}") from exc
@@ -213,8 +236,55 @@ def _fly(args: argparse.Namespace) -> int:
         print(f"  {line}")
     if (pace := _pace_line(summary, args.speedup, lockstep=args.command == "demo")) is not None:
         print(f"  {pace}")
+    for part in summary.get("parts", []):
+        print(
+            f"  part {part['part']}: {part['samples']} samples, path "
+            f"{part['path_length_m']:.1f} m, flight {part['flight_time_s']:.0f} s ({part['ended']})"
+        )
     print(f"  wrote {', '.join(summary['files'])}")
+    if _resumable(outcome):
+        print(f"  resume with: {_resume_command(args.out)}")
     return outcome_exit_code(outcome)
+
+
+def _resume(mission: MissionFile, mission_path: Path, directory: Path) -> typing.Any:
+    """The flight recorded in ``directory``, ready to continue; a clear refusal if not."""
+    from companion.flight import resume_from
+    from companion.mission.resume import ResumeRefused
+
+    try:
+        return resume_from(mission, directory)
+    except ResumeRefused as exc:
+        text = str(exc)
+        if text.startswith("differs from"):
+            raise UsageError(f"{mission_path}: {text}") from exc
+        raise UsageError(text) from exc
+
+
+def _resumable(outcome: typing.Any) -> bool:
+    """Whether the flight stopped with its loop still to fly: a failsafe before it ended."""
+    failsafe, status = outcome.failsafe, outcome.status
+    return (
+        failsafe is not None
+        and failsafe.kind != "connect"
+        and (status is None or not status.state.terminal)
+    )
+
+
+def _resume_command(out: Path) -> str:
+    """This command line again, to continue the flight recorded in ``out``."""
+    argv, kept, skip = sys.argv[1:], [], False
+    for arg in argv:
+        if skip:
+            skip = False
+            continue
+        if arg in ("--out", "--resume"):
+            skip = True
+            continue
+        if arg.startswith(("--out=", "--resume=")):
+            continue
+        kept.append(arg)
+    return " ".join(["companion", *kept, "--resume", str(out)])
 
 
 def _pace_line(summary: dict[str, typing.Any], asked: float, *, lockstep: bool) -> str | None:

@@ -53,6 +53,7 @@ from companion.mission.flight_outputs import (
 from companion.mission.geofence import Geofence
 from companion.mission.outcome import MissionOutcome
 from companion.mission.record import FlightRecord, read_records, utc_now
+from companion.mission.resume import Resumed, read_flight, resume_flight
 from companion.mission.runner import MissionRunner
 from companion.tracking.base import make_tracker
 from companion.tracking.contour_looks import SECOND_LOOK_TAIL_M
@@ -71,6 +72,7 @@ __all__ = [
     "overheads",
     "read_truth",
     "replay",
+    "resume_from",
     "simulate_to",
 ]
 
@@ -122,13 +124,15 @@ def _run_flight(
     *,
     lockstep: bool = False,
     unattended: FlightLimits | None = None,
+    resume: Resumed | None = None,
 ) -> MissionOutcome:
     """Fly over the link at ``url``, recording into ``out/flight.jsonl``.
 
     On the autopilot's clock; in ``lockstep``, reporting its progress to the
     fake autopilot (`companion.mavlink.lockstep`). ``unattended`` (a sweep's
     task, off the main thread): nothing said, no signal handlers, and the
-    flight given at most its ``timeout_s`` of wall time.
+    flight given at most its ``timeout_s`` of wall time. ``resume``: continue
+    the flight recorded there (:func:`resume_from`), appending to its record.
     """
     out.mkdir(parents=True, exist_ok=True)
     record_path = out / "flight.jsonl"
@@ -142,7 +146,8 @@ def _run_flight(
                 )
             except LinkLost as exc:  # from the transport's open: the vehicle is untouched
                 raise LinkNotOpened(f"cannot open the link: {exc}") from exc
-            record_path.unlink(missing_ok=True)  # a last flight's record stays until this one's
+            if resume is None:  # a last flight's record stays until this one's
+                record_path.unlink(missing_ok=True)
             with FlightRecord(record_path) as record:
                 runner = MissionRunner(
                     mission,
@@ -151,6 +156,7 @@ def _run_flight(
                     progress_every_s=2.0 * speedup,
                     lockstep=lockstep,
                     say=print if unattended is None else _silent,
+                    resume=resume,
                 )
                 if unattended is not None:
                     async with asyncio.timeout(unattended.timeout_s):
@@ -193,6 +199,15 @@ def _interrupts_abort(runner: MissionRunner) -> Iterator[None]:
             loop.remove_signal_handler(sig)
 
 
+def resume_from(mission: MissionFile, out: Path) -> Resumed:
+    """The flight recorded in ``out/flight.jsonl``, its tracker rebuilt, to continue.
+
+    Raises `ResumeRefused` (nothing left to fly, or another mission) or
+    `ConfigError` (not a flight record) before anything moves.
+    """
+    return resume_flight(mission, out / "flight.jsonl")
+
+
 def fly(
     mission: MissionFile,
     url: str,
@@ -201,15 +216,19 @@ def fly(
     speedup: float = 1.0,
     truth_m: FloatArray | None = None,
     title: str = "Isoline flight",
+    resume: Resumed | None = None,
 ) -> tuple[MissionOutcome, dict[str, Any]]:
     """Fly ``mission`` over the link at ``url`` and write the outputs into ``out``.
 
     A link on which no autopilot ever spoke is :class:`LinkNotOpened` (exit 2),
     with only ``summary.json`` written to say so: nothing flew, nothing was
-    measured, and an empty map would look like a flight.
+    measured, and an empty map would look like a flight. ``resume``: continue
+    the flight recorded in ``out`` (:func:`resume_from`).
     """
-    outcome = _run_flight(mission, url, out, speedup)
+    outcome = _run_flight(mission, url, out, speedup, resume=resume)
     if outcome.failsafe is not None and outcome.failsafe.kind == "connect":
+        if resume is not None:  # the record of the flights before stays, to resume again
+            raise LinkNotOpened(f"{outcome.failsafe.message} on {url} (nothing flew)")
         (out / "flight.jsonl").unlink(missing_ok=True)
         link = outcome.counters.get("link", {})
         said = {"outcome": "no_link", "connect": url, "message": outcome.failsafe.message}
@@ -352,10 +371,14 @@ def demo(
     flavour: str,
     speedup: float,
     unattended: FlightLimits | None = None,
+    resume: Resumed | None = None,
 ) -> tuple[MissionOutcome, dict[str, Any]]:
     """Start the fake autopilot for ``mission``, fly it, stop it, score the result.
 
-    ``unattended``: as a sweep's task (:func:`_run_flight`).
+    ``unattended``: as a sweep's task (:func:`_run_flight`). ``resume``: continue
+    the flight recorded in ``out``, against a fresh fake autopilot (on the
+    ground, its battery new: a battery swap), whose log is
+    ``fakeautopilot-N.log`` (N: the part).
     """
     from companion.simulation import map_grid, mission_field, truth_rings
 
@@ -373,11 +396,17 @@ def demo(
         resolved,
         flavour=flavour,
         speedup=speedup,
-        log=out / "fakeautopilot.log",
+        log=out / ("fakeautopilot.log" if resume is None else f"fakeautopilot-{resume.part}.log"),
         signing_key=None if signing is None else signing.key_file,
     ) as port:
         outcome = _run_flight(
-            mission, f"udpout:127.0.0.1:{port}", out, speedup, lockstep=True, unattended=unattended
+            mission,
+            f"udpout:127.0.0.1:{port}",
+            out,
+            speedup,
+            lockstep=True,
+            unattended=unattended,
+            resume=resume,
         )
     truth = None
     if outcome.beta is not None:
@@ -566,6 +595,10 @@ def replay_record(flight: Path) -> Replayed:
     }
     summary.update(estimate_details(tracker))
     summary["position_accuracy_m"] = end.get("position_accuracy_m")
+    parts = read_flight(flight).parts  # a mission flown in parts: each one's figures
+    if len(parts) > 1:
+        summary["parts"] = [p.summary() for p in parts]
+        summary["utc_start"] = parts[0].utc_start or summary["utc_start"]
     shown = estimate_outputs(mission, estimate, partial, summary, f"replay of {flight}")
     home = None if end.get("home_m") is None else tuple(end["home_m"])
     return Replayed(mission, summary, path, rows, tracker.reference_m, shown, home)

@@ -237,6 +237,9 @@ class FailsafeConfig(Frozen):
     sensor_timeout_s: Positive = 3.0  # sensor silent this long: hold position
     sensor_hold_s: Positive = 10.0  # ... then abort and return if it stays silent
     battery_reserve_fraction: Annotated[float, Field(ge=0, le=1)] = 0.25  # return below this
+    # land for a battery swap when the loop left and the way home would spend the reserve
+    # (then `companion fly ... --resume DIR` flies on from there)
+    battery_swap: bool = True
 
 
 class DoseThreshold(Frozen):

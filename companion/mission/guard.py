@@ -20,6 +20,7 @@ from companion.errors import FailsafeTriggered, StateTimeout
 from companion.mavlink.state import Alert
 from companion.mission.intake import Reading
 from companion.mission.runner_state import POLL_S, RunnerState
+from companion.tracking.records import TrackerState
 
 __all__ = ["FailsafeGuard"]
 
@@ -29,14 +30,26 @@ _SILENCE_S = 0.5  # a silence this long may end PX4's OFFBOARD (COM_OF_LOSS_T 1 
 # arriving within the wait after: the autopilot's own failsafe, not the pilot [s]
 _ALERT_RECENT_S = 3.0
 _ALERT_WAIT_S = 1.0
+# the battery swap's forecast (_swap_needed)
+_SWAP_LEARN_S = 20.0  # this flight's drain is measured over this much of it first [s]
+_SWAP_FROM_FRACTION = 0.1  # ... and the loop's time per fraction once it is this far round
+_SWAP_MARGIN = 1.5  # the way home is priced this many times its time at cruise
+_DESCENT_M_S = 1.0  # the landing's descent rate, for that price [m/s]
 
 
 class FailsafeGuard(RunnerState):
     """The runner's waits, each guarded by the failsafes (a mixin of :class:`MissionRunner`)."""
 
     async def _wait(
-        self, condition: Callable[[Any], bool], what: str, timeout_s: float, *, guarded: bool = True
+        self,
+        condition: Callable[[Any], bool],
+        what: str,
+        timeout_s: float,
+        *,
+        guarded: bool = True,
+        raises: bool = True,
     ) -> None:
+        """Until ``condition(state)``; past ``timeout_s``, raise `StateTimeout` (or return)."""
         deadline = self.clock.now() + timeout_s
         while True:
             if guarded:
@@ -45,6 +58,8 @@ class FailsafeGuard(RunnerState):
             if condition(state):
                 return
             if self.clock.now() > deadline:
+                if not raises:
+                    return
                 raise StateTimeout(what, timeout_s)
             await self.clock.sleep(POLL_S)
 
@@ -125,7 +140,9 @@ class FailsafeGuard(RunnerState):
         ):
             await self._hold_for_sensor()
         # budget and battery trigger the return
-        if self._flight_start_t is not None and now - self._flight_start_t > self.m.time_budget_s:
+        if self._flight_start_t is not None and (
+            now - self._flight_start_t + self._budget_used_s > self.m.time_budget_s
+        ):  # the flights before a resumed one spent their share
             raise FailsafeTriggered("time_budget", f"{self.m.time_budget_s:g} s used", returns=True)
         remaining = None if s.battery is None else s.battery.remaining
         if remaining is not None and remaining < f.battery_reserve_fraction and self._airborne:
@@ -134,6 +151,50 @@ class FailsafeGuard(RunnerState):
                 f"{100 * remaining:.0f} % left, reserve {100 * f.battery_reserve_fraction:.0f} %",
                 returns=True,
             )
+        if remaining is not None and f.battery_swap and self._airborne:
+            swap = self._swap_needed(now, remaining)
+            if swap is not None:
+                raise FailsafeTriggered("battery_swap", swap, returns=True)
+
+    def _swap_needed(self, now: float, remaining: float) -> str | None:
+        """Why the loop cannot be finished on the charge left; None if it can, or is not known.
+
+        Judged once the loop is a tenth round and this flight has flown
+        ``_SWAP_LEARN_S``: the charge it has used per second so far, times the
+        loop's time still to fly (its time so far over the fraction swept, for
+        the rest) and the way home (at cruise, and the descent at
+        ``_DESCENT_M_S``, ``_SWAP_MARGIN`` over), must leave the reserve.
+        """
+        status, start_t = self.status, self._flight_start_t
+        if (
+            status is None
+            or status.state is not TrackerState.TRACKING
+            or self._loop_t is None
+            or start_t is None
+            or self._battery_at_start is None
+            or now - start_t < _SWAP_LEARN_S
+        ):
+            return None
+        swept = status.swept_fraction
+        if not _SWAP_FROM_FRACTION <= swept < 1.0:
+            return None
+        per_s = (self._battery_at_start - remaining) / (now - start_t)  # [1/s]
+        if per_s <= 0.0:
+            return None
+        loop_left_s = (self._loop_t[1] - self._loop_t[0]) * (1.0 - swept) / swept
+        home_s = 0.0
+        if self._vehicle.state.home is not None and self._vehicle.state.global_position:
+            home_s = math.dist(self._position_m(), self._home_m()) / self.m.cruise_speed_m_s
+        home_s = _SWAP_MARGIN * (home_s + self._altitude_m / _DESCENT_M_S)
+        needed = per_s * (loop_left_s + home_s)
+        reserve = self.m.failsafes.battery_reserve_fraction
+        if remaining - needed >= reserve:
+            return None
+        return (
+            f"{100 * remaining:.0f} % left; the {100 * (1.0 - swept):.0f} % of the loop still "
+            f"to fly ({loop_left_s:.0f} s) and the way home need {100 * needed:.0f} %, over the "
+            f"reserve of {100 * reserve:.0f} %: landing for a battery swap"
+        )
 
     async def _autopilot_alert(self, *, since: float) -> Alert | None:
         """The autopilot's alert since ``since`` [s, clock], waiting briefly for one.

@@ -36,6 +36,11 @@ class MissionOutcome:
     counters: dict[str, Any] = field(default_factory=dict)
     events: list[str] = field(default_factory=list)
     quality: dict[str, Any] | None = None  # the boundary's checks (verify.quality_record)
+    # resumed: the flights before this one (FlightPart.summary), this one's UTC start,
+    # and the time budget they spent [s]
+    earlier_parts: list[dict[str, Any]] = field(default_factory=list)
+    part_utc_start: str = ""
+    budget_used_before_s: float = 0.0
 
     @property
     def ok(self) -> bool:
@@ -58,8 +63,9 @@ class MissionOutcome:
         )
 
     def summary(self) -> dict[str, Any]:
+        """The summary.json keys of the flight (docs/outputs.md); of every part, if resumed."""
         s = self.status
-        return {
+        summary = {
             "outcome": self.label,
             "failsafe": None if self.failsafe is None else str(self.failsafe),
             "status": None if s is None else s.state.value,
@@ -77,4 +83,28 @@ class MissionOutcome:
             "highest_reading": highest_reading(self.path),
             "quality": self.quality,
             **self.counters,
+        }
+        if self.earlier_parts:
+            summary.update(self._parts(summary))
+        return summary
+
+    def _parts(self, summary: dict[str, Any]) -> dict[str, Any]:
+        """A mission flown in parts: each part's figures, and the paths and times summed."""
+        before = sum(int(p["samples"]) for p in self.earlier_parts)
+        this = {
+            "part": len(self.earlier_parts) + 1,
+            "samples": len(self.path) - before,
+            "path_length_m": summary["path_length_m"],
+            "tracked_path_length_m": path_length_m([(x, y) for x, y, _ in self.path[before:]]),
+            "flight_time_s": self.flight_time_s,
+            "utc_start": self.part_utc_start,
+            "utc_end": self.utc_end,
+            "ended": summary["outcome"],
+            "failsafe": summary["failsafe"],
+        }
+        parts = [*self.earlier_parts, this]
+        return {
+            "parts": parts,
+            "path_length_m": sum(float(p["path_length_m"]) for p in parts),
+            "flight_time_s": sum(float(p["flight_time_s"]) for p in parts),
         }

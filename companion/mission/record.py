@@ -1,12 +1,18 @@
 """The flight record: every input to the tracker and every output, as JSON lines.
 
-Each line is written and flushed as it happens, so a crash loses nothing
-already measured; ``companion replay`` re-runs the tracker and the
-estimation from it. The first line holds the resolved mission.
+Each line is written and flushed as it happens, so a crash (a SIGKILL, an
+out-of-memory) loses nothing already measured but the line being written;
+every record but the readings' is fsync'd at once, and the readings at least
+once a second, so a power cut loses at most a second of them. ``companion
+replay`` re-runs the tracker and the estimation from it, and ``companion fly
+--resume`` continues the flight from it. The first line holds the resolved
+mission.
 
 Record kinds: ``mission``, ``phase``, ``measurement`` (a tracker input),
 ``status`` (a tracker output), ``event`` (failsafes and other news),
-``end`` (the outcome).
+``track`` (the vehicle's positions since the last), ``end`` (the outcome);
+``resume`` opens each further part of a mission flown in parts, appended to
+the same file (``companion.mission.resume``).
 """
 
 from __future__ import annotations
@@ -14,6 +20,8 @@ from __future__ import annotations
 import datetime
 import json
 import math
+import os
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from types import TracebackType
@@ -21,7 +29,7 @@ from typing import Any, TextIO
 
 from companion.tracking.records import Measurement, TrackerStatus
 
-__all__ = ["FlightRecord", "PathRow", "read_records", "utc_now"]
+__all__ = ["FlightRecord", "PathRow", "cut_torn_line", "read_records", "utc_now"]
 
 PathRow = tuple[float | None, str, float | None]  # a reading's (t [s], UTC, height [m])
 
@@ -41,15 +49,26 @@ def _clean(value: Any) -> Any:
     return value
 
 
+_SYNC_EVERY_S = 1.0  # readings are fsync'd at least this often [s, wall]
+_UNSYNCED = frozenset({"measurement", "status", "track"})  # the frequent kinds
+
+
 class FlightRecord:
-    """An append-only JSON-lines file; use as a context manager."""
+    """An append-only JSON-lines file; use as a context manager.
+
+    Opened on a file whose last line was cut off mid-write (the flight
+    before was killed), it first cuts that line away, so the records
+    appended after it start on a line of their own.
+    """
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self._fh: TextIO | None = None
+        self._synced_at = -math.inf  # [s, wall]
 
     def __enter__(self) -> FlightRecord:
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        cut_torn_line(self.path)
         self._fh = self.path.open("a", encoding="utf-8")
         return self
 
@@ -69,9 +88,14 @@ class FlightRecord:
             raise RuntimeError(f"{self.path}: flight record is not open")
         self._fh.write(json.dumps(_clean({"kind": kind, "t": t, **data})) + "\n")
         self._fh.flush()
+        now = time.monotonic()
+        if kind not in _UNSYNCED or now - self._synced_at >= _SYNC_EVERY_S:
+            os.fsync(self._fh.fileno())
+            self._synced_at = now
 
-    def measurement(self, m: Measurement) -> None:
-        self.write("measurement", m.t, xy_m=list(m.xy_m), value=m.value, utc=utc_now())
+    def measurement(self, m: Measurement, **extra: Any) -> None:
+        """A tracker input, with ``extra`` about it (its height, the position's accuracy)."""
+        self.write("measurement", m.t, xy_m=list(m.xy_m), value=m.value, utc=utc_now(), **extra)
 
     def status(self, t: float, s: TrackerStatus) -> None:
         self.write(
@@ -85,6 +109,41 @@ class FlightRecord:
             samples=s.samples,
             message=s.message,
         )
+
+
+def cut_torn_line(path: Path) -> int:
+    """Cut a last line that has no newline (a write a kill cut short); the bytes cut.
+
+    >>> import tempfile
+    >>> f = Path(tempfile.mkdtemp()) / "flight.jsonl"
+    >>> _ = f.write_text('{"kind": "phase"}\\n{"kind": "meas')
+    >>> cut_torn_line(f), f.read_text()
+    (14, '{"kind": "phase"}\\n')
+    """
+    if not path.exists():
+        return 0
+    with path.open("rb+") as fh:
+        size = fh.seek(0, os.SEEK_END)
+        if size == 0:
+            return 0
+        fh.seek(size - 1)
+        if fh.read(1) == b"\n":
+            return 0
+        # the last newline, read backwards in blocks
+        end = size
+        while end > 0:
+            start = max(0, end - 65536)
+            fh.seek(start)
+            block = fh.read(end - start)
+            at = block.rfind(b"\n")
+            if at >= 0:
+                keep = start + at + 1
+                break
+            end = start
+        else:
+            keep = 0
+        fh.truncate(keep)
+        return size - keep
 
 
 def read_records(path: str | Path) -> Iterator[dict[str, Any]]:

@@ -25,6 +25,7 @@ ArduPilot), so the first heartbeat of another mode ends it.
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import math
 from collections.abc import Callable
 from typing import Any, TypeVar
@@ -43,6 +44,7 @@ from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.command import Commander
 from companion.mavlink.discovery import discover_autopilot
 from companion.mavlink.lockstep import report_progress
+from companion.mavlink.state import LandedState
 from companion.mavlink.vehicle import Vehicle
 from companion.mission.arrival import arrived
 from companion.mission.counters import flight_counters
@@ -73,6 +75,7 @@ _PRIME_S = 1.5  # PX4: setpoints streamed this long before OFFBOARD is asked for
 _OFFBOARD_ATTEMPTS = 3
 _CONNECT_TIMEOUT_S = 30.0
 _PREFLIGHT_TIMEOUT_S = 180.0
+_LANDED_WAIT_S = 3.0  # resumed: wait this long for the landed state [s]
 
 
 class MissionRunner(FailsafeGuard, RunnerStreams):
@@ -84,7 +87,25 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
         """Fly the whole mission; never raises for a failsafe (see the outcome)."""
         failsafe: FailsafeTriggered | None = None
         estimate: BoundaryEstimate | None = None
-        self.record.write("mission", self.clock.now(), mission=self.mission.model_dump(mode="json"))
+        if self.resume is None:
+            mission = self.mission.model_dump(mode="json")
+            self.record.write("mission", self.clock.now(), mission=mission)
+        else:
+            point = self.resume.point
+            self.record.write(
+                "resume",
+                self.clock.now(),
+                part=self.resume.part,
+                readings_before=len(point.measurements),
+                last_t=point.last_t,
+                stop_m=None if point.stop_m is None else list(point.stop_m),
+                utc=self.part_utc_start,
+            )
+            where = "" if point.stop_m is None else " at ({:.1f}, {:.1f}) m".format(*point.stop_m)
+            self.say(
+                f"resume: part {self.resume.part}, after {len(point.measurements)} readings; "
+                f"the loop stopped{where} ({self.resume.status.state.value})"
+            )
         self.say(f"waiting up to {_CONNECT_TIMEOUT_S:g} s for an autopilot's heartbeat")
         try:
             found = await discover_autopilot(self.link, timeout_s=_CONNECT_TIMEOUT_S)
@@ -135,29 +156,71 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
         await v.request_telemetry()
         self._phase(MissionPhase.PREFLIGHT)
         await self._wait(
-            lambda s: s.is_armable and s.home is not None and s.global_position is not None,
+            lambda s: (
+                (s.is_armable or (self.resume is not None and s.armed))
+                and s.home is not None
+                and s.global_position is not None
+            ),
             "armable with home set",
             _PREFLIGHT_TIMEOUT_S,
             guarded=False,
         )
         await self._say_the_speed()
         self._phase(MissionPhase.ARM)
-        if self.m.takeoff == "manual":
+        if self.resume is not None and await self._flying():
+            # the companion died in the air: the autopilot's own failsafe has it (PX4's
+            # COM_OBL_RC_ACT after COM_OF_LOSS_T; ArduPilot holds after GUID_TIMEOUT)
+            self._event(f"resume: the vehicle is in the air ({v.state.mode}): taking it back")
+            await self._take_control()
+            self._phase(MissionPhase.TRANSIT)
+        elif self.m.takeoff == "manual":
             await self._await_handover()
             self._phase(MissionPhase.TRANSIT)
         else:
             await self._arm_and_take_off()
             self._phase(MissionPhase.TRANSIT)
         self._flight_start_t = self.clock.now()
-        await self._go_to(self.m.start_m, "the start")
+        battery = v.state.battery
+        self._battery_at_start = None if battery is None else battery.remaining
+        goal, what = self._first_goal()
+        await self._go_to(goal, what)
         self._phase(MissionPhase.ACQUIRE)
         self._sensor_needed_t = self.clock.now()  # a sensor never heard is silent from here
-        status = self._tracker_start()
+        if self.resume is not None and self.resume.point.measurements:
+            status = self.resume.status  # the tracker as the flight before left it
+            self._note_status(status)
+        else:
+            status = self._tracker_start()
         if self.tracker.mode == "step":
             await self._track_in_steps(status)
         else:
             await self._track_continuously(status)
         return await self._estimate_and_return()
+
+    def _first_goal(self) -> tuple[tuple[float, float], str]:
+        """Where the transit goes: the start; resumed, where the loop stopped.
+
+        A continuous tracker goes on from its last reading's place; a step
+        tracker goes straight to the target it had set next.
+        """
+        if self.resume is None or self.resume.point.stop_m is None:
+            return self.m.start_m, "the start"
+        target = self.resume.status.target
+        if self.tracker.mode == "step" and target is not None:
+            return target.xy_m, "the next target"
+        return self.resume.point.stop_m, "where the loop stopped"
+
+    async def _flying(self) -> bool:
+        """Whether the vehicle is in the air: its landed state, once heard (3 s at most)."""
+        await self._wait(
+            lambda s: s.landed_state is not LandedState.UNDEFINED, "", _LANDED_WAIT_S,
+            guarded=False, raises=False,
+        )  # fmt: skip
+        s = self._vehicle.state
+        if s.landed_state is not LandedState.UNDEFINED:
+            return s.in_air
+        position = s.global_position
+        return s.armed and position is not None and position.relative_alt_m > 0.5
 
     async def _say_the_speed(self) -> None:
         """Say the speed the loop will be flown at: cruise, or the autopilot's limit if lower."""
@@ -340,19 +403,37 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
             status = await self._feed(m)
 
     async def _feed(self, m: Measurement) -> TrackerStatus:
-        self.record.measurement(m)
+        m = self._on_tracker_axis(m)
         accuracy = self._vehicle.state.gps_accuracy_m
+        position = self._vehicle.state.global_position
+        height_m = None if position is None else position.relative_alt_m
+        self.record.measurement(m, height_m=height_m, h_acc_m=accuracy)
         if accuracy is not None:
             self.position_accuracies_m.append(accuracy)
         self.path.append((m.xy_m[0], m.xy_m[1], m.value))
-        position = self._vehicle.state.global_position
-        height_m = None if position is None else position.relative_alt_m
         self.path_rows.append((m.t, utc_now(), height_m))
+        self._loop_t = (m.t, m.t) if self._loop_t is None else (self._loop_t[0], m.t)
         before = self.compute_s
         status = await self._compute(self.tracker.step, m)
         self.step_compute_s += self.compute_s - before
         self._note_status(status)
         return status
+
+    def _on_tracker_axis(self, m: Measurement) -> Measurement:
+        """``m`` with its time on the tracker's axis: resumed, after the last reading recorded.
+
+        The autopilot's clock of a new flight (a reboot, a battery swap) starts
+        again; the tracker's fit window and budget run on reading times. This
+        part's readings are shifted as one, its first a sensor period after the
+        last before it: the tracker sees one flight, paused where it stopped.
+        """
+        last_t = None if self.resume is None else self.resume.point.last_t
+        if last_t is None:
+            return m
+        if self._t_offset is None:
+            self._t_offset = last_t + 1.0 / self.mission.sensor.rate_hz - m.t
+            self.record.write("event", self.clock.now(), text="resume", t_offset_s=self._t_offset)
+        return dataclasses.replace(m, t=m.t + self._t_offset)
 
     async def _compute(self, function: Callable[[Any], T], argument: Any) -> T:
         """``function(argument)``, in a worker thread when ``offload_compute``.
@@ -510,6 +591,12 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
             counters=flight_counters(self),
             events=list(self.events),
             quality=self.quality if self._judged else quality_record(self.tracker, None),
+            earlier_parts=[]
+            if self.resume is None
+            else [p.summary() for p in self.resume.point.parts],
+            part_utc_start=self.part_utc_start,
+            budget_used_before_s=self._budget_used_s,
         )
+        self._write_track(force=True)
         self.record.write("end", end, **outcome.summary())
         return outcome

@@ -16,6 +16,7 @@ import asyncio
 import collections
 import contextlib
 import logging
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -32,6 +33,7 @@ from companion.mission.geofence import Geofence
 from companion.mission.intake import Reading, ReadingIntake
 from companion.mission.phases import MissionPhase, PhaseMachine
 from companion.mission.record import FlightRecord, PathRow, utc_now
+from companion.mission.resume import Resumed
 from companion.tracking.base import PartialBoundary, Tracker, make_tracker
 from companion.tracking.records import TrackerStatus
 
@@ -70,6 +72,11 @@ class RunnerState:
         Say how far in the autopilot's time the runner has got, for the fake
         autopilot's lockstep (`companion.mavlink.lockstep`); the link's clock
         must be an `AutopilotClock`.
+    resume
+        The flight to continue (``--resume``): its tracker, rebuilt from the
+        readings recorded, is flown on from where it stopped, and this
+        flight's records are appended to the same record as its next part
+        (`companion.mission.resume`).
     """
 
     def __init__(
@@ -82,6 +89,7 @@ class RunnerState:
         progress_every_s: float = _PROGRESS_EVERY_S,
         offload_compute: bool = True,
         lockstep: bool = False,
+        resume: Resumed | None = None,
     ) -> None:
         self.mission = mission
         self.m = mission.mission
@@ -100,14 +108,22 @@ class RunnerState:
         self.frame = MissionFrame(mission.origin)
         self.fence = None if self.m.geofence is None else Geofence.from_config(self.m.geofence)
         self.phases = PhaseMachine()
-        self.tracker: Tracker = make_tracker(mission)
+        self.resume = resume
+        self.tracker: Tracker = make_tracker(mission) if resume is None else resume.tracker
         self.status: TrackerStatus | None = None
         self.vehicle: Vehicle | None = None
         self.intake: ReadingIntake | None = None
         self.readings: asyncio.Queue[tuple[float, Reading]] = asyncio.Queue()  # (arrival, r)
         self.path: list[tuple[float, float, float]] = []
         self.path_rows: list[PathRow] = []  # each reading's (t [s], UTC, height above home [m])
-        self.utc_start = utc_now()
+        self.utc_start = utc_now()  # the mission's: its first part's, when resumed
+        self.part_utc_start = self.utc_start  # this flight's
+        self._budget_used_s = 0.0  # the time budget spent by the flights before this one [s]
+        self._t_offset: float | None = None  # this part's readings' shift onto the tracker's axis
+        self._loop_t: tuple[float, float] | None = None  # (first, latest) reading's t, that axis
+        self._battery_at_start: float | None = None  # the charge at this flight's transit
+        self._track_written = 0  # the track's points in the record so far
+        self._track_written_t = -math.inf  # when last written [s, clock]
         self.track: list[tuple[float, float]] = []
         self.events: list[str] = []
         self.fence_clamps = 0
@@ -140,6 +156,17 @@ class RunnerState:
         self._waiting = ""  # what a pause waits for, for the progress line ("" while flying)
         self.speed_limit_m_s: float | None = None  # the autopilot's, as read at preflight
         self._shown_fraction = 0.0  # the loop's fraction as last shown: it never goes back
+        if resume is not None:  # what the flights before this one measured
+            point = resume.point
+            self.path = [(m.xy_m[0], m.xy_m[1], m.value) for m in point.measurements]
+            self.path_rows = list(point.rows)
+            self.position_accuracies_m = list(point.accuracies_m)
+            self.utc_start = point.parts[0].utc_start or self.utc_start
+            self._budget_used_s = point.flight_time_s
+            if point.measurements:
+                self._loop_t = (point.measurements[0].t, point.measurements[-1].t)
+            self._looks_reported = len(getattr(self.tracker, "second_looks", []))
+            self._false_closures_reported = len(getattr(self.tracker, "false_closures", []))
 
     def _held_t(self) -> float | None:
         """The arrival [s, clock] of the oldest thing not yet answered; None if none (lockstep).
@@ -217,7 +244,7 @@ class RunnerState:
 
     def _phase(self, to: MissionPhase) -> None:
         self.phases.advance(to)
-        self.record.write("phase", self.clock.now(), phase=to.value)
+        self.record.write("phase", self.clock.now(), phase=to.value, utc=utc_now())
         self.say(f"phase: {to.value}")
 
     def _event(self, text: str, *, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:

@@ -24,6 +24,7 @@ from companion.mission.runner_state import POLL_S, RunnerState
 __all__ = ["RunnerStreams"]
 
 _STATUSTEXT_EVERY_S = 10.0
+_TRACK_EVERY_S = 1.0  # the vehicle's track goes into the record this often [s, clock]
 
 
 class RunnerStreams(RunnerState):
@@ -78,6 +79,7 @@ class RunnerStreams(RunnerState):
                 xy = self.frame.to_local(s.global_position.lat_deg, s.global_position.lon_deg)
                 if not self.track or math.dist(xy, self.track[-1]) > 0.02:
                     self.track.append(xy)
+                self._write_track()
             if self.setpoint_m is None or (not self.priming and s.mode != self._control_mode):
                 continue  # nothing to hold, or the pilot (or the autopilot) has it: send nothing
             goal = self.setpoint_m
@@ -94,6 +96,16 @@ class RunnerStreams(RunnerState):
                     speed_m_s = min(speed_m_s, self.setpoint_speed_m_s)
                 goal, velocity = lead_point(self._position_m(), goal, speed_m_s, period)
             self._send_setpoint(goal, velocity)
+
+    def _write_track(self, *, force: bool = False) -> None:
+        """The track's new points into the record, once a second (or now, with ``force``)."""
+        now = self.clock.now()
+        if len(self.track) > self._track_written and (
+            force or now - self._track_written_t >= _TRACK_EVERY_S
+        ):
+            points = [[round(x, 3), round(y, 3)] for x, y in self.track[self._track_written :]]
+            self.record.write("track", now, xy_m=points)
+            self._track_written, self._track_written_t = len(self.track), now
 
     def _send_setpoint(
         self, xy_m: tuple[float, float], velocity_m_s: tuple[float, float] | None = None
@@ -148,7 +160,8 @@ class RunnerStreams(RunnerState):
     def _progress_line(self) -> str:
         left = ""
         if self._flight_start_t is not None:
-            remaining = self.m.time_budget_s - (self.clock.now() - self._flight_start_t)
+            spent = self.clock.now() - self._flight_start_t + self._budget_used_s
+            remaining = self.m.time_budget_s - spent
             left = f", {remaining:.0f} s of budget left"
         return (
             f"[{self.phases.phase.value:8s}] {self._doing()}, "
