@@ -177,3 +177,49 @@ def test_readings_are_fsynced_once_a_second_and_every_other_record_at_once(
     assert count >= 2
     # flushed as written: a reader sees every line, whatever was synced
     assert sum(r["kind"] == "measurement" for r in read_records(tmp_path / "flight.jsonl")) == 200
+
+
+def test_a_companion_killed_in_the_air_takes_the_vehicle_back_from_the_autopilots_failsafe(
+    tmp_path: Path,
+) -> None:
+    """PX4 over UDP, the fake started apart (it outlives the companion): killed 40 % round,
+    the vehicle is held by PX4's offboard-loss failsafe (COM_OBL_RC_ACT: hold) until
+    ``fly --resume`` takes it back in the air and finishes the loop."""
+    path = write_mission(
+        tmp_path, {"sim": {"vehicle": {"offboard_loss_action": "hold"}}}, base="demo.yaml"
+    )
+    out, log = tmp_path / "out", tmp_path / "fake.log"
+    fake_cmd = [sys.executable, "-m", "fakeautopilot.cli", str(path), "--listen"]
+    fake_cmd += ["udpin:127.0.0.1:0", "--flavour", "px4", "--speedup", "5", "--no-status"]
+    with log.open("wb") as fh:
+        fake = subprocess.Popen(fake_cmd, stdout=fh, stderr=subprocess.STDOUT)
+    try:
+        from companion.flight import _wait_until_serving
+
+        port = _wait_until_serving(fake, log)
+        fly = [sys.executable, "-m", "companion.cli", "fly", str(path), "--speedup", "5"]
+        fly += ["--connect", f"udpout:127.0.0.1:{port}"]
+        child = subprocess.Popen(
+            [*fly, "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT
+        )
+        try:
+            deadline = time.monotonic() + 300.0
+            while child.poll() is None and _swept(out / "flight.jsonl") < 0.4:
+                assert time.monotonic() < deadline, "the loop never got that far"
+                time.sleep(0.02)
+            os.kill(child.pid, signal.SIGKILL)
+        finally:
+            child.wait(timeout=60)
+        time.sleep(1.0)  # 5 s of sim: past COM_OF_LOSS_T, PX4 holds
+        resumed = subprocess.run(
+            [*fly, "--resume", str(out)], capture_output=True, text=True, timeout=600, check=False
+        )
+    finally:
+        fake.terminate()
+        fake.wait(timeout=30)
+    text = resumed.stdout + resumed.stderr
+    assert resumed.returncode == 0, text
+    assert "resume: the vehicle is in the air (AUTO.LOITER): taking it back" in text, text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "done"
+    assert [p["ended"] for p in summary["parts"]] == ["killed", "done"]
