@@ -31,7 +31,7 @@ _SILENCE_S = 0.5  # a silence this long may end PX4's OFFBOARD (COM_OF_LOSS_T 1 
 _ALERT_RECENT_S = 3.0
 _ALERT_WAIT_S = 1.0
 # the battery swap's forecast (_swap_needed)
-_SWAP_LEARN_S = 20.0  # this flight's drain is measured over this much of it first [s]
+_SWAP_LEARN_S = 10.0  # this flight's drain is measured over this much of it first [s]
 _SWAP_FROM_FRACTION = 0.1  # ... and the loop's time per fraction once it is this far round
 _SWAP_MARGIN = 1.5  # the way home is priced this many times its time at cruise
 _DESCENT_M_S = 1.0  # the landing's descent rate, for that price [m/s]

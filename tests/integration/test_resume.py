@@ -223,3 +223,32 @@ def test_a_companion_killed_in_the_air_takes_the_vehicle_back_from_the_autopilot
     summary = json.loads((out / "summary.json").read_text())
     assert summary["outcome"] == "done"
     assert [p["ended"] for p in summary["parts"]] == ["killed", "done"]
+
+
+def test_the_runner_lands_for_a_battery_swap_and_the_resume_finishes_the_loop(
+    tmp_path: Path,
+) -> None:
+    """A battery of 150 mAh (36 s at the fake's 15 A) cannot fly the demo's loop: the
+    runner lands for a swap, says how to resume, and the resume, on a fresh battery
+    (``sim.vehicle`` may differ), finishes it."""
+    small = write_mission(
+        tmp_path / "small", {"sim": {"vehicle": {"battery_capacity_mah": 150}}}, base="demo.yaml"
+    )
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "companion.cli", "demo", "--speedup", SPEEDUP]
+    first = subprocess.run(
+        [*cmd, str(small), "--out", str(out)], capture_output=True, text=True, timeout=600
+    )
+    assert first.returncode == 3, first.stdout + first.stderr
+    assert "FAILSAFE battery_swap:" in first.stdout and "landing for a battery swap" in first.stdout
+    assert f"resume with: companion demo --speedup {SPEEDUP} {small} --resume {out}" in first.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["failsafe"].startswith("battery_swap") and summary["samples"] > 10
+    big = write_mission(tmp_path / "big", {}, base="demo.yaml")
+    second = subprocess.run(
+        [*cmd, str(big), "--resume", str(out)], capture_output=True, text=True, timeout=600
+    )
+    assert second.returncode == 0, second.stdout + second.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert [p["ended"] for p in summary["parts"]] == ["aborted", "done"]
+    assert summary["parts"][0]["failsafe"].startswith("battery_swap")
