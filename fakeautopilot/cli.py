@@ -3,7 +3,8 @@
 ::
 
     fakeautopilot MISSION.yaml --listen URL [--listen URL ...] --flavour px4|ardupilot
-                  [--speedup N] [--lockstep] [--tlog FILE] [--no-sensor] [fault flags]
+                  [--speedup N] [--lockstep] [--tlog FILE] [--journal FILE] [--no-sensor]
+                  [fault flags]
     fakeautopilot sensor MISSION.yaml --attach URL [--speedup N]
     fakeautopilot truth MISSION.yaml --beta B --out FILE.csv [--interior X Y | --near X Y]
 
@@ -78,6 +79,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="never run ahead of a companion that reports its progress (at most --speedup)",
     )
     p.add_argument("--tlog", type=Path, help="write a .tlog of every frame")
+    p.add_argument(
+        "--journal",
+        type=Path,
+        metavar="FILE",
+        help="write JSON lines of every reading the sensor sent, every change of the "
+        "vehicle's state and every fault injected (what a soak checks the companion against)",
+    )
     p.add_argument(
         "--no-sensor", action="store_true", help="do not run the radiation sensor in-process"
     )
@@ -190,6 +198,7 @@ async def _serve(args: argparse.Namespace, mission: SimMissionFile) -> None:
         speedup=args.speedup,
         lockstep=args.lockstep,
         tlog=args.tlog,
+        journal=args.journal,
         with_sensor=not args.no_sensor,
         status=status,
         signing_key=_key(args.signing_key),

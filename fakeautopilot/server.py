@@ -52,6 +52,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from companion.config import SimMissionFile
 from fakeautopilot.clock import SimClock
 from fakeautopilot.faults import FaultPlan, FaultRecord
+from fakeautopilot.journal import Journal
 from fakeautopilot.links import Endpoint, Link, LinkHub, parse_endpoint
 from fakeautopilot.lockstep import Lockstep
 from fakeautopilot.modes import Flavour
@@ -134,6 +135,10 @@ class FakeAutopilot:
         Never step more than ``Lockstep.lead_s`` past what a lockstep client
         (a companion that says how far it has got, `fakeautopilot.lockstep`)
         has taken in: a flight at any ``speedup`` is then the same flight.
+    journal
+        Path of a JSON-lines journal of every reading the sensor sent, every
+        change of the vehicle's state and every fault injected
+        (`fakeautopilot.journal`): what a soak checks the companion against.
     """
 
     def __init__(
@@ -152,6 +157,7 @@ class FakeAutopilot:
         ticking: bool = True,
         lockstep: bool = False,
         signing_key: bytes | None = None,
+        journal: str | Path | None = None,
     ) -> None:
         self.mission = mission
         self.flavour = flavour
@@ -180,6 +186,8 @@ class FakeAutopilot:
         self._sensor_encoder = self.signing.encoder(system_id, mission.sensor.component_id)
         self._tlog_path = tlog
         self.tlog: TlogWriter | None = None
+        self._journal_path = journal
+        self.journal: Journal | None = None
         self._status = status
         self.state = ServerState.UNOPENED
         self.links: dict[str, Link] = {}
@@ -202,6 +210,8 @@ class FakeAutopilot:
             raise RuntimeError(f"FakeAutopilot is {self.state.value}; make a new one")
         if self._tlog_path is not None:
             self.tlog = TlogWriter(self._tlog_path, self.vehicle.epoch_unix_s)
+        if self._journal_path is not None:
+            self.journal = Journal(self._journal_path)
         try:
             for endpoint in self.endpoints:
                 try:
@@ -233,6 +243,8 @@ class FakeAutopilot:
         self.hub.close()
         if self.tlog is not None:
             self.tlog.close()
+        if self.journal is not None:
+            self.journal.close(self.clock.t)
         if self._status is not None and self.state is ServerState.RUNNING:
             self._status.write("\n")
         self.state = ServerState.CLOSED
@@ -346,7 +358,9 @@ class FakeAutopilot:
             xy = self.vehicle.true_xy_m(t)  # the sensor reads where the vehicle really is
             height = self.vehicle.kinematics.height_m  # true height above home [m]
             for msg in self.sensor.tick(t, xy, self.vehicle.time_boot_ms(t), height):
-                self._from_internal_sensor(msg, t)
+                copies = self._from_internal_sensor(msg, t)
+                if self.journal is not None and msg.get_type() == "NAMED_VALUE_FLOAT":
+                    self.journal.reading(t, msg.time_boot_ms, msg.value, copies=copies)
         self._emit(self.vehicle.tick(t), t)
         if self.lockstep is not None and self.lockstep.clients:
             # the sim's time at the sim's resolution, for the clients to answer to
@@ -416,18 +430,21 @@ class FakeAutopilot:
             return
         self._emit(replies, now)
 
-    def _from_internal_sensor(self, msg: mavlink.MAVLink_message, now: float) -> None:
+    def _from_internal_sensor(self, msg: mavlink.MAVLink_message, now: float) -> int:
+        """Route one of the sensor's messages; how many copies left on external links."""
         raw = msg.pack(self._sensor_encoder)
         self._sensor_encoder.seq = (self._sensor_encoder.seq + 1) % 256
         if self.tlog is not None:
             self.tlog.write(now, raw)
         route = self.router.route(INTERNAL_SENSOR_LINK, msg)
+        copies = 0
         for other in route.forward:
             target = self.links.get(str(other))
             if target is not None:
-                self._send(target, raw, now)
+                copies += self._send(target, raw, now)
         if route.to_autopilot:
             self._handle(msg, now, INTERNAL_SENSOR_LINK)
+        return copies
 
     def _emit(self, outgoing: list[Outgoing], now: float) -> None:
         system_id = self.vehicle.system_id
@@ -445,21 +462,28 @@ class FakeAutopilot:
                     logged = True
                 self._send(link, data, now)
 
-    def _send(self, link: Link, data: bytes, now: float) -> None:
-        for delay in self.faults.downlink(now):
+    def _send(self, link: Link, data: bytes, now: float) -> int:
+        """Send ``data`` through the downlink's faults; the copies that went (or will go)."""
+        delays = self.faults.downlink(now)
+        for delay in delays:
             if delay <= 0:
                 link.send(data)
             else:
                 heapq.heappush(self._heap, (now + delay, next(self._order), "down", link, data))
+        return len(delays)
 
     def _log_faults(self) -> None:
         for record in self.faults.drain():
+            if self.journal is not None:
+                self.journal.fault(record)
             self.fault_counts[record.kind] += 1
             if len(self.fault_log) < 100_000:
                 self.fault_log.append(record)
             logger.info("fault at t=%.3f s: %s %s", record.t_s, record.kind, record.detail)
 
     def _log_state(self, t: float) -> None:
+        if self.journal is not None:
+            self.journal.state(t, self.vehicle.status(t))
         key = (self.vehicle.mode.value, self.vehicle.armed)
         if key != self._last_mode:
             self._last_mode = key

@@ -122,6 +122,7 @@ async def fly_in_memory(
     tick_s: float = 0.05,
     mangle: Callable[[bytes], list[bytes]] | None = None,
     fake_signing_key: bytes | None = None,
+    journal: Path | None = None,
 ) -> Flight:
     """Fly ``mission_path`` against the fake autopilot in memory; see the module docstring.
 
@@ -154,6 +155,8 @@ async def fly_in_memory(
         The key the fake autopilot holds at boot (PX4 signs and checks with it when the
         mission's ``sim.vehicle.sign_cfg`` is 1 or 2). The companion signs as the mission's
         ``link.signing`` says.
+    journal
+        Where the fake autopilot writes its journal (``fakeautopilot.journal``).
     """
     mission = load_mission(mission_path)
     sim_mission = load_sim_mission(mission_path)
@@ -166,6 +169,7 @@ async def fly_in_memory(
         ticking=False,
         tick_s=tick_s,
         signing_key=fake_signing_key,
+        journal=journal,
     )
     wire = Wire()
     lines: list[str] = []
