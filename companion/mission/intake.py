@@ -7,7 +7,11 @@ router may duplicate frames, so echoes and repeats are dropped, not counted
 twice. A reading is placed where the vehicle was at the reading's
 ``time_boot_ms`` (interpolating the position history), not where the vehicle
 is when it arrives. Readings that are NaN, negative or outside the sensor's
-``valid_range`` are rejected and counted by reason.
+``valid_range`` are rejected and counted by reason. Every reading of the
+configured sensor, good or rejected, is handed to ``on_reading`` as it is
+taken in (the runner writes each to ``flight.jsonl``), so a flight's record
+holds every reading that reached the companion, not only those the tracker
+used.
 
 Pure: no I/O, no clock.
 
@@ -73,9 +77,17 @@ class ReadingIntake:
         a second sensor, another vehicle, a spoofer) and ``other_name``.
     """
 
-    def __init__(self, cfg: SensorConfig, *, autopilot_system_id: int) -> None:
+    def __init__(
+        self,
+        cfg: SensorConfig,
+        *,
+        autopilot_system_id: int,
+        on_reading: Callable[[int, float, str], None] | None = None,
+    ) -> None:
         self.cfg = cfg
         self.system_id = autopilot_system_id
+        # each reading of ours as taken in: (time_boot_ms, value, why rejected or "")
+        self.on_reading = on_reading
         self.accepted = 0
         self.rejected: Counter[str] = Counter()
         self.ignored: Counter[str] = Counter()
@@ -94,16 +106,15 @@ class ReadingIntake:
             self.ignored["echo" if echo else "other_sender"] += 1
             return None
         value = float(msg.value)
-        reason = self._invalid(value)
+        key = (int(msg.time_boot_ms), value)
+        reason = self._invalid(value) or ("duplicate" if key in self._recent else "")
+        if self.on_reading is not None:
+            self.on_reading(key[0], value, reason)
         if reason:
             self.rejected[reason] += 1
             return None
-        key = (int(msg.time_boot_ms), value)
-        if key in self._recent:
-            self.rejected["duplicate"] += 1
-            return None
         self._recent.append(key)
-        return RawReading(int(msg.time_boot_ms), value)
+        return RawReading(*key)
 
     def place(
         self,

@@ -4,9 +4,10 @@ Each line is written and flushed as it happens, so a crash loses nothing
 already measured; ``companion replay`` re-runs the tracker and the
 estimation from it. The first line holds the resolved mission.
 
-Record kinds: ``mission``, ``phase``, ``measurement`` (a tracker input),
-``status`` (a tracker output), ``event`` (failsafes and other news),
-``end`` (the outcome).
+Record kinds: ``mission``, ``phase``, ``reading`` (every sensor reading as
+it reached the companion, with why it was rejected, if it was),
+``measurement`` (a tracker input), ``status`` (a tracker output), ``event``
+(failsafes and other news), ``end`` (the outcome).
 """
 
 from __future__ import annotations
@@ -69,6 +70,10 @@ class FlightRecord:
             raise RuntimeError(f"{self.path}: flight record is not open")
         self._fh.write(json.dumps(_clean({"kind": kind, "t": t, **data})) + "\n")
         self._fh.flush()
+
+    def reading(self, t: float, time_boot_ms: int, value: float, rejected: str = "") -> None:
+        """One sensor reading as taken in at ``t`` [s]: ``rejected`` names why, if it was."""
+        self.write("reading", t, time_boot_ms=time_boot_ms, value=value, rejected=rejected or None)
 
     def measurement(self, m: Measurement) -> None:
         self.write("measurement", m.t, xy_m=list(m.xy_m), value=m.value, utc=utc_now())

@@ -209,7 +209,9 @@ class MissionRunner:
         vehicle = Vehicle(self.link, found, commander=commander)
         async with vehicle, asyncio.TaskGroup() as tasks:
             self.vehicle = vehicle
-            self.intake = ReadingIntake(self.mission.sensor, autopilot_system_id=vehicle.target[0])
+            self.intake = ReadingIntake(
+                self.mission.sensor, autopilot_system_id=vehicle.target[0], on_reading=self._took
+            )
             self._control_mode = "OFFBOARD" if self._px4 else "GUIDED"
             helpers = [
                 tasks.create_task(self._read_sensor()),
@@ -908,6 +910,9 @@ class MissionRunner:
                     elif placed is not None:
                         still.append((arrival_t, placed))
                 pending = still
+
+    def _took(self, time_boot_ms: int, value: float, rejected: str) -> None:
+        self.record.reading(self.clock.now(), time_boot_ms, value, rejected)
 
     def _position_at(self, time_boot_ms: int) -> tuple[float, float] | None:
         p = self._vehicle.global_position_at(time_boot_ms)
