@@ -16,10 +16,14 @@ The protocol, over the companion's own MAVLink link:
 - the companion sends SYSTEM_TIME with ``time_unix_usec`` 0 and
   ``time_boot_ms`` = the autopilot's time up to which it has handled
   everything it received (as PX4 and ArduPilot ignore such a SYSTEM_TIME, it
-  is harmless to send to a real vehicle);
+  is harmless to send to a real vehicle); the fake puts it on the sim's time
+  (after a reboot of the autopilot, from that boot), which is what this
+  module is told (``reached_ms``);
 - from the first such message the link is a lockstep client: the fake sends
   it its SYSTEM_TIME every tick, so that the companion learns the sim's time
-  at the sim's resolution, and waits for it before each step;
+  at the sim's resolution, and waits for it before each step; neither the
+  reports nor these SYSTEM_TIMEs meet the link's faults (a lost one would
+  stall both sides);
 - a client silent for ``grace_s`` of wall time is not waited for (a companion
   that died must meet the autopilot's own failsafes, as on a real vehicle);
   the wait resumes when it speaks again.

@@ -201,6 +201,7 @@ class FakeAutopilot:
         self.ticks = 0
         self.handler_errors = 0
         self.lockstep = Lockstep() if lockstep else None
+        self._boots_t: list[float] = [self.vehicle.boot_t]  # sim time of each boot [s]
         self._reported = asyncio.Event()  # a lockstep client said how far it has got
 
     # -- lifetime ----------------------------------------------------------------
@@ -362,14 +363,47 @@ class FakeAutopilot:
                 if self.journal is not None and msg.get_type() == "NAMED_VALUE_FLOAT":
                     self.journal.reading(t, msg.time_boot_ms, msg.value, copies=copies)
         self._emit(self.vehicle.tick(t), t)
+        if self.vehicle.boot_t != self._boots_t[-1]:
+            self._boots_t.append(self.vehicle.boot_t)  # rebooted: its time_boot_ms restarts
         if self.lockstep is not None and self.lockstep.clients:
-            # the sim's time at the sim's resolution, for the clients to answer to
-            time_msg = mavlink.MAVLink_system_time_message(
-                round((self.vehicle.epoch_unix_s + t) * 1e6), self.vehicle.time_boot_ms(t)
-            )
-            self._emit([Outgoing(time_msg, client) for client in self.lockstep.clients], t)
+            self._tell_clients_the_time(t)
         self._log_faults()
         self._log_state(t)
+
+    def _tell_clients_the_time(self, t: float) -> None:
+        """The sim's time at the sim's resolution, for the lockstep clients to answer to.
+
+        Past the link's faults, as the clients' reports are (`_on_message`): the
+        lockstep is the sim's own business. Were a lost SYSTEM_TIME to count, a
+        client that missed one would wait to hear the next while the sim waited
+        for its report: both stalled until the client's keep-alive gave up (a
+        minute), while the client's clock ran on and fired its timeouts.
+        """
+        assert self.lockstep is not None
+        time_msg = mavlink.MAVLink_system_time_message(
+            round((self.vehicle.epoch_unix_s + t) * 1e6), self.vehicle.time_boot_ms(t)
+        )
+        for client in self.lockstep.clients:
+            link = self.links.get(str(client))
+            if link is None or link.closed:
+                continue
+            data = link.encode(time_msg, self.vehicle.system_id, 1)
+            if self.tlog is not None:
+                self.tlog.write(t, data)
+            link.send(data)
+
+    def _reported_sim_ms(self, boot_ms: int) -> int:
+        """A lockstep report's ``time_boot_ms`` as sim time [ms]: of the latest boot it fits.
+
+        After a reboot the autopilot's time starts again; a report sent just before
+        it, still on its way, belongs to the boot before.
+        """
+        now_ms = round(self.clock.t * 1000.0)
+        for boot_t in reversed(self._boots_t):
+            sim_ms = round(boot_t * 1000.0) + boot_ms
+            if sim_ms <= now_ms + 1:
+                return sim_ms
+        return boot_ms
 
     # -- data path -------------------------------------------------------------------
 
@@ -389,7 +423,8 @@ class FakeAutopilot:
 
     def _on_message(self, link: Link, msg: mavlink.MAVLink_message) -> None:
         if self.lockstep is not None and _is_lockstep_report(msg):
-            self.lockstep.report(link.link_id, int(msg.time_boot_ms), wall_s=time.monotonic())
+            reached_ms = self._reported_sim_ms(int(msg.time_boot_ms))
+            self.lockstep.report(link.link_id, reached_ms, wall_s=time.monotonic())
             self._reported.set()
             return  # the sim's own business, not the vehicle's
         now = self.clock.t

@@ -300,6 +300,11 @@ class FakeVehicle:
     def rebooting(self) -> bool:
         return self._rebooting_until is not None
 
+    @property
+    def boot_t(self) -> float:
+        """Sim time [s] of the last boot: where ``time_boot_ms`` counts from."""
+        return self._state.boot_t
+
     def time_boot_ms(self, now: float) -> int:
         """The autopilot's ``time_boot_ms`` at sim time ``now``."""
         return max(0, int((now - self._state.boot_t) * 1000.0))

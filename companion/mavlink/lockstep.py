@@ -8,6 +8,8 @@ something is still being worked on (a fit in a worker thread, a queued
 reading), it says only as far as that thing's arrival, and the sim waits
 there. A flight at any ``--speedup`` is then the same flight: the companion's
 CPU costs it no sim time, as it would cost none at 1x on a fast host.
+After the autopilot reboots (its ``time_boot_ms`` starts again, the clock's
+``reboots`` counts it), the reports start again from the new boot's time.
 
 It is for the simulator only. PX4 and ArduPilot ignore a SYSTEM_TIME without
 a wall time, so a report reaching a real vehicle does nothing.
@@ -47,6 +49,7 @@ async def report_progress(
     """
     sent = -1
     said = _Said()
+    reboots = clock.reboots
     while True:
         try:  # not wait_for: in 3.11 it can swallow the cancel that ends the flight
             async with asyncio.timeout(KEEPALIVE_S):
@@ -61,6 +64,8 @@ async def report_progress(
         reached = clock.latest_boot_ms
         if reached is None:
             continue
+        if clock.reboots != reboots:  # its time_boot_ms started again: so do the reports
+            reboots, sent = clock.reboots, -1
         for _ in range(SETTLE_ROUNDS):
             await asyncio.sleep(0)
         while (hold := held_t()) is not None:

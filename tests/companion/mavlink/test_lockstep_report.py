@@ -36,6 +36,7 @@ class _Clock:
         self.heard = asyncio.Event()
         self.heard.set()
         self.latest_boot_ms = 1000
+        self.reboots = 0
 
     def autopilot_ms(self, t: float) -> int:
         return round(t * 1000)
@@ -61,3 +62,21 @@ async def test_a_silence_longer_than_the_fakes_patience_is_filled(held_at_s, whe
     assert reports[0] == where
     assert len(reports) >= 3  # said again, at least every KEEPALIVE_S
     assert set(reports) == {where}  # and never further than it has got
+
+
+async def test_after_a_reboot_the_reports_start_again_from_the_new_boot_time() -> None:
+    """The autopilot's time_boot_ms restarts: reports stuck at the old boot's would hold the
+    sim where it is until the keep-alive gave up, a minute later."""
+    link, clock = _Link(), _Clock()
+    task = asyncio.create_task(report_progress(link, clock, lambda: None))  # type: ignore[arg-type]
+    await asyncio.sleep(0.05)
+    clock.latest_boot_ms, clock.reboots = 200, 1  # back from a reboot, 200 ms into the new boot
+    clock.heard.set()
+    await asyncio.sleep(0.05)
+    clock.latest_boot_ms = 240
+    clock.heard.set()
+    await asyncio.sleep(0.05)
+    task.cancel()
+    with contextlib.suppress(asyncio.CancelledError):
+        await task
+    assert link.reports == [1000, 200, 240]
