@@ -10,7 +10,8 @@ A reading is identified by ``(time_boot_ms, value)``, the value as float32
 and NaN as null on both sides. A reading counts as *expected* when the link
 let it out (``copies`` >= 1) while a companion was connected: from its
 ``preflight`` phase (it has found the autopilot and takes readings in) to
-its ``end`` record (or, for a companion killed, its last record), less
+its ``end`` record (or, for a companion killed, its last record; a file a
+resumed companion appended to holds one run from each ``mission`` record), less
 ``margin_s`` at each edge for what was on the wire then. The companion's
 clock is the autopilot's, continuous through a reboot, so its window is put
 on the sim's time by the offset of the readings matched at each end. An
@@ -69,6 +70,16 @@ class ReadingTally:
     windows: list[Window] = field(default_factory=list)
 
 
+def runs(flight: list[dict[str, Any]]) -> list[list[dict[str, Any]]]:
+    """A flight record cut at each ``mission`` record: one list a companion's run."""
+    out: list[list[dict[str, Any]]] = []
+    for r in flight:
+        if r.get("kind") == "mission" or not out:
+            out.append([])
+        out[-1].append(r)
+    return out
+
+
 def _flight_window(
     flight: list[dict[str, Any]], sent_t: dict[Key, list[float]], margin_s: float
 ) -> Window | None:
@@ -105,9 +116,10 @@ def tally_readings(
         if not path.exists():
             continue
         flight = list(records(path))
-        window = _flight_window(flight, sent_t, margin_s)
-        if window is not None:
-            tally.windows.append(window)
+        for run in runs(flight):
+            window = _flight_window(run, sent_t, margin_s)
+            if window is not None:
+                tally.windows.append(window)
         for r in flight:
             if r.get("kind") == "reading":
                 key = (r["time_boot_ms"], r["value"])

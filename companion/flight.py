@@ -246,6 +246,7 @@ def fake_autopilot(
     speedup: float,
     log: Path,
     signing_key: Path | None = None,
+    journal: Path | None = None,
 ) -> Iterator[int]:
     """The bundled fake autopilot as a child process on loopback; yields its UDP port.
 
@@ -256,9 +257,11 @@ def fake_autopilot(
     group when the flight ends, however it ends, and on Linux dies with the
     process that started it (``PR_SET_PDEATHSIG``), so a companion killed
     outright (a sweep's worker SIGKILLed) leaves no fake behind. With
-    ``signing_key`` it signs with that key (and checks, as its mission says).
+    ``signing_key`` it signs with that key (and checks, as its mission says);
+    with ``journal`` it writes its journal there (``fakeautopilot --journal``).
     """
-    signing = [] if signing_key is None else ["--signing-key", str(signing_key)]
+    extra = [] if signing_key is None else ["--signing-key", str(signing_key)]
+    extra += [] if journal is None else ["--journal", str(journal)]
     cmd = [
         sys.executable,
         "-m",
@@ -272,7 +275,7 @@ def fake_autopilot(
         f"{speedup:g}",
         "--lockstep",
         "--no-status",
-        *signing,
+        *extra,
     ]
     with log.open("wb") as fh:
         child = subprocess.Popen(
@@ -352,10 +355,12 @@ def demo(
     flavour: str,
     speedup: float,
     unattended: FlightLimits | None = None,
+    journal: Path | None = None,
 ) -> tuple[MissionOutcome, dict[str, Any]]:
     """Start the fake autopilot for ``mission``, fly it, stop it, score the result.
 
-    ``unattended``: as a sweep's task (:func:`_run_flight`).
+    ``unattended``: as a sweep's task (:func:`_run_flight`); ``journal``: the
+    fake autopilot's journal goes there (:func:`fake_autopilot`).
     """
     from companion.simulation import map_grid, mission_field, truth_rings
 
@@ -375,6 +380,7 @@ def demo(
         speedup=speedup,
         log=out / "fakeautopilot.log",
         signing_key=None if signing is None else signing.key_file,
+        journal=journal,
     ) as port:
         outcome = _run_flight(
             mission, f"udpout:127.0.0.1:{port}", out, speedup, lockstep=True, unattended=unattended
