@@ -230,7 +230,8 @@ class FailsafeTriggered(MissionError):
     kind
         Which failsafe: ``pilot_takeover``, ``autopilot_failsafe`` (the
         autopilot left our mode itself, with an alert: its offboard-loss, GPS,
-        battery or geofence failsafe), ``link_lost``, ``sensor_silent``,
+        battery or geofence failsafe), ``autopilot_reboot`` (its clock started
+        again: a fresh autopilot, never commanded again), ``link_lost``, ``sensor_silent``,
         ``time_budget``, ``battery_reserve``, or the phase whose command or
         wait failed.
     message

@@ -274,6 +274,9 @@ class VehicleState:
         The latest `Alert` (a STATUSTEXT of severity CRITICAL or worse), or None.
     time_boot_ms
         The latest autopilot time seen [ms], or None.
+    reboot_t
+        When the autopilot's time last went back by more than a second: it
+        rebooted [s, clock]; None if it has not since the state began.
     """
 
     autopilot: Autopilot
@@ -296,6 +299,7 @@ class VehicleState:
     last_heartbeat_t: float | None = None
     alert: Alert | None = None
     time_boot_ms: int | None = None
+    reboot_t: float | None = None
 
     @property
     def is_armable(self) -> bool:
@@ -338,6 +342,9 @@ def _battery(voltage_mv: float | None, current_ca: int, remaining_pct: int) -> B
         current_a=None if current_ca < 0 else current_ca * _CA,
         remaining=None if remaining_pct < 0 else remaining_pct / 100.0,
     )
+
+
+_CLOCKED = frozenset({"ATTITUDE", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED"})  # the boot clock
 
 
 class VehicleStateTracker:
@@ -408,6 +415,9 @@ class VehicleStateTracker:
             return self.state
         time_boot_ms = getattr(msg, "time_boot_ms", None)
         if time_boot_ms is not None:
+            last_ms = self.state.time_boot_ms
+            if msg.get_type() in _CLOCKED and last_ms is not None and time_boot_ms < last_ms - 1000:
+                changes["reboot_t"] = t  # its clock started again (a reordered frame is < 1 s)
             changes["time_boot_ms"] = int(time_boot_ms)
         self.applied += 1
         self.state = dataclasses.replace(self.state, t=t, **changes)

@@ -692,6 +692,10 @@ class MissionRunner:
         now = self.clock.now()
         heard_t = self._last_heard_t()
         self._note_silence(now, heard_t)
+        if s.reboot_t is not None and not s.armed:  # up again disarmed, its home and state gone
+            self.setpoint_m = None
+            why = f"the autopilot rebooted (its clock started again): now {s.mode}, disarmed"
+            raise FailsafeTriggered("autopilot_reboot", why, returns=False)
         # the pilot, or the autopilot's own failsafe, took the vehicle: never fight them
         if s.mode != self._control_mode and not self.priming and self.setpoint_m is not None:
             self.setpoint_m = None

@@ -103,6 +103,22 @@ def test_local_position_and_its_history(autopilot_source: Any) -> None:
     assert tracker.position_at(2000) is None
 
 
+def test_a_clock_that_goes_back_is_a_reboot_a_reordered_frame_is_not(
+    autopilot_source: Any,
+) -> None:
+    tracker = VehicleStateTracker(PX4)
+
+    def local(t_ms: int, t: float) -> Any:
+        msg = autopilot_source.mav.local_position_ned_encode(t_ms, 0.0, 0.0, -2.0, 0, 0, 0)
+        return tracker.apply(autopilot_source(msg), t=t)
+
+    local(30_000, 30.0)
+    assert local(29_900, 30.1).reboot_t is None  # 100 ms late: reordered on the link
+    assert local(30_100, 30.2).reboot_t is None
+    assert local(150, 32.3).reboot_t == 32.3  # its clock started again
+    assert local(250, 32.4).reboot_t == 32.3
+
+
 def test_heartbeat_mode_armed_and_time(autopilot_source: Any) -> None:
     tracker = VehicleStateTracker(PX4)
     s = tracker.apply(autopilot_source.heartbeat(custom_mode=(4 << 16) | (3 << 24)), t=7.0)
