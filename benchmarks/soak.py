@@ -16,7 +16,10 @@ so that its memory is measured across all the missions), of
   (skipped, and said so, while ``companion fly`` has no ``--resume``).
 
 Each mission must end ``done`` or ``aborted`` with the vehicle safe, judged
-from the fake's journal (landed and disarmed, or in RTL or LAND), and every
+from the fake's journal 60 s of sim time after the companion's end (landed
+and disarmed, or in RTL or LAND: PX4's offboard-loss failsafe holds 5 s
+before it lands, so a vehicle the companion left in Hold is judged once it
+has acted), and every
 reading the fake's sensor let out while a companion was connected must be in
 a ``flight.jsonl`` (``benchmarks/soak_check.py``). Printed: a row a mission
 (outcome, faults, readings sent/recorded/lost, the vehicle at the end, CPU
@@ -54,6 +57,7 @@ ROOT = Path(__file__).resolve().parents[1]
 KINDS = ("blackout", "sensor_garbage", "sensor_dropout", "gps_loss", "reboot", "kill_resume")
 LOOP_S = (20.0, 45.0)  # the demo's loop [s, sim]: 14-47 s, later when the link is lossy
 MISSION_TIMEOUT_S = 600.0  # wall [s]: a mission that takes longer has hung
+LINGER_S = 60.0  # sim [s] the fake runs on after the flight: its own failsafes act, then judged
 
 
 @dataclass
@@ -289,6 +293,7 @@ def fly_one(plan: Plan, base: Path, out: Path, speedup: float) -> Row:
                 speedup=speedup,
                 unattended=FlightLimits(MISSION_TIMEOUT_S),
                 journal=journal,
+                linger_s=LINGER_S,
             )
             outcome = str(summary["outcome"])
             failsafe = "" if result.failsafe is None else result.failsafe.kind

@@ -247,6 +247,7 @@ def fake_autopilot(
     log: Path,
     signing_key: Path | None = None,
     journal: Path | None = None,
+    linger_s: float = 0.0,
 ) -> Iterator[int]:
     """The bundled fake autopilot as a child process on loopback; yields its UDP port.
 
@@ -258,7 +259,9 @@ def fake_autopilot(
     process that started it (``PR_SET_PDEATHSIG``), so a companion killed
     outright (a sweep's worker SIGKILLed) leaves no fake behind. With
     ``signing_key`` it signs with that key (and checks, as its mission says);
-    with ``journal`` it writes its journal there (``fakeautopilot --journal``).
+    with ``journal`` it writes its journal there (``fakeautopilot --journal``),
+    and is left running ``linger_s`` of sim time after the flight (by its
+    journal's clock; 30 s of wall time at most), for its own failsafes to act.
     """
     extra = [] if signing_key is None else ["--signing-key", str(signing_key)]
     extra += [] if journal is None else ["--journal", str(journal)]
@@ -287,8 +290,24 @@ def fake_autopilot(
         )
         try:
             yield _wait_until_serving(child, log)
+            if journal is not None and linger_s > 0:
+                _linger(journal, linger_s)
         finally:
             _stop_group(child)
+
+
+def _journal_t(journal: Path) -> float:
+    """The sim time of a journal's last whole line [s], or 0."""
+    for line in reversed(journal.read_bytes().splitlines()[-3:]):
+        with contextlib.suppress(ValueError, KeyError):
+            return float(json.loads(line)["t"])
+    return 0.0
+
+
+def _linger(journal: Path, sim_s: float, wall_s: float = 30.0) -> None:
+    until, deadline = _journal_t(journal) + sim_s, time.monotonic() + wall_s
+    while _journal_t(journal) < until and time.monotonic() < deadline:
+        time.sleep(0.05)
 
 
 def _die_with_parent() -> None:
@@ -356,11 +375,13 @@ def demo(
     speedup: float,
     unattended: FlightLimits | None = None,
     journal: Path | None = None,
+    linger_s: float = 0.0,
 ) -> tuple[MissionOutcome, dict[str, Any]]:
     """Start the fake autopilot for ``mission``, fly it, stop it, score the result.
 
     ``unattended``: as a sweep's task (:func:`_run_flight`); ``journal``: the
-    fake autopilot's journal goes there (:func:`fake_autopilot`).
+    fake autopilot's journal goes there, and it lingers ``linger_s`` of sim
+    time after the flight (:func:`fake_autopilot`).
     """
     from companion.simulation import map_grid, mission_field, truth_rings
 
@@ -381,6 +402,7 @@ def demo(
         log=out / "fakeautopilot.log",
         signing_key=None if signing is None else signing.key_file,
         journal=journal,
+        linger_s=linger_s,
     ) as port:
         outcome = _run_flight(
             mission, f"udpout:127.0.0.1:{port}", out, speedup, lockstep=True, unattended=unattended

@@ -128,3 +128,20 @@ async def test_an_autopilot_reboot_mid_loop_ends_the_mission_with_the_vehicle_sa
     after = [r for r in states if r["t"] > 30.0 and not r["rebooting"]]
     assert after and not any(r["armed"] for r in after)  # never armed again
     assert flight.fake.vehicle.time_boot_ms(flight.sim_t) < 1000 * (flight.sim_t - 30.0)
+
+
+async def test_a_reboot_while_holding_for_the_sensor_is_not_called_a_pilot_takeover(
+    tmp_path: Path,
+) -> None:
+    """The soak's missions 50 and 52: PX4 rebooted while the companion held position for
+    a silent sensor; the mode after it (Hold) was taken for a pilot's."""
+    dropout = {"dropouts": [{"start_s": 31.0, "duration_s": 5.0}]}
+    flight, journal = await fly_journalled(
+        tmp_path, Flavour.PX4, faults(reboots=[{"at_s": 34.9}], sensor=dropout)
+    )
+    failsafe = flight.outcome.failsafe
+    assert failsafe is not None and failsafe.kind == "autopilot_reboot", flight.outcome.events
+    assert not any("pilot took over" in e for e in flight.outcome.events)
+    end = soak_check.vehicle_end(journal)
+    assert end is not None and end.on_ground and not end.armed
+    assert soak_check.tally_readings(journal, [flight.record_path]).lost == []
