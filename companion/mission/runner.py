@@ -692,14 +692,12 @@ class MissionRunner:
         now = self.clock.now()
         heard_t = self._last_heard_t()
         self._note_silence(now, heard_t)
-        if s.reboot_t is not None and not s.armed:  # up again disarmed, its home and state gone
-            self.setpoint_m = None
-            why = f"the autopilot rebooted (its clock started again): now {s.mode}, disarmed"
-            raise FailsafeTriggered("autopilot_reboot", why, returns=False)
+        self._end_if_rebooted()
         # the pilot, or the autopilot's own failsafe, took the vehicle: never fight them
         if s.mode != self._control_mode and not self.priming and self.setpoint_m is not None:
             self.setpoint_m = None
             alert = await self._autopilot_alert(since=now - _ALERT_RECENT_S)
+            self._end_if_rebooted()  # its heartbeat may come before the telemetry that shows it
             if alert is not None:
                 mode = self._vehicle.state.mode
                 self._event(f"the autopilot left {self._control_mode} itself: {alert.text}")
@@ -747,6 +745,13 @@ class MissionRunner:
                 f"{100 * remaining:.0f} % left, reserve {100 * f.battery_reserve_fraction:.0f} %",
                 returns=True,
             )
+
+    def _end_if_rebooted(self) -> None:
+        s = self._vehicle.state
+        if s.reboot_t is not None and not s.armed:  # up again disarmed, its home and state gone
+            self.setpoint_m = None
+            why = f"the autopilot rebooted (its clock started again): now {s.mode}, disarmed"
+            raise FailsafeTriggered("autopilot_reboot", why, returns=False)
 
     async def _autopilot_alert(self, *, since: float) -> Alert | None:
         """The autopilot's alert since ``since`` [s, clock], waiting briefly for one.
