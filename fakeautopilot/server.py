@@ -52,6 +52,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from companion.config import SimMissionFile
 from fakeautopilot.clock import SimClock
 from fakeautopilot.faults import FaultPlan, FaultRecord
+from fakeautopilot.journal import Journal
 from fakeautopilot.links import Endpoint, Link, LinkHub, parse_endpoint
 from fakeautopilot.lockstep import Lockstep
 from fakeautopilot.modes import Flavour
@@ -136,6 +137,10 @@ class FakeAutopilot:
         Never step more than ``Lockstep.lead_s`` past what a lockstep client
         (a companion that says how far it has got, `fakeautopilot.lockstep`)
         has taken in: a flight at any ``speedup`` is then the same flight.
+    journal
+        Path of a JSON-lines journal of every reading the sensor sent, every
+        change of the vehicle's state and every fault injected
+        (`fakeautopilot.journal`): what a soak checks the companion against.
     """
 
     def __init__(
@@ -154,6 +159,7 @@ class FakeAutopilot:
         ticking: bool = True,
         lockstep: bool = False,
         signing_key: bytes | None = None,
+        journal: str | Path | None = None,
     ) -> None:
         self.mission = mission
         self.flavour = flavour
@@ -182,6 +188,8 @@ class FakeAutopilot:
         self._sensor_encoder = self.signing.encoder(system_id, mission.sensor.component_id)
         self._tlog_path = tlog
         self.tlog: TlogWriter | None = None
+        self._journal_path = journal
+        self.journal: Journal | None = None
         self._status = status
         self.state = ServerState.UNOPENED
         self.links: dict[str, Link] = {}
@@ -195,6 +203,7 @@ class FakeAutopilot:
         self.ticks = 0
         self.handler_errors = 0
         self.lockstep = Lockstep() if lockstep else None
+        self._boots_t: list[float] = [self.vehicle.boot_t]  # sim time of each boot [s]
         self._reported = asyncio.Event()  # a lockstep client said how far it has got
         self._answers: dict[str, list[mavlink.MAVLink_message]] = {}  # a client's, not yet in
         self._heard_any = False  # whether any link has said anything yet
@@ -206,6 +215,8 @@ class FakeAutopilot:
             raise RuntimeError(f"FakeAutopilot is {self.state.value}; make a new one")
         if self._tlog_path is not None:
             self.tlog = TlogWriter(self._tlog_path, self.vehicle.epoch_unix_s)
+        if self._journal_path is not None:
+            self.journal = Journal(self._journal_path)
         try:
             for endpoint in self.endpoints:
                 try:
@@ -237,6 +248,8 @@ class FakeAutopilot:
         self.hub.close()
         if self.tlog is not None:
             self.tlog.close()
+        if self.journal is not None:
+            self.journal.close(self.clock.t)
         if self._status is not None and self.state is ServerState.RUNNING:
             self._status.write("\n")
         self.state = ServerState.CLOSED
@@ -382,16 +395,51 @@ class FakeAutopilot:
             xy = self.vehicle.true_xy_m(t)  # the sensor reads where the vehicle really is
             height = self.vehicle.kinematics.height_m  # true height above home [m]
             for msg in self.sensor.tick(t, xy, self.vehicle.time_boot_ms(t), height):
-                self._from_internal_sensor(msg, t)
+                copies = self._from_internal_sensor(msg, t)
+                if self.journal is not None and msg.get_type() == "NAMED_VALUE_FLOAT":
+                    self.journal.reading(t, msg.time_boot_ms, msg.value, copies=copies)
         self._emit(self.vehicle.tick(t), t)
+        if self.vehicle.boot_t != self._boots_t[-1]:
+            self._boots_t.append(self.vehicle.boot_t)  # rebooted: its time_boot_ms restarts
         if self.lockstep is not None and self.lockstep.clients:
-            # the sim's time at the sim's resolution, for the clients to answer to
-            time_msg = mavlink.MAVLink_system_time_message(
-                round((self.vehicle.epoch_unix_s + t) * 1e6), self.vehicle.time_boot_ms(t)
-            )
-            self._emit([Outgoing(time_msg, client) for client in self.lockstep.clients], t)
+            self._tell_clients_the_time(t)
         self._log_faults()
         self._log_state(t)
+
+    def _tell_clients_the_time(self, t: float) -> None:
+        """The sim's time at the sim's resolution, for the lockstep clients to answer to.
+
+        Past the link's faults, as the clients' reports are (`_on_message`): the
+        lockstep is the sim's own business. Were a lost SYSTEM_TIME to count, a
+        client that missed one would wait to hear the next while the sim waited
+        for its report: both stalled until the client's keep-alive gave up (a
+        minute), while the client's clock ran on and fired its timeouts.
+        """
+        assert self.lockstep is not None
+        time_msg = mavlink.MAVLink_system_time_message(
+            round((self.vehicle.epoch_unix_s + t) * 1e6), self.vehicle.time_boot_ms(t)
+        )
+        for client in self.lockstep.clients:
+            link = self.links.get(str(client))
+            if link is None or link.closed:
+                continue
+            data = link.encode(time_msg, self.vehicle.system_id, 1)
+            if self.tlog is not None:
+                self.tlog.write(t, data)
+            link.send(data)
+
+    def _reported_sim_ms(self, boot_ms: int) -> int:
+        """A lockstep report's ``time_boot_ms`` as sim time [ms]: of the latest boot it fits.
+
+        After a reboot the autopilot's time starts again; a report sent just before
+        it, still on its way, belongs to the boot before.
+        """
+        now_ms = round(self.clock.t * 1000.0)
+        for boot_t in reversed(self._boots_t):
+            sim_ms = round(boot_t * 1000.0) + boot_ms
+            if sim_ms <= now_ms + 1:
+                return sim_ms
+        return boot_ms
 
     # -- data path -------------------------------------------------------------------
 
@@ -414,9 +462,10 @@ class FakeAutopilot:
         self._heard_any = True
         lock = self.lockstep
         if lock is not None and _is_lockstep_report(msg):
-            lock.report(link.link_id, int(msg.time_boot_ms), wall_s=time.monotonic())
+            reached_ms = self._reported_sim_ms(int(msg.time_boot_ms))
+            lock.report(link.link_id, reached_ms, wall_s=time.monotonic())
             self._reported.set()
-            self._take_answers(link, int(msg.time_boot_ms))
+            self._take_answers(link, reached_ms)
             return  # the sim's own business, not the vehicle's
         if lock is not None and lock.live(link.link_id, wall_s=time.monotonic()):
             # what a lockstep client sends answers what it had heard: it is taken in
@@ -427,6 +476,8 @@ class FakeAutopilot:
 
     def _take_answers(self, link: Link, reached_ms: int) -> None:
         """A lockstep client's messages, sent before it said it had reached ``reached_ms``.
+
+        ``reached_ms`` is on the sim's time (`_reported_sim_ms`).
 
         The sim has not stepped past that time plus the lead (`Lockstep`), so
         they go in at that time, on any host, whatever the sim's pace.
@@ -489,18 +540,21 @@ class FakeAutopilot:
             return
         self._emit(replies, now)
 
-    def _from_internal_sensor(self, msg: mavlink.MAVLink_message, now: float) -> None:
+    def _from_internal_sensor(self, msg: mavlink.MAVLink_message, now: float) -> int:
+        """Route one of the sensor's messages; how many copies left on external links."""
         raw = msg.pack(self._sensor_encoder)
         self._sensor_encoder.seq = (self._sensor_encoder.seq + 1) % 256
         if self.tlog is not None:
             self.tlog.write(now, raw)
         route = self.router.route(INTERNAL_SENSOR_LINK, msg)
+        copies = 0
         for other in route.forward:
             target = self.links.get(str(other))
             if target is not None:
-                self._send(target, raw, now)
+                copies += self._send(target, raw, now)
         if route.to_autopilot:
             self._handle(msg, now, INTERNAL_SENSOR_LINK)
+        return copies
 
     def _emit(self, outgoing: list[Outgoing], now: float) -> None:
         system_id = self.vehicle.system_id
@@ -518,21 +572,28 @@ class FakeAutopilot:
                     logged = True
                 self._send(link, data, now)
 
-    def _send(self, link: Link, data: bytes, now: float) -> None:
-        for delay in self.faults.downlink(now):
+    def _send(self, link: Link, data: bytes, now: float) -> int:
+        """Send ``data`` through the downlink's faults; the copies that went (or will go)."""
+        delays = self.faults.downlink(now)
+        for delay in delays:
             if delay <= 0:
                 link.send(data)
             else:
                 heapq.heappush(self._heap, (now + delay, next(self._order), "down", link, data))
+        return len(delays)
 
     def _log_faults(self) -> None:
         for record in self.faults.drain():
+            if self.journal is not None:
+                self.journal.fault(record)
             self.fault_counts[record.kind] += 1
             if len(self.fault_log) < 100_000:
                 self.fault_log.append(record)
             logger.info("fault at t=%.3f s: %s %s", record.t_s, record.kind, record.detail)
 
     def _log_state(self, t: float) -> None:
+        if self.journal is not None:
+            self.journal.state(t, self.vehicle.status(t))
         key = (self.vehicle.mode.value, self.vehicle.armed)
         if key != self._last_mode:
             self._last_mode = key

@@ -5,7 +5,9 @@ link reads a message that moves the autopilot's time on, `LockstepGate` lets
 everything the earlier messages set off run to its end (the reading placed
 and fed to the tracker, a timer due at that time fired, the setpoint it
 answers with sent), and then says how far in the autopilot's time it has
-got: SYSTEM_TIME with ``time_unix_usec`` 0 and ``time_boot_ms`` that time.
+got: SYSTEM_TIME with ``time_unix_usec`` 0 and ``time_boot_ms`` that time
+(after the autopilot reboots, and its ``time_boot_ms`` starts again, from
+the new boot's time).
 While something is still being worked on (a fit in a worker thread, a queued
 reading), it says only as far as that thing's arrival, and waits; the sim
 waits there too.
@@ -68,6 +70,7 @@ class LockstepGate:
         self.sent = -1  # the furthest time said [ms, the autopilot's]
         self._said = _Said()
         self._keepalive: asyncio.Task[None] | None = None
+        self._reboots = clock.reboots  # the autopilot's reboots seen (its time restarts)
 
     def start(self) -> None:
         """Install it on the link, say where we are (the sim waits from now), keep it alive."""
@@ -88,6 +91,8 @@ class LockstepGate:
         reached = self.clock.latest_boot_ms
         if reached is None:
             return
+        if self.clock.reboots != self._reboots:  # its time_boot_ms started again: so do we
+            self._reboots, self.sent = self.clock.reboots, -1
         await _settle()
         while (hold := self.held_t()) is not None:
             # held, even by what arrived at the time reached: no later time comes in,

@@ -8,11 +8,13 @@ replay`` re-runs the tracker and the estimation from it, and ``companion fly
 --resume`` continues the flight from it. The first line holds the resolved
 mission.
 
-Record kinds: ``mission``, ``phase``, ``measurement`` (a tracker input),
-``status`` (a tracker output), ``event`` (failsafes and other news),
-``track`` (the vehicle's positions since the last), ``end`` (the outcome);
-``resume`` opens each further part of a mission flown in parts, appended to
-the same file (``companion.mission.resume``).
+Record kinds: ``mission``, ``phase``, ``reading`` (every sensor reading as
+it reached the companion, with why it was rejected, if it was),
+``measurement`` (a tracker input), ``status`` (a tracker output), ``event``
+(failsafes and other news), ``track`` (the vehicle's positions since the
+last), ``end`` (the outcome); ``resume`` opens each further part of a
+mission flown in parts, appended to the same file
+(``companion.mission.resume``).
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ def _clean(value: Any) -> Any:
 
 
 _SYNC_EVERY_S = 1.0  # readings are fsync'd at least this often [s, wall]
-_UNSYNCED = frozenset({"measurement", "status", "track"})  # the frequent kinds
+_UNSYNCED = frozenset({"reading", "measurement", "status", "track"})  # the frequent kinds
 
 
 class FlightRecord:
@@ -92,6 +94,10 @@ class FlightRecord:
         if kind not in _UNSYNCED or now - self._synced_at >= _SYNC_EVERY_S:
             os.fsync(self._fh.fileno())
             self._synced_at = now
+
+    def reading(self, t: float, time_boot_ms: int, value: float, rejected: str = "") -> None:
+        """One sensor reading as taken in at ``t`` [s]: ``rejected`` names why, if it was."""
+        self.write("reading", t, time_boot_ms=time_boot_ms, value=value, rejected=rejected or None)
 
     def measurement(self, m: Measurement, **extra: Any) -> None:
         """A tracker input, with ``extra`` about it (its height, the position's accuracy)."""

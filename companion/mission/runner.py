@@ -119,7 +119,9 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
         vehicle = Vehicle(self.link, found, commander=commander)
         async with vehicle, asyncio.TaskGroup() as tasks:
             self.vehicle = vehicle
-            self.intake = ReadingIntake(self.mission.sensor, autopilot_system_id=vehicle.target[0])
+            self.intake = ReadingIntake(
+                self.mission.sensor, autopilot_system_id=vehicle.target[0], on_reading=self._took
+            )
             self._control_mode = "OFFBOARD" if self._px4 else "GUIDED"
             helpers = [
                 tasks.create_task(self._read_sensor()),

@@ -59,6 +59,9 @@ class RunnerStreams(RunnerState):
                         still.append((arrival_t, placed))
                 pending = still
 
+    def _took(self, time_boot_ms: int, value: float, rejected: str) -> None:
+        self.record.reading(self.clock.now(), time_boot_ms, value, rejected)
+
     def _position_at(self, time_boot_ms: int) -> tuple[float, float] | None:
         p = self._vehicle.global_position_at(time_boot_ms)
         return None if p is None else self.frame.to_local(p.lat_deg, p.lon_deg)

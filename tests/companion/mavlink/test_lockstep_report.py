@@ -37,6 +37,7 @@ class _Clock:
     """The autopilot last heard at 1000 ms, and silent since (the sim waits for us)."""
 
     latest_boot_ms = 1000
+    reboots = 0
 
     def autopilot_ms(self, t: float) -> int:
         return round(t * 1000)
@@ -97,3 +98,15 @@ async def test_start_installs_the_gate_and_says_where_it_is(latest: int | None) 
     finally:
         gate.stop()
     assert link.gate is None
+
+
+async def test_after_a_reboot_the_reports_start_again_from_the_new_boot_time() -> None:
+    """The autopilot's time_boot_ms restarts: reports stuck at the old boot's would hold the
+    sim where it is until the keep-alive gave up, a minute later."""
+    gate, link = _gate([None])
+    await gate()
+    gate.clock.latest_boot_ms, gate.clock.reboots = 200, 1  # type: ignore[misc]
+    await gate()  # back from a reboot, 200 ms into the new boot
+    gate.clock.latest_boot_ms = 240  # type: ignore[misc]
+    await gate()
+    assert link.reports == [1000, 200, 240]
