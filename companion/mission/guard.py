@@ -165,7 +165,12 @@ class FailsafeGuard(RunnerState):
         ``_SWAP_LEARN_S``: the charge it has used per second so far, times the
         loop's time still to fly (its time so far over the fraction swept, for
         the rest) and the way home (at cruise, and the descent at
-        ``_DESCENT_M_S``, ``_SWAP_MARGIN`` over), must leave the reserve.
+        ``_DESCENT_M_S``, ``_SWAP_MARGIN`` over), must leave the reserve. When
+        it does not, the vehicle still flies on while the charge left covers
+        the way home and the reserve: it lands for the swap at the last safe
+        moment, with as much of the loop flown as the battery allows, not at
+        the first forecast (which lands a real PX4 SIH, whose simulated
+        battery drains to half and holds there, at 51 %).
         """
         status, start_t = self.status, self._flight_start_t
         if (
@@ -190,8 +195,8 @@ class FailsafeGuard(RunnerState):
         home_s = _SWAP_MARGIN * (home_s + self._altitude_m / _DESCENT_M_S)
         needed = per_s * (loop_left_s + home_s)
         reserve = self.m.failsafes.battery_reserve_fraction
-        if remaining - needed >= reserve:
-            return None
+        if remaining - needed >= reserve or remaining - per_s * home_s >= reserve:
+            return None  # the loop can be finished, or there is charge to fly more of it
         return (
             f"{100 * remaining:.0f} % left; the {100 * (1.0 - swept):.0f} % of the loop still "
             f"to fly ({loop_left_s:.0f} s) and the way home need {100 * needed:.0f} %, over the "
