@@ -11,7 +11,8 @@ and NaN as null on both sides. A reading counts as *expected* when the link
 let it out (``copies`` >= 1) while a companion was connected: from its
 ``preflight`` phase (it has found the autopilot and takes readings in) to
 its ``end`` record (or, for a companion killed, its last record; a file a
-resumed companion appended to holds one run from each ``mission`` record), less
+resumed companion appended to holds one run from each ``mission`` or
+``resume`` record), less
 ``margin_s`` at each edge for what was on the wire then. The companion's
 clock is the autopilot's, continuous through a reboot, so its window is put
 on the sim's time by the offset of the readings matched at each end. An
@@ -71,10 +72,15 @@ class ReadingTally:
 
 
 def runs(flight: list[dict[str, Any]]) -> list[list[dict[str, Any]]]:
-    """A flight record cut at each ``mission`` record: one list a companion's run."""
+    """A flight record cut at each ``mission`` or ``resume`` record: one list a companion's run.
+
+    ``companion fly --resume`` appends its part to the same file after a
+    ``resume`` record: the time between the parts, while no companion was
+    alive, is in no run's window.
+    """
     out: list[list[dict[str, Any]]] = []
     for r in flight:
-        if r.get("kind") == "mission" or not out:
+        if r.get("kind") in ("mission", "resume") or not out:
             out.append([])
         out[-1].append(r)
     return out

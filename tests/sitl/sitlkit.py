@@ -112,6 +112,10 @@ def px4(*, speed_factor: float = 5.0) -> Iterator[Stack]:
             "PX4_SIMULATOR": "sihsim",
             "HEADLESS": "1",
             "PX4_PARAM_SDLOG_MODE": "-1",
+            # a survey's battery: SIH's simulated one drains to half in 60 s and holds
+            # there (SIM_BAT_DRAIN, SIM_BAT_MIN_PCT), and the battery-swap forecast,
+            # learning that drain, lands the vehicle at 51 %; an hour's drain instead
+            "PX4_PARAM_SIM_BAT_DRAIN": "3600",
             "PX4_SIM_SPEED_FACTOR": f"{speed_factor:g}",
         }
         cmd = [str(binary), "-d", "-i", "0", "-w", run, str(etc)]
