@@ -375,9 +375,14 @@ def totals(rows: list[Row], skipped_kill: int) -> str:
         f"({sum(r.rejected for r in rows)} as rejected), {sum(r.lost for r in rows)} lost",
         f"vehicles left flying without a command source: {sum(not r.safe for r in rows)}",
         f"tracebacks: {sum(bool(r.error) for r in rows)}",
-        f"companion kill -9 and --resume: {'run' if not skipped_kill else 'SKIPPED'} "
-        f"({skipped_kill} missions drew it"
-        + (", and `companion fly --help` has no --resume)" if skipped_kill else ")"),
+        f"companion kill -9 and --resume: {sum('kill-9' in r.faults for r in rows)} missions "
+        f"killed and resumed, {sum('kill-9' in r.faults and r.outcome == 'done' for r in rows)} "
+        "of them done"
+        + (
+            f"; {skipped_kill} skipped (`companion fly --help` has no --resume)"
+            if skipped_kill
+            else ""
+        ),
         f"wall {wall / 60:.1f} min; CPU: companion {cpu:.0f} s ({100 * cpu / wall:.0f} % of a "
         f"core), fake autopilots {children:.0f} s ({100 * children / wall:.0f} %)"
         if wall
