@@ -52,12 +52,11 @@ from companion.mission.flight_outputs import (
 )
 from companion.mission.geofence import Geofence
 from companion.mission.outcome import MissionOutcome
-from companion.mission.record import FlightRecord, read_records, utc_now
+from companion.mission.record import FlightRecord, measurement_of, read_records, utc_now
 from companion.mission.resume import Resumed, read_flight, resume_flight
 from companion.mission.runner import MissionRunner
 from companion.tracking.base import make_tracker
 from companion.tracking.contour_looks import SECOND_LOOK_TAIL_M
-from companion.tracking.records import Measurement
 from companion.tracking.verify import judged_estimate, outcome_label
 
 if TYPE_CHECKING:
@@ -579,14 +578,7 @@ def replay_record(flight: Path) -> Replayed:
     for i, r in enumerate(records):
         if r.get("kind") != "measurement":
             continue
-        try:
-            m = Measurement(
-                float(r["t"]), (float(r["xy_m"][0]), float(r["xy_m"][1])), float(r["value"])
-            )
-        except (KeyError, IndexError, TypeError, ValueError) as exc:
-            raise ConfigError(
-                flight, f"record {i + 1}", f"a measurement without t, xy_m and value: {exc!r}"
-            ) from exc
+        m = measurement_of(r, flight, i)
         low, high = mission.sensor.valid_range
         if not (
             all(math.isfinite(v) for v in (m.t, *m.xy_m))

@@ -29,6 +29,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any, TextIO
 
+from companion.config import ConfigError
 from companion.tracking.records import Measurement, TrackerStatus
 
 __all__ = ["FlightRecord", "PathRow", "cut_torn_line", "read_records", "utc_now"]
@@ -160,3 +161,23 @@ def read_records(path: str | Path) -> Iterator[dict[str, Any]]:
                 yield json.loads(line)
             except json.JSONDecodeError:
                 continue
+
+
+def measurement_of(record: dict[str, Any], path: Path, index: int) -> Measurement:
+    """The tracker input a ``measurement`` record holds (record ``index`` of ``path``, from 0).
+
+    Raises
+    ------
+    ConfigError
+        If it lacks its ``t``, ``xy_m`` or ``value``, naming the file and the record.
+    """
+    try:
+        return Measurement(
+            float(record["t"]),
+            (float(record["xy_m"][0]), float(record["xy_m"][1])),
+            float(record["value"]),
+        )
+    except (KeyError, IndexError, TypeError, ValueError) as exc:
+        raise ConfigError(
+            path, f"record {index + 1}", f"a measurement without t, xy_m and value: {exc!r}"
+        ) from exc

@@ -34,7 +34,7 @@ from typing import Any
 
 from companion.config import ConfigError, MissionFile
 from companion.evaluation import path_length_m
-from companion.mission.record import PathRow, read_records
+from companion.mission.record import PathRow, measurement_of, read_records
 from companion.tracking.base import Tracker, make_tracker
 from companion.tracking.records import Measurement, TrackerState, TrackerStatus
 
@@ -161,14 +161,7 @@ def read_flight(path: Path) -> ResumePoint:
             point.parts.append(_part(number, part))
             part, number = [], number + 1
         elif kind == "measurement":
-            try:
-                m = Measurement(
-                    float(r["t"]), (float(r["xy_m"][0]), float(r["xy_m"][1])), float(r["value"])
-                )
-            except (KeyError, IndexError, TypeError, ValueError) as exc:
-                raise ConfigError(
-                    path, f"record {i + 1}", f"a measurement without t, xy_m and value: {exc!r}"
-                ) from exc
+            m = measurement_of(r, path, i)
             point.measurements.append(m)
             height = r.get("height_m")
             point.rows.append((m.t, str(r.get("utc", "")), None if height is None else height))
