@@ -25,6 +25,8 @@ from typing import Any
 
 import yaml
 
+from companion.flight import _die_with_parent  # PR_SET_PDEATHSIG, as the fake autopilot has
+
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 
@@ -129,7 +131,13 @@ def _child(
 ) -> Iterator[subprocess.Popen[bytes]]:
     with log.open("wb") as fh:
         child = subprocess.Popen(
-            cmd, cwd=cwd, stdout=fh, stderr=subprocess.STDOUT, env=env, start_new_session=True
+            cmd,
+            cwd=cwd,
+            stdout=fh,
+            stderr=subprocess.STDOUT,
+            env=env,
+            start_new_session=True,
+            preexec_fn=_die_with_parent,  # a killed test run leaves no stack behind
         )
         try:
             yield child  # the companion's link retries until the stack listens
@@ -185,7 +193,9 @@ def fly(
         (out.parent / f"{out.name}.companion.log").open("wb") as fh,
         sensor_log.open("wb") as sensor_fh,
     ):
-        companion = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env)
+        companion = subprocess.Popen(
+            cmd, stdout=fh, stderr=subprocess.STDOUT, env=env, preexec_fn=_die_with_parent
+        )
         # ArduPilot's second port listens once the first has a client and the vehicle
         # boots: the sensor's tcp: link retries until it does, so no wait here
         node = None
@@ -202,6 +212,8 @@ def fly(
                 ],
                 stdout=subprocess.DEVNULL,
                 stderr=sensor_fh,
+                # a sensor left by a killed run holds its port: the next run's fails
+                preexec_fn=_die_with_parent,
             )
         try:
             code = companion.wait(timeout=timeout_s)
