@@ -72,6 +72,7 @@ _TAKEOFF_ATTEMPTS = 3
 _RETRY_WAIT_S = 2.0
 _PRIME_S = 1.5  # PX4: setpoints streamed this long before OFFBOARD is asked for
 _OFFBOARD_ATTEMPTS = 3
+_REJOIN_READINGS_BACK = 5  # a resumed loop is joined again this many readings before it stopped
 _CONNECT_TIMEOUT_S = 30.0
 _PREFLIGHT_TIMEOUT_S = 180.0
 _LANDED_WAIT_S = 3.0  # resumed: wait this long for the landed state [s]
@@ -198,15 +199,21 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
     def _first_goal(self) -> tuple[tuple[float, float], str]:
         """Where the transit goes: the start; resumed, where the loop stopped.
 
-        A continuous tracker goes on from its last reading's place; a step
-        tracker goes straight to the target it had set next.
+        A step tracker goes straight to the target it had set next. A
+        continuous one goes to the place of its reading ``_REJOIN_READINGS_BACK``
+        before the last, so that it flies over where it stopped at speed and
+        along the loop, as the unbroken flight did, not from rest there: over
+        14 kill points of the demo that took the resumed flights' median
+        Hausdorff from 1.17x the unbroken flight's to 1.05x
+        (docs/results/resume.md).
         """
         if self.resume is None or self.resume.point.stop_m is None:
             return self.m.start_m, "the start"
         target = self.resume.status.target
         if self.tracker.mode == "step" and target is not None:
             return target.xy_m, "the next target"
-        return self.resume.point.stop_m, "where the loop stopped"
+        back = self.resume.point.measurements[-_REJOIN_READINGS_BACK:]
+        return back[0].xy_m, "where the loop stopped"
 
     async def _flying(self) -> bool:
         """Whether the vehicle is in the air: its landed state, once heard (3 s at most)."""

@@ -108,11 +108,11 @@ def test_a_flight_killed_mid_loop_and_resumed_maps_the_boundary_as_an_unbroken_o
         f"killed at {fraction:.0%}: Hausdorff {resumed_m:.3f} m, unbroken {unbroken_m:.3f} m "
         f"({resumed_m / unbroken_m:.2f}x); parts {summary['parts']}"
     )
-    # Not the 1.2x a flight, measured (docs/results/resume.md): over 15 kill
-    # points the resumed demo scored 0.059-0.114 m against the unbroken 0.064 m, and
-    # the unbroken demo itself scores 0.056-0.091 m when only its 1 cm GPS error's seed
-    # changes: the second looks amplify any difference. What holds on every kill
-    # point: a map within 2x at its worst place, and within 1.3x on average
+    # The 1.2x holds in the median, not flight by flight (docs/results/resume.md):
+    # over 15 kill points the resumed demo scored 0.048-0.114 m (median 1.05x) against
+    # the unbroken 0.064 m, and the unbroken demo itself scores 0.056-0.091 m when only
+    # its 1 cm GPS error's seed changes: the second looks amplify any difference. What
+    # holds on every kill point: a map within 2x at its worst place, 1.3x on average
     assert resumed_m <= 2.0 * unbroken_m, (resumed_m, unbroken_m)
     mean_m = summary["evaluation"]["mean_distance_m"]
     assert mean_m <= 1.3 * unbroken["evaluation"]["mean_distance_m"]
