@@ -387,7 +387,8 @@ def plot_mission(
 
     ``track_m``, the vehicle's own positions over the flight (a MAVLink
     flight's), is drawn under the readings: where a flight went that took
-    none (a transit that never arrived) is on the map too.
+    none (a transit that never arrived) is on the map too. A row of NaN
+    breaks the line (a mission flown in parts: no flight joins them).
     """
     fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=110)
     track = np.asarray(track_m if track_m is not None else [], dtype=float).reshape(-1, 2)
@@ -456,7 +457,7 @@ def plot_mission(
     if len(pts) or len(track) > 1:
         # the flight, the truth and home in view; the fence where it is near them
         span = np.vstack(
-            [pts, track]
+            [pts, track[np.isfinite(track).all(axis=1)]]  # a NaN row: a gap between parts
             + ([truth_m] if truth_m is not None else [])
             + ([np.asarray(home_m, dtype=float)[None, :]] if home_m is not None else [])
         )

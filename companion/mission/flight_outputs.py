@@ -7,6 +7,7 @@ them), from a :class:`~companion.mission.outcome.MissionOutcome`, for
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -173,6 +174,16 @@ def write_flight_outputs(
         title=shown.title,
         home_m=None if summary.get("home_m") is None else tuple(summary["home_m"]),
         path_rows=outcome.path_rows,
-        track_m=outcome.track_m,
+        track_m=_tracks_drawn(outcome),
     )
     return summary, written
+
+
+def _tracks_drawn(outcome: MissionOutcome) -> list[tuple[float, float]]:
+    """The vehicle's track of every part of the mission, a gap (NaN) between parts."""
+    drawn: list[tuple[float, float]] = []
+    for track in [*outcome.earlier_tracks_m, outcome.track_m]:
+        if drawn and track:
+            drawn.append((math.nan, math.nan))  # the line breaks: no flight joins the parts
+        drawn += track
+    return drawn

@@ -39,6 +39,7 @@ class MissionOutcome:
     # resumed: the flights before this one (FlightPart.summary), this one's UTC start,
     # and the time budget they spent [s]
     earlier_parts: list[dict[str, Any]] = field(default_factory=list)
+    earlier_tracks_m: list[list[tuple[float, float]]] = field(default_factory=list)  # their maps
     part_utc_start: str = ""
     budget_used_before_s: float = 0.0
 

@@ -76,6 +76,7 @@ class FlightPart:
     utc_end: str
     ended: str  # its end record's outcome, or "killed" (none: the companion died)
     failsafe: str | None = None
+    track_m: list[tuple[float, float]] = field(default_factory=list, repr=False)  # for the map
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -206,6 +207,7 @@ def _part(number: int, records: list[dict[str, Any]]) -> FlightPart:
         utc_end=str((end or {}).get("utc_end") or (utcs[-1] if utcs else "")),
         ended="killed" if end is None else str(end.get("outcome", "")),
         failsafe=None if end is None else end.get("failsafe"),
+        track_m=track,
     )
 
 

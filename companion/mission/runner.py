@@ -601,6 +601,9 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
             earlier_parts=[]
             if self.resume is None
             else [p.summary() for p in self.resume.point.parts],
+            earlier_tracks_m=[]
+            if self.resume is None
+            else [p.track_m for p in self.resume.point.parts],
             part_utc_start=self.part_utc_start,
             budget_used_before_s=self._budget_used_s,
         )
