@@ -108,10 +108,11 @@ class AutopilotClock:
     that carry its boot time (``TIMED``) set the clock; between them it runs
     on at the rate measured over the last ``window_s`` of wall time, so a
     link that goes quiet still times out. Before the autopilot is heard it
-    runs at ``speedup_hint`` x wall time. Time never goes back: it starts at
-    0, stays continuous when the autopilot is first heard and when it reboots
-    (its boot time restarting), and holds rather than step back when a
-    message says it ran ahead.
+    runs at ``speedup_hint`` x wall time. Time never goes back but once: it
+    starts at 0, stays continuous when the autopilot is first heard (in
+    ``lockstep`` it becomes the autopilot's boot time then, the one step back)
+    and when it reboots (its boot time restarting), and holds rather than
+    step back when a message says it ran ahead.
 
     Between messages it runs on by at most ``hold_s`` of the autopilot's
     time, until ``stall_s`` of wall time has passed with nothing heard; then
@@ -120,7 +121,8 @@ class AutopilotClock:
     falls behind stops its own time, and a companion that ran on at full
     rate through that stall would call it a lost link. In ``lockstep`` with
     the fake autopilot (`fakeautopilot.lockstep`), which waits for the
-    companion, ``hold_s`` is 0: the clock is the autopilot's last time.
+    companion, ``hold_s`` is 0: the clock is the autopilot's last time, and
+    its sleeps are woken by the message whose time reaches them.
 
     Parameters
     ----------
@@ -160,7 +162,6 @@ class AutopilotClock:
         self.lockstep = lockstep
         self.hold_s = 0.0 if lockstep else hold_s
         self.stall_s = stall_s
-        self.heard = asyncio.Event()  # set by each timed message of the autopilot's
         # in lockstep: whether the companion is holding the simulator (a compute under way);
         # its silence is then ours, and the clock waits with it (the runner sets this)
         self.holding: Callable[[], bool] = lambda: False
@@ -199,17 +200,13 @@ class AutopilotClock:
             self._system_id = system_id
             self._samples.clear()  # its time, not another's, from here
 
-    def _boot_s_of(self, msg: Any) -> float | None:
+    def boot_s_of(self, msg: Any) -> float | None:
         """The autopilot's boot time [s] ``msg`` carries, if it is one of its timed ones."""
         if msg.get_srcComponent() != 1 or msg.get_type() not in self.TIMED:
             return None
         if self._system_id is not None and msg.get_srcSystem() != self._system_id:
             return None
         return int(msg.time_boot_ms) / 1000.0
-
-    def boot_s_of(self, msg: Any) -> float | None:
-        """The autopilot's boot time [s] that ``msg`` would set the clock to; None if none."""
-        return self._boot_s_of(msg)
 
     @classmethod
     def later(cls, boot_s: float, than_s: float | None) -> bool:
@@ -218,7 +215,7 @@ class AutopilotClock:
 
     def observe(self, msg: Any) -> None:
         """Take one received message: the autopilot's timed ones set the clock."""
-        boot_s = self._boot_s_of(msg)
+        boot_s = self.boot_s_of(msg)
         if boot_s is None:
             return
         if self._system_id is None:
@@ -241,7 +238,6 @@ class AutopilotClock:
             return  # an older message, reordered
         self._boot_s, self._boot_wall = boot_s, wall
         self._measure(wall, boot_s)
-        self.heard.set()
         self._wake_due()
 
     def _wake_due(self) -> None:
