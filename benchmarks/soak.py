@@ -51,7 +51,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from soak_check import ReadingTally, tally_readings, vehicle_end
 
 from companion.config import load_mission
-from companion.flight import FlightLimits, demo, fake_autopilot
+from companion.flight import FlightLimits, demo, fake_autopilot, journal_t
 
 ROOT = Path(__file__).resolve().parents[1]
 KINDS = ("blackout", "sensor_garbage", "sensor_dropout", "gps_loss", "reboot", "kill_resume")
@@ -214,20 +214,6 @@ def _children_cpu_s() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def _journal_t(journal: Path) -> float:
-    """The sim time of the journal's last whole line [s], or 0."""
-    try:
-        lines = journal.read_bytes().splitlines()
-    except OSError:
-        return 0.0
-    for line in reversed(lines[-3:]):
-        try:
-            return float(json.loads(line)["t"])
-        except (ValueError, KeyError):
-            continue
-    return 0.0
-
-
 def fly_killed_and_resumed(
     path: Path, plan: Plan, out: Path, journal: Path, speedup: float
 ) -> tuple[str, str, list[Path], list[str]]:
@@ -244,13 +230,13 @@ def fly_killed_and_resumed(
                 [*fly, "--connect", url, "--out", str(out)], stdout=log, stderr=subprocess.STDOUT
             )
             deadline = time.monotonic() + MISSION_TIMEOUT_S
-            while _journal_t(journal) < plan.kill_at_s and first.poll() is None:
+            while journal_t(journal) < plan.kill_at_s and first.poll() is None:
                 if time.monotonic() > deadline:
                     break
                 time.sleep(0.02)
             if first.poll() is None:
                 os.kill(first.pid, signal.SIGKILL)
-                notes.append(f"killed at sim {_journal_t(journal):.1f} s")
+                notes.append(f"killed at sim {journal_t(journal):.1f} s")
             else:
                 notes.append(f"ended by itself before the kill (exit {first.returncode})")
             first.wait()

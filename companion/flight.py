@@ -314,17 +314,21 @@ def fake_autopilot(
             _stop_group(child)
 
 
-def _journal_t(journal: Path) -> float:
-    """The sim time of a journal's last whole line [s], or 0."""
-    for line in reversed(journal.read_bytes().splitlines()[-3:]):
+def journal_t(journal: Path) -> float:
+    """The sim time of a fake autopilot's journal's last whole line [s]; 0 before there is one."""
+    try:
+        lines = journal.read_bytes().splitlines()
+    except OSError:
+        return 0.0
+    for line in reversed(lines[-3:]):
         with contextlib.suppress(ValueError, KeyError):
             return float(json.loads(line)["t"])
     return 0.0
 
 
 def _linger(journal: Path, sim_s: float, wall_s: float = 30.0) -> None:
-    until, deadline = _journal_t(journal) + sim_s, time.monotonic() + wall_s
-    while _journal_t(journal) < until and time.monotonic() < deadline:
+    until, deadline = journal_t(journal) + sim_s, time.monotonic() + wall_s
+    while journal_t(journal) < until and time.monotonic() < deadline:
         time.sleep(0.05)
 
 
