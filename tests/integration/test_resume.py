@@ -50,22 +50,39 @@ def _swept(record: Path) -> float:
     return 0.0
 
 
-def _killed_at(out: Path, fraction: float) -> None:
-    """A demo SIGKILLed as soon as its record says the loop is ``fraction`` round."""
-    cmd = [sys.executable, "-m", "companion.cli", "demo", str(DEMO), "--out", str(out)]
-    child = subprocess.Popen(
-        [*cmd, "--speedup", SPEEDUP], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT
-    )
+def _kill_when_swept(cmd: list[str], out: Path, fraction: float) -> None:
+    """``cmd``, a flight into ``out``, SIGKILLed once its record says its loop is ``fraction`` done.
+
+    Polled in wall time: the flight is another process, and its record the
+    only word of how far it has got.
+    """
+    child = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     try:
         deadline = time.monotonic() + 300.0
         while child.poll() is None and _swept(out / "flight.jsonl") < fraction:
             assert time.monotonic() < deadline, "the loop never got that far"
             time.sleep(0.01)
-        assert child.poll() is None, "the demo ended before it could be killed"
+        assert child.poll() is None, "the flight ended before it could be killed"
         os.kill(child.pid, signal.SIGKILL)
     finally:
         child.wait(timeout=60)
     assert child.returncode == -signal.SIGKILL
+
+
+def _killed_at(out: Path, fraction: float) -> None:
+    """A demo SIGKILLed as soon as its record says the loop is ``fraction`` round."""
+    cmd = [sys.executable, "-m", "companion.cli", "demo", str(DEMO), "--out", str(out)]
+    _kill_when_swept([*cmd, "--speedup", SPEEDUP], out, fraction)
+
+
+def _await_mode(journal: Path, mode: str, timeout_s: float = 120.0) -> None:
+    """Until the fake's journal says the vehicle is in ``mode`` (its sim time, not ours)."""
+    deadline = time.monotonic() + timeout_s
+    while not any(
+        r.get("kind") == "state" and r.get("mode") == mode for r in read_records(journal)
+    ):
+        assert time.monotonic() < deadline, f"the vehicle never went to {mode}"
+        time.sleep(0.05)
 
 
 @pytest.fixture(scope="module")
@@ -195,9 +212,10 @@ def test_a_companion_killed_in_the_air_takes_the_vehicle_back_from_the_autopilot
     path = write_mission(
         tmp_path, {"sim": {"vehicle": {"offboard_loss_action": "hold"}}}, base="demo.yaml"
     )
-    out, log = tmp_path / "out", tmp_path / "fake.log"
+    out, log, journal = tmp_path / "out", tmp_path / "fake.log", tmp_path / "journal.jsonl"
     fake_cmd = [sys.executable, "-m", "fakeautopilot.cli", str(path), "--listen"]
     fake_cmd += ["udpin:127.0.0.1:0", "--flavour", "px4", "--speedup", "5", "--no-status"]
+    fake_cmd += ["--journal", str(journal)]
     with log.open("wb") as fh:
         fake = subprocess.Popen(fake_cmd, stdout=fh, stderr=subprocess.STDOUT)
     try:
@@ -206,18 +224,8 @@ def test_a_companion_killed_in_the_air_takes_the_vehicle_back_from_the_autopilot
         port = _wait_until_serving(fake, log)
         fly = [sys.executable, "-m", "companion.cli", "fly", str(path), "--speedup", "5"]
         fly += ["--connect", f"udpout:127.0.0.1:{port}"]
-        child = subprocess.Popen(
-            [*fly, "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT
-        )
-        try:
-            deadline = time.monotonic() + 300.0
-            while child.poll() is None and _swept(out / "flight.jsonl") < 0.4:
-                assert time.monotonic() < deadline, "the loop never got that far"
-                time.sleep(0.02)
-            os.kill(child.pid, signal.SIGKILL)
-        finally:
-            child.wait(timeout=60)
-        time.sleep(1.0)  # 5 s of sim: past COM_OF_LOSS_T, PX4 holds
+        _kill_when_swept([*fly, "--out", str(out)], out, 0.4)
+        _await_mode(journal, "HOLD")  # past COM_OF_LOSS_T, PX4 holds (AUTO.LOITER)
         resumed = subprocess.run(
             [*fly, "--resume", str(out)], capture_output=True, text=True, timeout=600, check=False
         )
