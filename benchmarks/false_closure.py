@@ -132,6 +132,7 @@ def fly_one(
         tracked_path_length_m=summary["tracked_path_length_m"],
         estimate_from=summary.get("estimate_from"),
         quality=summary.get("quality"),
+        looks=summary.get("second_look", {}).get("stretches", []),
         hausdorff_m=None,
     )
     if outcome.estimate is not None and outcome.beta is not None:

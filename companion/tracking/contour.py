@@ -266,6 +266,7 @@ class ContourTracker(SecondLooks):
         # the estimate a look steers by: ring, arc length, perimeter, entry, span, cap
         self._look_ring: tuple[FloatArray, FloatArray, float, int, float, float] | None = None
         self._look_start_path_m = 0.0
+        self._look_band: FloatArray | None = None  # the band of the estimate it steers by
         self._init_boundary()  # the estimate's state (LoopBoundary)
         self.false_closures: list[dict[str, Any]] = []  # closures that failed them, in order
         self.last_false_verdict: Verdict | None = None  # the last of them's checks

@@ -52,6 +52,7 @@ class SecondLooks(LoopBoundary):
     _looked_at: list[FloatArray]
     _look_ring: tuple[FloatArray, FloatArray, float, int, float, float] | None
     _look_start_path_m: float
+    _look_band: FloatArray | None
     _loop_along: list[float]
     _gradient: FloatArray
     _boundary_behind: deque[tuple[float, FloatArray]]
@@ -74,7 +75,8 @@ class SecondLooks(LoopBoundary):
         where the vehicle cut across the region (a neck or a bay it could not
         turn into at cruise) rather than where the noise happened to be worse.
         An estimate that passes every check is looked at from the lower
-        ``second_look_check_ratio``: a simple closed loop that cut across a
+        ``second_look_check_ratio`` (for its first ``second_look_check_count``
+        looks, then from the higher ratio again): a simple closed loop that cut across a
         bay's mouth or a saddle where the field stays near beta passes them
         all, and its widest stretch is only 1.2-2.5x the median (issue 19);
         one that fails them is flown on round instead (:meth:`_close`),
@@ -92,7 +94,7 @@ class SecondLooks(LoopBoundary):
         wanted = self.cfg.second_look_min_band_ratio
         if passed is None:  # the closure judged this estimate already, and says so
             passed = estimate is not None and self._judge(estimate).passed
-        if passed:
+        if passed and len(self.second_looks) < self.cfg.second_look_check_count:
             wanted = min(wanted, self.cfg.second_look_check_ratio)
         # the band that says where a look would buy most is the level set's, the
         # estimate a look leads to: where the loop cut something off, it runs where
@@ -126,6 +128,7 @@ class SecondLooks(LoopBoundary):
         median = float(np.median(half))
         look: dict[str, Any] = {
             "stretch_band_before_m": float(windowed[worst]),
+            "band_ratio": float(windowed[worst] / median) if median > 0 else math.inf,
             "planned_on": planned_on,
         }
         if not self.second_looks:
@@ -172,6 +175,7 @@ class SecondLooks(LoopBoundary):
         )
         self.second_looks.append(look)
         self._look_ring = (ring, s, perimeter_m, entry, span_m, cap_m)
+        self._look_band = half
         self._look_start_path_m = self.path_m
         self.phase = "transit"
         self._target = PositionTarget((float(ring[entry][0]), float(ring[entry][1])), False)
@@ -214,6 +218,20 @@ class SecondLooks(LoopBoundary):
         )
         return rejoined or flown_m >= cap_m
 
+    def _moved_beyond_band_m(self, ring: FloatArray) -> float:
+        """How far ``ring`` (the estimate after a look) strays outside the band before it.
+
+        0 where the look confirmed the estimate it was planned on: every point of
+        the new ring lies within the old one's band. More where it found the
+        boundary elsewhere (a lobe the loop had cut off).
+        """
+        assert self._look_ring is not None and self._look_band is not None
+        before = self._look_ring[0]
+        squared = np.sum((ring[:, None] - before[None]) ** 2, axis=2)
+        nearest = np.argmin(squared, axis=1)
+        gap = np.sqrt(squared[np.arange(len(ring)), nearest]) - self._look_band[nearest]
+        return float(max(gap.max(), 0.0))
+
     def _end_second_look(self) -> None:
         """Note what the look flew and bought, then look again or end."""
         look = self.second_looks[-1]
@@ -229,6 +247,7 @@ class SecondLooks(LoopBoundary):
                 nearest = np.argmin(np.sum((stretch[:, None] - ring[None]) ** 2, axis=2), axis=1)
                 x["stretch_band_after_m"] = float(half[nearest].mean())
             self.second_look["stretch_band_after_m"] = self.second_looks[0]["stretch_band_after_m"]
+            look["moved_m"] = self._moved_beyond_band_m(ring)
             self.second_look["final_band_mean_m"] = float(half.mean())
         self.second_look["stretches"] = [
             {k: v for k, v in x.items() if k != "stretch_m"} for x in self.second_looks

@@ -100,6 +100,25 @@ def test_no_second_look_where_no_stretch_is_worse_than_the_rest():
     assert result.path_length_m < 1.4 * 2 * math.pi * RADIUS_M
 
 
+def test_a_loop_that_passes_its_checks_is_looked_at_once_then_only_where_its_band_says_so():
+    # every stretch is worth a checking look (ratio 0), none a look to mend a cut
+    # (ratio 100): the loop is checked second_look_check_count times, of the
+    # second_look_count looks it may fly
+    for checks in (1, 2):
+        looked = mission(
+            second_look_check_ratio=0.0,
+            second_look_min_band_ratio=100.0,
+            second_look_count=3,
+            second_look_check_count=checks,
+        )
+        result = simulate(looked, field_model=CircularField(0.03), rng=np.random.default_rng(3))
+        assert result.status.state is TrackerState.CLOSED
+        stretches = result.extra["second_look"]["stretches"]
+        assert len(stretches) == checks
+        # each look says how far it moved the estimate outside the band it was planned on
+        assert all(s["moved_m"] >= 0.0 and s["band_ratio"] < 100.0 for s in stretches)
+
+
 def test_without_a_second_look_the_estimate_is_the_fit_made_at_closure():
     tracker = make_tracker(mission())
     assert isinstance(tracker, ContourTracker)
