@@ -9,6 +9,14 @@ falls due. Neither reads a clock, does I/O, or logs: the asyncio shell
 Outputs are ``Outgoing(message, link, component_id)``; ``link=None`` means
 every link. Links are opaque hashable ids chosen by the shell.
 
+The vehicle is in five files, one idea each: this one holds its state and
+flight logic (modes, arming, take-off, what each mode flies, the failsafes,
+faults and reboots); :mod:`fakeautopilot.vehicle_messages` what each MAVLink
+message it hears does; :mod:`fakeautopilot.vehicle_commands` what each
+MAV_CMD does and how it is acked; :mod:`fakeautopilot.vehicle_telemetry` the
+snapshot it reports and the streams that carry it; and
+:mod:`fakeautopilot.vehicle_state` its records.
+
 The behaviour table, per flavour (see ``docs/mavlink.md``):
 
 ======================  ============================  ==============================
@@ -41,10 +49,7 @@ NAMED_VALUE_FLOAT in    re-emitted under 1/1 on       not re-emitted
 
 from __future__ import annotations
 
-import enum
 import math
-from collections.abc import Hashable, Sequence
-from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -64,171 +69,35 @@ from fakeautopilot.modes import (
     Flavour,
     FlightMode,
     available_modes,
-    decode_custom_mode,
-    decode_set_mode,
-    encode_custom_mode,
     mode_from_name,
     mode_name,
 )
 from fakeautopilot.params import ParamTable
-from fakeautopilot.telemetry import (
-    ARDUPILOT_STREAM_GROUPS,
-    MESSAGE_IDS,
-    MESSAGE_NAMES,
-    Snapshot,
-    StreamTable,
-    build,
-    default_rates_hz,
+from fakeautopilot.telemetry import StreamTable, default_rates_hz
+from fakeautopilot.vehicle_commands import VehicleCommands
+from fakeautopilot.vehicle_messages import _HANDLERS
+from fakeautopilot.vehicle_state import (
+    _POSITION_MODES,
+    LandedState,
+    LinkId,
+    LinkKind,
+    Outgoing,
+    VehicleStatus,
+    _Battery,
+    _CommandRequest,
+    _Guided,
+    _Link,
+    _NamedValue,
+    _ReturnPhase,
+    _State,
 )
 
 __all__ = ["FakeVehicle", "LandedState", "LinkKind", "Outgoing", "VehicleStatus"]
 
-LinkId = Hashable
-AUTOPILOT_COMPONENT = 1
-FORCE_MAGIC = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 to force
-RETRANSMIT_WINDOW_S = 2.0
 DEFAULT_EPOCH_UNIX_S = 1_767_225_600.0  # 2026-01-01T00:00:00Z: deterministic SYSTEM_TIME
 
-_POSITION_MODES = {
-    FlightMode.POSITION,
-    FlightMode.HOLD,
-    FlightMode.TAKEOFF,
-    FlightMode.RETURN,
-    FlightMode.MISSION,
-    FlightMode.OFFBOARD,
-    FlightMode.GUIDED,
-}
-_AUTO_MODES = {
-    FlightMode.HOLD,
-    FlightMode.TAKEOFF,
-    FlightMode.RETURN,
-    FlightMode.MISSION,
-    FlightMode.LAND,
-}
 
-# SET_POSITION_TARGET_* type_mask bits
-_IGNORE_POSITION = 0b111
-_IGNORE_VELOCITY = 0b111000
-_IGNORE_YAW = 1024
-
-
-class LinkKind(enum.Enum):
-    """What is on the other end: a ground station or an onboard computer (PX4 rates differ)."""
-
-    GCS = "gcs"
-    ONBOARD = "onboard"
-
-
-class LandedState(enum.IntEnum):
-    """MAV_LANDED_STATE."""
-
-    ON_GROUND = mavlink.MAV_LANDED_STATE_ON_GROUND
-    IN_AIR = mavlink.MAV_LANDED_STATE_IN_AIR
-    TAKEOFF = mavlink.MAV_LANDED_STATE_TAKEOFF
-    LANDING = mavlink.MAV_LANDED_STATE_LANDING
-
-
-class _ReturnPhase(enum.Enum):
-    CLIMB = "climb"
-    TRANSIT = "transit"
-    DESCEND = "descend"
-
-
-@dataclass(frozen=True)
-class Outgoing:
-    """A message to send from ``component_id`` on ``link`` (``None``: every link)."""
-
-    message: mavlink.MAVLink_message
-    link: LinkId | None = None
-    component_id: int = AUTOPILOT_COMPONENT
-
-
-@dataclass(frozen=True)
-class VehicleStatus:
-    """A one-shot view for the status line and for tests."""
-
-    t_s: float
-    mode: str
-    flight_mode: FlightMode
-    armed: bool
-    landed_state: LandedState
-    position_ned_m: tuple[float, float, float]
-    mission_xy_m: tuple[float, float]
-    battery_fraction: float
-    gps_ok: bool
-    rebooting: bool
-
-
-@dataclass
-class _Link:
-    kind: LinkKind
-    streams: StreamTable
-    heartbeat_next_t: float | None = None
-    named_value_sent: int = 0
-
-
-@dataclass
-class _CommandRequest:
-    command: int
-    params: tuple[float, float, float, float, float, float, float]
-    source: tuple[int, int]
-    link: LinkId
-    confirmation: int
-    frame: int | None = None  # COMMAND_INT's frame
-
-
-@dataclass
-class _NamedValue:
-    name: str
-    value: float
-    time_boot_ms: int
-    count: int = 0
-
-
-@dataclass
-class _Offboard:
-    target: Command = None
-    last_t: float | None = None
-    stream_start_t: float | None = None
-
-
-@dataclass
-class _Guided:
-    target: Command = None
-    target_t: float = 0.0
-    takeoff_down_m: float | None = None
-    takeoff_xy: tuple[float, float] = (0.0, 0.0)
-
-
-@dataclass
-class _Battery:
-    used_mah: float = 0.0
-    failsafe_done: bool = False
-    critical_done: bool = False
-
-
-@dataclass
-class _State:
-    """Everything a reboot resets."""
-
-    boot_t: float
-    mode: FlightMode
-    armed: bool = False
-    armed_t: float = 0.0
-    has_flown: bool = False
-    touchdown_t: float | None = None
-    hold_ned_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    takeoff_ned_m: tuple[float, float, float] | None = None
-    return_phase: _ReturnPhase = _ReturnPhase.CLIMB
-    return_height_m: float = 0.0
-    failsafe_action_t: float | None = None
-    offboard: _Offboard = field(default_factory=_Offboard)
-    guided: _Guided = field(default_factory=_Guided)
-    accepted: dict[tuple[int, int], tuple[object, float]] = field(default_factory=dict)
-    critical: bool = False
-
-
-class FakeVehicle:
+class FakeVehicle(VehicleCommands):
     """A PX4 or ArduPilot quadrotor as its MAVLink peers see it.
 
     Parameters
@@ -784,143 +653,6 @@ class FakeVehicle:
             )
         self._named_value = None
 
-    # -- commands ----------------------------------------------------------------
-
-    def _command(self, request: _CommandRequest, now: float) -> list[Outgoing]:
-        # A retransmission is the same command again from the same sender with
-        # nothing else in between, within a short window: ack it, act once.
-        key = (request.command, tuple(_param_key(p) for p in request.params))
-        last = self._state.accepted.get(request.source)
-        if last is not None and last[0] == key and now - last[1] <= RETRANSMIT_WINDOW_S:
-            return [self._ack(request, mavlink.MAV_RESULT_ACCEPTED)]
-        self._state.accepted.pop(request.source, None)
-        denial = self.faults.command_denial(request.command, now)
-        if denial is not None:
-            return [self._ack(request, denial)]
-        replies: list[Outgoing] = []
-        result = self._execute(request, now, replies)
-        if result == mavlink.MAV_RESULT_ACCEPTED:
-            self._state.accepted[request.source] = (key, now)
-        return [self._ack(request, result), *replies]
-
-    def _ack(self, request: _CommandRequest, result: int) -> Outgoing:
-        ack = mavlink.MAVLink_command_ack_message(
-            request.command, result, 0, 0, request.source[0], request.source[1]
-        )
-        return Outgoing(ack, request.link)
-
-    def _execute(self, r: _CommandRequest, now: float, replies: list[Outgoing]) -> int:
-        p1, p2, p3, _, p5, p6, p7 = r.params
-        c = r.command
-        if c == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
-            force = _whole(p2) == FORCE_MAGIC
-            if p1 >= 0.5:
-                return self._arm(now, force)
-            return self._disarm(now, force, "Disarmed by external command")
-        if c == mavlink.MAV_CMD_NAV_TAKEOFF:
-            return self._takeoff(r, now)
-        if c == mavlink.MAV_CMD_NAV_LAND:
-            if self.kinematics.on_ground and not self._state.armed:
-                return (
-                    mavlink.MAV_RESULT_ACCEPTED
-                    if self.flavour is Flavour.PX4
-                    else mavlink.MAV_RESULT_FAILED
-                )
-            self._set_mode(FlightMode.LAND, now)
-            return mavlink.MAV_RESULT_ACCEPTED
-        if c == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            return self._request_mode(FlightMode.RETURN, now)
-        if c == mavlink.MAV_CMD_DO_SET_MODE:
-            return self._request_mode(decode_set_mode(self.flavour, p1, p2, p3), now)
-        if c in (mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES):
-            message_id = (
-                _whole(p1)
-                if c == mavlink.MAV_CMD_REQUEST_MESSAGE
-                else MESSAGE_IDS["AUTOPILOT_VERSION"]
-            )
-            return self._request_message(message_id, now, r.link, replies)
-        if c == mavlink.MAV_CMD_GET_HOME_POSITION:
-            return self._request_message(MESSAGE_IDS["HOME_POSITION"], now, r.link, replies)
-        if c == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
-            return self._set_message_interval(_whole(p1), _finite(p2), r.link)
-        if c == mavlink.MAV_CMD_GET_MESSAGE_INTERVAL:
-            return self._get_message_interval(_whole(p1), r.link, replies)
-        if c == mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN:
-            if _whole(p1) == 0:
-                return mavlink.MAV_RESULT_ACCEPTED
-            if _whole(p1) != 1:
-                return mavlink.MAV_RESULT_UNSUPPORTED
-            if self._state.armed:
-                return mavlink.MAV_RESULT_DENIED
-            self._begin_reboot(now)
-            return mavlink.MAV_RESULT_ACCEPTED
-        if c == mavlink.MAV_CMD_DO_SET_HOME:
-            return self._set_home(_whole(p1) == 1, p5, p6, p7)
-        if c == mavlink.MAV_CMD_DO_CHANGE_SPEED:
-            if p2 > 0:
-                name = "MPC_XY_VEL_MAX" if self.flavour is Flavour.PX4 else "WPNAV_SPEED"
-                scale = 1.0 if self.flavour is Flavour.PX4 else 100.0
-                self.params.set(name, p2 * scale)
-            return mavlink.MAV_RESULT_ACCEPTED
-        return mavlink.MAV_RESULT_UNSUPPORTED
-
-    def _request_message(
-        self, message_id: int, now: float, link: LinkId, replies: list[Outgoing]
-    ) -> int:
-        name = MESSAGE_NAMES.get(message_id)
-        message = None if name is None else self._build(name, self._snapshot(now), link)
-        if message is None:
-            return mavlink.MAV_RESULT_UNSUPPORTED
-        replies.append(Outgoing(message, link))
-        return mavlink.MAV_RESULT_ACCEPTED
-
-    def _set_message_interval(self, message_id: int, interval_us: float, link: LinkId) -> int:
-        name = MESSAGE_NAMES.get(message_id)
-        if name is None or name in ("AUTOPILOT_VERSION", "HEARTBEAT"):
-            return mavlink.MAV_RESULT_UNSUPPORTED
-        if name == "NAMED_VALUE_FLOAT":
-            streamable = self.flavour is Flavour.PX4
-        else:
-            streamable = build(name, self._snapshot(self._last_t)) is not None
-        if not streamable:
-            return mavlink.MAV_RESULT_UNSUPPORTED
-        streams = self._links[link].streams
-        if interval_us < 0:
-            streams.set_interval(name, None)
-        elif interval_us == 0:
-            streams.reset_default(name)
-        else:
-            streams.set_interval(name, interval_us / 1e6)
-        return mavlink.MAV_RESULT_ACCEPTED
-
-    def _get_message_interval(self, message_id: int, link: LinkId, replies: list[Outgoing]) -> int:
-        name = MESSAGE_NAMES.get(message_id)
-        if name is None:
-            return mavlink.MAV_RESULT_UNSUPPORTED
-        if name == "HEARTBEAT":
-            interval_us = 1_000_000
-        else:
-            interval = self._links[link].streams.interval_s(name)
-            interval_us = -1 if interval is None else round(interval * 1e6)
-        replies.append(
-            Outgoing(mavlink.MAVLink_message_interval_message(message_id, interval_us), link)
-        )
-        return mavlink.MAV_RESULT_ACCEPTED
-
-    def _set_home(self, use_current: bool, lat: float, lon: float, alt: float) -> int:
-        if use_current:
-            n, e, d = self.kinematics.position_ned_m
-        else:
-            if not (math.isfinite(lat) and math.isfinite(lon)):
-                return mavlink.MAV_RESULT_DENIED
-            east, north, up = self.ekf_frame.from_geodetic(
-                lat, lon, alt if math.isfinite(alt) else self.ekf_frame.alt_m
-            )
-            n, e, d = north, east, -up
-        self.home_ned_m = (n, e, d)
-        self.home_geodetic = self.ekf_frame.to_geodetic(e, n, -d)
-        return mavlink.MAV_RESULT_ACCEPTED
-
     # -- setpoints -----------------------------------------------------------------
 
     def _setpoint(self, command: Command, now: float) -> None:
@@ -941,377 +673,7 @@ class FakeVehicle:
             g.target, g.target_t = command, now
             g.takeoff_down_m = None if not self.kinematics.on_ground else g.takeoff_down_m
 
-    # -- telemetry -----------------------------------------------------------------
-
-    def _snapshot(self, now: float) -> Snapshot:
-        s = self._state
-        kin = self.kinematics
-        reported = self._frozen if self._frozen is not None else kin
-        n, e, d = reported.position_ned_m
-        lat, lon, alt = self.ekf_frame.to_geodetic(e, n, -d)
-        velocity = (0.0, 0.0, 0.0) if self._frozen is not None else kin.velocity_ned_m_s
-        an, ae, _ = kin.accel_ned_m_s2
-        c, sn = math.cos(kin.yaw_rad), math.sin(kin.yaw_rad)
-        forward, right = an * c + ae * sn, -an * sn + ae * c
-        base_mode = (
-            mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
-        )
-        if s.armed:
-            base_mode |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
-        if s.mode in _AUTO_MODES:
-            base_mode |= mavlink.MAV_MODE_FLAG_AUTO_ENABLED
-        if s.mode in _POSITION_MODES:
-            base_mode |= mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
-        if s.critical or not self._gps_ok:
-            system_status = mavlink.MAV_STATE_CRITICAL
-        elif s.armed:
-            system_status = mavlink.MAV_STATE_ACTIVE
-        else:
-            system_status = mavlink.MAV_STATE_STANDBY
-        flying = s.armed and not kin.on_ground
-        hover = 50 if flying else (10 if s.armed else 0)
-        fraction = self._battery_fraction()
-        return Snapshot(
-            flavour=self.flavour,
-            system_id=self.system_id,
-            time_boot_ms=self.time_boot_ms(now),
-            time_unix_usec=round((self.epoch_unix_s + now) * 1e6),
-            base_mode=int(base_mode),
-            custom_mode=encode_custom_mode(self.flavour, s.mode),
-            system_status=int(system_status),
-            lat_deg=lat,
-            lon_deg=lon,
-            alt_amsl_m=alt,
-            height_above_home_m=alt - self.home_geodetic[2],
-            position_ned_m=(n, e, d),
-            velocity_ned_m_s=velocity,
-            roll_rad=math.atan2(right, 9.81),
-            pitch_rad=-math.atan2(forward, 9.81),
-            yaw_rad=kin.yaw_rad,
-            yaw_rate_rad_s=kin.yaw_rate_rad_s,
-            gps_ok=self._gps_ok,
-            estimator_ready=self._estimator_ready(now),
-            prearm_ok=self._prearm_ok(now),
-            landed_state=int(self.landed_state()),
-            throttle_percent=hover,
-            battery_remaining_fraction=fraction,
-            battery_voltage_v=self.config.battery_empty_v
-            + (self.config.battery_full_v - self.config.battery_empty_v) * fraction,
-            battery_current_a=self._current_a,
-            battery_consumed_mah=self.battery.used_mah,
-            home_lat_deg=self.home_geodetic[0],
-            home_lon_deg=self.home_geodetic[1],
-            home_alt_m=self.home_geodetic[2],
-            home_ned_m=self.home_ned_m,
-            origin_lat_deg=self.ekf_frame.lat_deg,
-            origin_lon_deg=self.ekf_frame.lon_deg,
-            origin_alt_m=self.ekf_frame.alt_m,
-            gps_accuracy_m=self.config.gps_accuracy_m,
-        )
-
-    def _build(self, name: str, snap: Snapshot, link: LinkId) -> mavlink.MAVLink_message | None:
-        if name == "NAMED_VALUE_FLOAT":
-            nv = self._named_value
-            if self.flavour is not Flavour.PX4 or nv is None:
-                return None
-            return mavlink.MAVLink_named_value_float_message(
-                nv.time_boot_ms, nv.name.encode("ascii"), nv.value
-            )
-        return build(name, snap)
-
-    def heartbeat(self, now: float) -> mavlink.MAVLink_message:
-        """The HEARTBEAT it would send at ``now``, outside the streams (a sim held at its start)."""
-        message = build("HEARTBEAT", self._snapshot(now))
-        assert message is not None
-        return message
-
-    def _streams(self, now: float) -> list[Outgoing]:
-        out: list[Outgoing] = []
-        snap: Snapshot | None = None
-        cache: dict[str, mavlink.MAVLink_message | None] = {}
-        for link_id, link in self._links.items():
-            due = link.streams.due(now)
-            next_t = link.heartbeat_next_t
-            if next_t is None or now >= next_t - 1e-9:
-                next_t = now + 1.0 if next_t is None or next_t + 1.0 <= now else next_t + 1.0
-                link.heartbeat_next_t = next_t
-                due.insert(0, "HEARTBEAT")
-            for name in due:
-                if name == "NAMED_VALUE_FLOAT":
-                    nv = self._named_value
-                    if (
-                        nv is None
-                        or nv.count == link.named_value_sent
-                        or self.flavour is not Flavour.PX4
-                    ):
-                        continue
-                    link.named_value_sent = nv.count
-                if name not in cache:
-                    if snap is None:
-                        snap = self._snapshot(now)
-                    cache[name] = self._build(name, snap, link_id)
-                message = cache[name]
-                if message is not None:
-                    out.append(Outgoing(message, link_id))
-        return out
-
 
 def _descend(north_m: float, east_m: float, speed_m_s: float) -> PositionCommand:
     # aim below the ground so the vehicle touches down at speed, the ground stops it
     return PositionCommand((north_m, east_m, 1.0), descent_speed_m_s=speed_m_s)
-
-
-def _whole(value: float) -> int:
-    """A command param as an integer; NaN (MAVSDK's "unused") is 0."""
-    return round(value) if math.isfinite(value) else 0
-
-
-def _finite(value: float) -> float:
-    return value if math.isfinite(value) else 0.0
-
-
-def _param_key(value: float) -> float | str:
-    return "nan" if math.isnan(value) else round(value, 5)
-
-
-def _target_ok(system: int, component: int, me: int) -> bool:
-    return system in (0, me) and component in (0, AUTOPILOT_COMPONENT)
-
-
-# -- message handlers -----------------------------------------------------------------
-
-
-def _on_command_long(
-    v: FakeVehicle, msg: mavlink.MAVLink_message, now: float, link: LinkId, out: list[Outgoing]
-) -> None:
-    if not _target_ok(msg.target_system, msg.target_component, v.system_id):
-        return
-    params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
-    request = _CommandRequest(
-        msg.command, params, (msg.get_srcSystem(), msg.get_srcComponent()), link, msg.confirmation
-    )
-    out.extend(v._command(request, now))
-
-
-def _on_command_int(
-    v: FakeVehicle, msg: mavlink.MAVLink_message, now: float, link: LinkId, out: list[Outgoing]
-) -> None:
-    if not _target_ok(msg.target_system, msg.target_component, v.system_id):
-        return
-    global_frames = (
-        mavlink.MAV_FRAME_GLOBAL,
-        mavlink.MAV_FRAME_GLOBAL_INT,
-        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-    )
-    scale = 1e-7 if msg.frame in global_frames else 1.0
-    x = math.nan if msg.x == 0x7FFFFFFF else msg.x * scale
-    y = math.nan if msg.y == 0x7FFFFFFF else msg.y * scale
-    z = msg.z
-    if msg.frame in (
-        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-    ):
-        z = z + v.home_geodetic[2] if math.isfinite(z) else z
-    params = (msg.param1, msg.param2, msg.param3, msg.param4, x, y, z)
-    request = _CommandRequest(
-        msg.command, params, (msg.get_srcSystem(), msg.get_srcComponent()), link, 0, msg.frame
-    )
-    out.extend(v._command(request, now))
-
-
-def _on_set_mode(
-    v: FakeVehicle, msg: mavlink.MAVLink_message, now: float, link: LinkId, out: list[Outgoing]
-) -> None:
-    if msg.target_system not in (0, v.system_id):
-        return
-    if not msg.base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-        return
-    result = v._request_mode(decode_custom_mode(v.flavour, msg.custom_mode), now)
-    # SET_MODE has no ack of its own; both autopilots answer with COMMAND_ACK for DO_SET_MODE
-    ack = mavlink.MAVLink_command_ack_message(
-        mavlink.MAV_CMD_DO_SET_MODE, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
-    )
-    out.append(Outgoing(ack, link))
-
-
-def _on_param_request_list(
-    v: FakeVehicle, msg: mavlink.MAVLink_message, now: float, link: LinkId, out: list[Outgoing]
-) -> None:
-    if _target_ok(msg.target_system, msg.target_component, v.system_id):
-        out.extend(Outgoing(v.params.value_message(name), link) for name in v.params.names)
-
-
-def _on_param_request_read(
-    v: FakeVehicle, msg: mavlink.MAVLink_message, now: float, link: LinkId, out: list[Outgoing]
-) -> None:
-    if not _target_ok(msg.target_system, msg.target_component, v.system_id):
-        return
-    names = v.params.names
-    if msg.param_index >= 0:
-        name = names[msg.param_index] if msg.param_index < len(names) else None
-    else:
-        name = _param_name(msg.param_id)
-    if name is not None and name in v.params:
-        out.append(Outgoing(v.params.value_message(name), link))
-
-
-def _on_param_set(
-    v: FakeVehicle, msg: mavlink.MAVLink_message, now: float, link: LinkId, out: list[Outgoing]
-) -> None:
-    if not _target_ok(msg.target_system, msg.target_component, v.system_id):
-        return
-    name = _param_name(msg.param_id)
-    if name not in v.params:
-        return  # both autopilots stay silent about unknown names
-    v.params.set(name, float(v.params.decode_wire(name, msg.param_value)))
-    out.append(Outgoing(v.params.value_message(name)))  # broadcast, as both do
-
-
-def _param_name(raw: bytes | str) -> str:
-    text = raw.decode("ascii", "replace") if isinstance(raw, bytes) else raw
-    return text.split("\x00", 1)[0]
-
-
-def _mask_command(
-    v: FakeVehicle,
-    type_mask: int,
-    position: tuple[float, float, float],
-    velocity: tuple[float, float, float],
-    yaw: float,
-) -> Command:
-    yaw_rad = None if type_mask & _IGNORE_YAW else yaw
-    if type_mask & _IGNORE_POSITION == 0:
-        # position and velocity both given: the velocity is the trajectory's feed-forward
-        feed_forward = velocity if type_mask & _IGNORE_VELOCITY == 0 else None
-        return PositionCommand(position, yaw_rad, velocity_ff_ned_m_s=feed_forward)
-    if type_mask & _IGNORE_POSITION == _IGNORE_POSITION and type_mask & _IGNORE_VELOCITY == 0:
-        return VelocityCommand(velocity, yaw_rad)
-    return None  # partial masks and acceleration-only targets are not flown
-
-
-def _on_position_target_local(
-    v: FakeVehicle, msg: mavlink.MAVLink_message, now: float, link: LinkId, out: list[Outgoing]
-) -> None:
-    if not _target_ok(msg.target_system, msg.target_component, v.system_id):
-        return
-    frame = msg.coordinate_frame
-    kin = v.kinematics
-    position = (msg.x, msg.y, msg.z)
-    velocity = (msg.vx, msg.vy, msg.vz)
-    yaw = kin.yaw_rad
-    c, s = math.cos(yaw), math.sin(yaw)
-    body = frame in (
-        mavlink.MAV_FRAME_BODY_NED,
-        mavlink.MAV_FRAME_BODY_OFFSET_NED,
-        mavlink.MAV_FRAME_BODY_FRD,
-    )
-    offset = frame in (mavlink.MAV_FRAME_LOCAL_OFFSET_NED, mavlink.MAV_FRAME_BODY_OFFSET_NED)
-    if v.flavour is Flavour.PX4:
-        supported = frame in (
-            mavlink.MAV_FRAME_LOCAL_NED,
-            mavlink.MAV_FRAME_BODY_NED,
-            mavlink.MAV_FRAME_BODY_FRD,
-        )
-        if frame != mavlink.MAV_FRAME_LOCAL_NED and msg.type_mask & _IGNORE_POSITION == 0:
-            supported = False  # PX4 flies body-frame velocities only
-    else:
-        supported = frame in (
-            mavlink.MAV_FRAME_LOCAL_NED,
-            mavlink.MAV_FRAME_LOCAL_OFFSET_NED,
-            mavlink.MAV_FRAME_BODY_NED,
-            mavlink.MAV_FRAME_BODY_OFFSET_NED,
-        )
-    if not supported:
-        return
-    if body:
-        velocity = (c * msg.vx - s * msg.vy, s * msg.vx + c * msg.vy, msg.vz)
-        position = (c * msg.x - s * msg.y, s * msg.x + c * msg.y, msg.z)
-    if offset or (body and v.flavour is Flavour.ARDUPILOT):
-        pn, pe, pd = kin.position_ned_m
-        position = (pn + position[0], pe + position[1], pd + position[2])
-    v._setpoint(_mask_command(v, msg.type_mask, position, velocity, msg.yaw), now)
-
-
-def _on_position_target_global(
-    v: FakeVehicle, msg: mavlink.MAVLink_message, now: float, link: LinkId, out: list[Outgoing]
-) -> None:
-    if not _target_ok(msg.target_system, msg.target_component, v.system_id):
-        return
-    frame = msg.coordinate_frame
-    if frame == mavlink.MAV_FRAME_GLOBAL_INT:
-        alt = msg.alt
-    elif frame in (
-        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-        mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
-    ):
-        alt = msg.alt + v.home_geodetic[2]  # flat ground: terrain height is home height
-    else:
-        return
-    east, north, up = v.ekf_frame.from_geodetic(msg.lat_int * 1e-7, msg.lon_int * 1e-7, alt)
-    v._setpoint(
-        _mask_command(v, msg.type_mask, (north, east, -up), (msg.vx, msg.vy, msg.vz), msg.yaw), now
-    )
-
-
-def _on_request_data_stream(
-    v: FakeVehicle, msg: mavlink.MAVLink_message, now: float, link: LinkId, out: list[Outgoing]
-) -> None:
-    if v.flavour is not Flavour.ARDUPILOT or msg.target_system not in (0, v.system_id):
-        return
-    if msg.req_stream_id == mavlink.MAV_DATA_STREAM_ALL:
-        groups: Sequence[int] = tuple(ARDUPILOT_STREAM_GROUPS)
-    else:
-        groups = (msg.req_stream_id,) if msg.req_stream_id in ARDUPILOT_STREAM_GROUPS else ()
-    streams = v._links[link].streams
-    for group in groups:
-        for name in ARDUPILOT_STREAM_GROUPS[group]:
-            on = msg.start_stop and msg.req_message_rate > 0
-            streams.set_interval(name, 1.0 / msg.req_message_rate if on else None)
-
-
-def _on_named_value_float(
-    v: FakeVehicle, msg: mavlink.MAVLink_message, now: float, link: LinkId, out: list[Outgoing]
-) -> None:
-    own = (msg.get_srcSystem(), msg.get_srcComponent()) == (v.system_id, AUTOPILOT_COMPONENT)
-    if v.flavour is not Flavour.PX4 or own:
-        return
-    count = 1 if v._named_value is None else v._named_value.count + 1
-    # PX4 stamps the debug value on reception, on its own clock
-    v._named_value = _NamedValue(
-        _param_name(msg.name), float(msg.value), v.time_boot_ms(now), count
-    )
-
-
-def _on_ping(
-    v: FakeVehicle, msg: mavlink.MAVLink_message, now: float, link: LinkId, out: list[Outgoing]
-) -> None:
-    if msg.target_system == 0 and msg.target_component == 0:
-        reply = mavlink.MAVLink_ping_message(
-            msg.time_usec, msg.seq, msg.get_srcSystem(), msg.get_srcComponent()
-        )
-        out.append(Outgoing(reply, link))
-
-
-def _on_timesync(
-    v: FakeVehicle, msg: mavlink.MAVLink_message, now: float, link: LinkId, out: list[Outgoing]
-) -> None:
-    if msg.tc1 == 0:
-        reply = mavlink.MAVLink_timesync_message(round((now - v._state.boot_t) * 1e9), msg.ts1)
-        out.append(Outgoing(reply, link))
-
-
-_HANDLERS = {
-    "COMMAND_LONG": _on_command_long,
-    "COMMAND_INT": _on_command_int,
-    "SET_MODE": _on_set_mode,
-    "PARAM_REQUEST_LIST": _on_param_request_list,
-    "PARAM_REQUEST_READ": _on_param_request_read,
-    "PARAM_SET": _on_param_set,
-    "SET_POSITION_TARGET_LOCAL_NED": _on_position_target_local,
-    "SET_POSITION_TARGET_GLOBAL_INT": _on_position_target_global,
-    "REQUEST_DATA_STREAM": _on_request_data_stream,
-    "NAMED_VALUE_FLOAT": _on_named_value_float,
-    "PING": _on_ping,
-    "TIMESYNC": _on_timesync,
-}
