@@ -1064,10 +1064,11 @@ def _second_looks(
     """The contour follower's second looks: the time [s] of those at mouths (which mend a
     cut) and of the others (which check a loop), and what the estimate says of them.
 
-    It flies ``second_look_count`` of them on nearly every loop longer than
-    two looks (on a loop that passes its checks, a stretch
-    ``second_look_check_ratio`` times the median band is found on almost
-    any). Each is priced as a transit across the region
+    It flies one at each mouth, up to ``second_look_count``, and on nearly
+    every loop longer than two looks ``second_look_check_count`` in all (on a
+    loop that passes its checks, a stretch ``second_look_check_ratio`` times
+    the median band is found on almost any; the first look goes to the
+    widest, a mouth's cut where there is one). Each is priced as a transit across the region
     (its boundary over pi, a circle's diameter) at cruise and the look's
     stretch at ``second_look_speed_fraction`` of it; a look at a mouth narrower than
     the look-ahead re-flies the bay behind it (``_SECOND_LOOK_RATIO`` x the
@@ -1085,10 +1086,13 @@ def _second_looks(
     plain_s += stretch_m / (contour.second_look_speed_fraction * speed_m_s)
     # a boundary shorter than two looks' spans is flown round evenly: no stretch's band
     # stands out (scene-small, 2.8 m round: its widest 1.14x the median; no look flew)
-    count = min(contour.second_look_count, int(perimeter_m // (2.0 * stretch_m)))
-    mouths = narrow_mouths(truth, contour.lookahead_m, count)
+    room = min(contour.second_look_count, int(perimeter_m // (2.0 * stretch_m)))
+    mouths = narrow_mouths(truth, contour.lookahead_m, room)
     mending_s = sum(max(plain_s, _SECOND_LOOK_RATIO * bay_m / speed_m_s) for _, bay_m in mouths)
-    checking_s = plain_s * (count - len(mouths))
+    # the first looks check the loop (the widest stretch: a mouth's cut, where there is one)
+    checking = max(0, min(contour.second_look_check_count, room) - len(mouths))
+    checking_s = plain_s * checking
+    count = len(mouths) + checking
     if not count:
         return 0.0, 0.0, ""
     said = f", and {count} second look{'s' if count > 1 else ''}"
