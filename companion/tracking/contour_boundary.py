@@ -291,7 +291,8 @@ class LoopBoundary:
         return self._models[key]
 
     def loop_checks(self, ring_m: FloatArray) -> list[Check]:
-        """The loop flown against ``ring_m``: it winds round it, is no shorter, covers it.
+        """The loop flown against ``ring_m``: it winds round it, is no shorter, covers it,
+        and runs along it.
 
         The loop is the readings from its first to the one that closed it, or
         to the last once a second look flew. A look runs over part of the
@@ -300,7 +301,9 @@ class LoopBoundary:
         judged only without one. ``coverage`` counts the readings
         placed on the level set (:meth:`boundary_points`), within half a fit
         window (``fit_window_s`` at cruise) of the ring, and allows a stretch
-        of three fit windows without one.
+        of three fit windows without one. ``follows_loop`` asks the converse of the
+        loop's own readings (its first to the one that closed it, the looks'
+        left out): half of them within half a fit window of the ring.
         """
         if self.loop_end is None:
             return [Check("closed", False, "the loop has not closed")]
@@ -313,6 +316,9 @@ class LoopBoundary:
             boundary_points_m=self._placed_points(self.loop_start, stop),
             gap_limit_m=GAP_WINDOWS * window_m,
             cover_m=COVER_WINDOWS * window_m,
+            closing_loop_m=np.array(
+                [r.xy_m for r in self.readings[self.loop_start : self.loop_end + 1]]
+            ),
         )
         if looked:  # a look re-flies part of the loop and goes where it did not
             checks = [c for c in checks if c.name != "winds_once"]

@@ -22,10 +22,13 @@ check                         a correct loop's boundary ...
 ``coverage``                  rests on readings all the way round: no stretch
                               longer than ``gap_limit_m`` is further than
                               ``cover_m`` from a boundary point measured
+``follows_loop``              runs where the loop flew: at least half the
+                              closing loop's readings are within ``cover_m``
+                              of it (``FOLLOWED_FRACTION``)
 ============================  ==================================================
 
 The first four judge a polygon alone and apply to every boundary written,
-the lawnmower's map included; the last three judge a loop against what it
+the lawnmower's map included; the last four judge a loop against what it
 flew and apply to the trackers that go round (the contour follower and the
 paper's polar trackers). Pure: no I/O, no clock.
 
@@ -79,6 +82,7 @@ FloatArray = NDArray[np.float64]
 COVER_SAMPLES = 400  # the ring is judged for coverage at this many even points
 WOUND_FRACTION = 0.5  # "winds_once": the loop winds round at least this share of the region
 WOUND_SAMPLES = 2000  # ... judged at about this many points inside it
+FOLLOWED_FRACTION = 0.5  # "follows_loop": this share of the loop's readings lie near the ring
 
 
 @dataclass(frozen=True)
@@ -256,12 +260,21 @@ def loop_checks(
     boundary_points_m: ArrayLike,
     gap_limit_m: float,
     cover_m: float,
+    closing_loop_m: ArrayLike | None = None,
 ) -> list[Check]:
-    """``winds_once``, ``path_covers_perimeter`` and ``coverage`` of a loop's boundary.
+    """``winds_once``, ``path_covers_perimeter``, ``coverage`` and ``follows_loop``.
 
     ``loop_m`` is the vehicle's track round the region (N, 2) [m], in flight
     order; ``boundary_points_m`` the points the estimate rests on (the
-    readings placed on the level set, or the polar trackers' explored points).
+    readings placed on the level set, or the polar trackers' explored points);
+    ``closing_loop_m`` the readings of the loop that closed (``loop_m`` if
+    None), without the second looks that followed it. ``coverage`` asks that
+    the ring have readings near it all the way round; ``follows_loop`` the
+    converse, that the loop's readings lie near the ring: a field model of
+    readings placed by a drifting position can close its level set round a
+    small region the loop flew past, whose every point has a reading near it
+    (0.3 m^2 of a 7.6 m^2 region, on a 0.5 m GNSS), and only the loop, most
+    of it metres away, says it is not the boundary that was followed.
     """
     ring = np.asarray(ring_m, dtype=np.float64)
     loop = np.asarray(loop_m, dtype=np.float64)
@@ -293,7 +306,26 @@ def loop_checks(
             f"{gap_m:.3g} m (limit {gap_limit_m:.3g} m)",
         )
     )
+    closing = loop if closing_loop_m is None else np.asarray(closing_loop_m, dtype=np.float64)
+    near = _near_fraction(ring, closing.reshape(-1, 2), cover_m)
+    checks.append(
+        Check(
+            "follows_loop",
+            near >= FOLLOWED_FRACTION,
+            f"{100 * near:.0f} % of the loop's readings within {cover_m:.2g} m of it "
+            f"(at least {100 * FOLLOWED_FRACTION:.0f} %)",
+        )
+    )
     return checks
+
+
+def _near_fraction(ring_m: FloatArray, points_m: FloatArray, within_m: float) -> float:
+    """The share of ``points_m`` within ``within_m`` of the ring's line (1 with none)."""
+    if len(points_m) == 0 or math.isinf(within_m):
+        return 1.0
+    line = LinearRing(_open(ring_m))
+    distances = shapely.distance(line, shapely.points(points_m))
+    return float(np.mean(distances <= within_m))
 
 
 def verify(

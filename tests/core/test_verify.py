@@ -53,6 +53,7 @@ def test_a_loop_flown_round_its_boundary_passes_every_check():
         "winds_once",
         "path_covers_perimeter",
         "coverage",
+        "follows_loop",
     }
 
 
@@ -91,6 +92,21 @@ def test_a_stretch_with_no_reading_near_it_fails_coverage():
     assert failed(verdict) == {"coverage"}
     detail = next(c.detail for c in verdict.checks if c.name == "coverage")
     assert "limit 2.4 m" in detail
+
+
+def test_a_small_ring_the_loop_flew_round_but_not_along_fails_follows_loop():
+    # a blob inside the loop, its own readings all round it: wound round, covered,
+    # no longer than the path flown; but the loop's readings are a metre away from it
+    blob = circle(0.3, centre=(0.5, 0.0))
+    loop = circle(1.0)[:-1]
+    verdict = verify(blob, loop_m=loop, boundary_points_m=blob[::4], gap_limit_m=1.0, cover_m=0.2)
+    assert failed(verdict) == {"follows_loop"}
+    detail = next(c.detail for c in verdict.checks if c.name == "follows_loop")
+    assert detail.startswith("0 % of the loop's readings within 0.2 m")
+    # the same loop's own boundary, the readings along it, follows it
+    assert verify(
+        circle(0.95), loop_m=loop, boundary_points_m=loop, gap_limit_m=1.0, cover_m=0.2
+    ).passed
 
 
 def test_a_band_that_folds_over_itself_in_a_bay_is_written_simple_and_nested():

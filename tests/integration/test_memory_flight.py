@@ -215,14 +215,14 @@ def test_a_flight_with_second_looks_flies_them_slower_says_so_and_keeps_a_simple
 async def test_a_plain_gnss_moves_the_map_by_its_error_and_the_band_says_by_how_much(
     tmp_path: Path,
 ) -> None:
-    """The demo flown on a 0.5 m GNSS (GPS_RAW_INT h_acc 500 mm): every reading is placed
+    """The demo flown on a 0.3 m GNSS (GPS_RAW_INT h_acc 300 mm): every reading is placed
     where the autopilot thinks it was, so the estimate is off by the vehicle's own error,
     far beyond the field's band; the band written, widened by 2 x h_acc, holds the truth,
     and a replay of the record writes the same."""
     from companion.simulation import band_coverage
     from fakeautopilot.field import RadiationField
 
-    gnss = {"sim": {"vehicle": {"gps_accuracy_m": 0.5, "gps_error_seed": 2}}}
+    gnss = {"sim": {"vehicle": {"gps_accuracy_m": 0.3, "gps_error_seed": 2}}}
     flight = await fly_in_memory(
         write_mission(tmp_path, gnss, base="demo.yaml"), Flavour.PX4, out=tmp_path
     )
@@ -234,12 +234,12 @@ async def test_a_plain_gnss_moves_the_map_by_its_error_and_the_band_says_by_how_
     summary, _ = write_flight_outputs(
         tmp_path / "out", flight.mission, flight.outcome, truth_m=truth
     )
-    assert summary["position_accuracy_m"] == 0.5
+    assert summary["position_accuracy_m"] == 0.3
     field_m, band_m = summary["band_field_half_width_mean_m"], summary["band_half_width_mean_m"]
-    # (the field's band is wider than on a true GNSS, 0.17 m: the second looks' readings,
+    # (the field's band is wider than on a true GNSS, 0.05 m: the second look's readings,
     # taken later, were placed by an error that had drifted since the loop's)
     assert field_m < 0.25 < summary["hausdorff_m"]
-    assert band_m == pytest.approx(math.hypot(field_m, 1.0), rel=0.05)
+    assert band_m == pytest.approx(math.hypot(field_m, 0.6), rel=0.05)
     # the receiver's error drifts during the loop and bends the map: the area is
     # off by more than the field's band, and the band written spans the true one
     assert summary["boundary_area_inner_m2"] < summary["true_area_m2"]
@@ -257,6 +257,30 @@ async def test_a_plain_gnss_moves_the_map_by_its_error_and_the_band_says_by_how_
     assert main(["replay", str(flight.record_path), "--out", str(out)]) == 0
     replayed = json.loads((out / "summary.json").read_text())
     assert replayed["band_half_width_mean_m"] == pytest.approx(band_m, rel=1e-9)
+
+
+async def test_a_map_that_does_not_follow_the_loop_flown_is_suspect_not_done(
+    tmp_path: Path,
+) -> None:
+    """The demo on a 0.5 m GNSS whose error drifts over the loop: the same ground is read
+    at places half a metre apart, and the field model's level set closes round a blob of
+    0.3 m^2 that the loop flew past (the region is 7.6 m^2). Every point of it has a
+    reading near it (``coverage`` passes), but 7-9 % of the loop's readings lie near it:
+    ``follows_loop`` fails, the flight flies on round and then ends ``suspect``, exit 3,
+    the failed check named and the partial line written, never a boundary called done."""
+    gnss = {"sim": {"vehicle": {"gps_accuracy_m": 0.5, "gps_error_seed": 2}}}
+    flight = await fly_in_memory(
+        write_mission(tmp_path, gnss, base="demo.yaml"), Flavour.PX4, out=tmp_path
+    )
+    assert flight.outcome.label == "suspect"
+    assert outcome_exit_code(flight.outcome) == 3
+    summary, written = write_flight_outputs(tmp_path / "out", flight.mission, flight.outcome)
+    quality = summary["quality"]
+    assert quality["checks"]["follows_loop"] == "fail"
+    assert quality["checks"]["coverage"] == "pass"  # the converse check alone does not see it
+    assert all("follows_loop" in c["failed"] for c in quality["false_closures"])
+    names = {p.name for p in written}
+    assert "boundary_partial.geojson" in names and "boundary.geojson" not in names
 
 
 async def test_no_output_holds_a_position_from_before_the_fix(tmp_path: Path) -> None:
