@@ -453,7 +453,8 @@ def plot_mission(
     ax.set_ylabel("y north [m]")
     ax.set_aspect("equal")
     ax.grid(True, lw=0.3, alpha=0.5)
-    ax.legend(loc="upper right", fontsize=7)
+    # under the map, where it hides none of the flight (a corner of it held a plume's end)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=4, fontsize=7, frameon=False)
     if len(pts) or len(track) > 1:
         # the flight, the truth and home in view; the fence where it is near them
         span = np.vstack(
