@@ -16,6 +16,8 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
 from companion.errors import FailsafeTriggered, StateTimeout
 from companion.mavlink.state import Alert
 from companion.mission.intake import Reading
@@ -118,6 +120,18 @@ class FailsafeGuard(RunnerState):
                     f"the autopilot left {self._control_mode} for {s.mode} after "
                     f"{silence[1]:.1f} s without a link (its own failsafe, most likely; "
                     "no alert was heard)"
+                )
+                self._event(why)
+                raise FailsafeTriggered("autopilot_failsafe", why, returns=False)
+            fix = self._vehicle.state.gps_fix_type  # as heard by now, after the alert's wait
+            if fix is not None and fix < mavlink.GPS_FIX_TYPE_3D_FIX:
+                # its alert was lost, but its GPS_RAW_INT says why: both autopilots leave
+                # an external-position mode by themselves when the fix goes
+                why = (
+                    f"the autopilot left {self._control_mode} for {self._vehicle.state.mode} "
+                    "with its GPS fix "
+                    f"lost (GPS_RAW_INT fix_type {fix}; its own failsafe, most likely; no "
+                    "alert was heard)"
                 )
                 self._event(why)
                 raise FailsafeTriggered("autopilot_failsafe", why, returns=False)

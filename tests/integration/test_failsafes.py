@@ -91,6 +91,30 @@ async def test_the_autopilots_own_failsafe_is_reported_as_its_not_the_pilots(
     assert len(flight.outcome.path) > 20  # every reading kept
 
 
+def _without_statustext(chunk: bytes) -> list[bytes]:
+    """The radio loses every STATUSTEXT (MAVLink 2, message id 253) and nothing else."""
+    if len(chunk) >= 10 and chunk[0] == 0xFD and int.from_bytes(chunk[7:10], "little") == 253:
+        return []
+    return [chunk]
+
+
+@pytest.mark.parametrize("flavour", list(Flavour))
+async def test_gps_lost_with_its_alert_lost_too_is_the_autopilots_failsafe_not_the_pilot(
+    tmp_path: Path, flavour: Flavour
+) -> None:
+    """On a lossy radio the "GPS lost" STATUSTEXT may never come (the soak: 4 of 60 missions
+    called it a pilot takeover). GPS_RAW_INT's fix type says what happened all the same."""
+    lost = faults(gps_loss=[{"start_s": 80, "duration_s": 60}])
+    flight = await fly(
+        tmp_path, flavour, merge(FAST, lost), watch_downlink=True, mangle=_without_statustext
+    )
+    assert_aborted(flight, "autopilot_failsafe")
+    assert "GPS fix lost" in str(flight.outcome.failsafe)
+    assert not any("pilot took over" in e for e in flight.outcome.events)
+    assert_nothing_commanded_after(flight, first_mode_change_after(flight, flavour, 79.5))
+    assert flight.fake.vehicle.mode is FlightMode.LAND
+
+
 @pytest.mark.parametrize("flavour", list(Flavour))
 async def test_battery_low_returns_and_ends_aborted_with_the_outputs(
     tmp_path: Path, flavour: Flavour
