@@ -177,8 +177,12 @@ def test_a_sensor_switched_off_from_the_start_aborts_on_time(tmp_path: Path) -> 
 
 @pytest.mark.px4
 @pytest.mark.xfail(
-    strict=True,
-    reason="not met: at 10x (9.4x achieved) 198 samples in 142 s against 161 in 68 s at 5x",
+    # not strict: since a loop flies one checking look (session 19) the two flights match
+    # on some runs (the first of two), not on others; a real PX4 does not wait for the
+    # companion, so which it is depends on the host (docs/results/sitl.md)
+    strict=False,
+    reason="not met reliably: at 10x (9.4x achieved) 198 samples in 142 s against 161 in 68 s "
+    "at 5x (session 15); matched in one of two runs in session 19",
 )
 def test_px4_faster_than_the_host_sustains_flies_the_same_mission(tmp_path: Path) -> None:
     """PX4's lockstep at a speed factor the host cannot keep: the companion on its clock."""
