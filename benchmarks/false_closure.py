@@ -1,7 +1,7 @@
 """Does a wrong loop ever end ``done``? Issue 19's sweep, through MAVLink.
 
     python benchmarks/false_closure.py --jsonl FILE [--seeds 10] [--starts 10]
-        [--scenes "paper 1,neck,lobes"] [--flavour px4] [--latency-s 0.05] [--udp --speedup 5]
+        [--scenes "paper 1,neck,lobes"] [--flavour px4] [--contour KEY=VALUE ...] [--latency-s 0.05] [--udp --speedup 5]
     python benchmarks/false_closure.py --table FILE [FILE ...]
     python benchmarks/false_closure.py --compare BEFORE AFTER
 
@@ -95,7 +95,11 @@ def mission_for(flight: dict[str, Any]) -> MissionFile:
     base = load_mission(SCENES[flight["scene"]]).with_overrides(
         method="contour", seed=flight["seed"]
     )
-    update = {"start_m": tuple(flight["start_m"]), "altitude_m": 2.0}  # as contour_mavlink.py
+    update: dict[str, Any] = {"start_m": tuple(flight["start_m"]), "altitude_m": 2.0}
+    if flight.get("contour"):  # --contour KEY=VALUE: the follower's keys, for this sweep
+        tracker = base.mission.tracker
+        contour = tracker.contour.model_copy(update=flight["contour"])
+        update["tracker"] = tracker.model_copy(update={"contour": contour})
     return base.model_copy(update={"mission": base.mission.model_copy(update=update)})
 
 
@@ -249,6 +253,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scenes", default=",".join(SCENES))
     parser.add_argument("--flavour", choices=("px4", "ardupilot"), default="px4")
     parser.add_argument(
+        "--contour",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a mission.tracker.contour key for every flight (e.g. second_look_check_count=2)",
+    )
+    parser.add_argument(
         "--shard",
         default="0/1",
         metavar="K/N",
@@ -275,6 +286,12 @@ def main(argv: list[str] | None = None) -> int:
     todo = [f for f in plan(scenes, args.seeds, args.starts) if key(f) not in done]
     k, n = (int(part) for part in args.shard.split("/"))
     todo = todo[k::n]
+    overrides = {
+        key_: yaml.safe_load(value) for key_, value in (c.split("=", 1) for c in args.contour)
+    }
+    for flight in todo:
+        if overrides:
+            flight["contour"] = overrides
     print(f"{len(done)} flights already in {args.jsonl}, {len(todo)} to fly", flush=True)
     args.jsonl.parent.mkdir(parents=True, exist_ok=True)
     for i, flight in enumerate(todo, 1):
