@@ -1,7 +1,8 @@
 """Does a wrong loop ever end ``done``? Issue 19's sweep, through MAVLink.
 
     python benchmarks/false_closure.py --jsonl FILE [--seeds 10] [--starts 10]
-        [--scenes "paper 1,neck,lobes"] [--flavour px4] [--contour KEY=VALUE ...] [--latency-s 0.05] [--udp --speedup 5]
+        [--scenes "paper 1,neck,lobes"] [--flavour px4] [--contour KEY=VALUE ...]
+        [--latency-s 0.05] [--udp --speedup 5]
     python benchmarks/false_closure.py --table FILE [FILE ...]
     python benchmarks/false_closure.py --compare BEFORE AFTER
 
