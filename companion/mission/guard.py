@@ -106,11 +106,11 @@ class FailsafeGuard(RunnerState):
             self.setpoint_m = None
             alert = await self._autopilot_alert(since=now - _ALERT_RECENT_S)
             self._end_if_rebooted()  # its heartbeat may come before the telemetry that shows it
+            s = self._vehicle.state  # as heard by now, after the alert's wait
             if alert is not None:
-                mode = self._vehicle.state.mode
                 self._event(f"the autopilot left {self._control_mode} itself: {alert.text}")
                 raise FailsafeTriggered(
-                    "autopilot_failsafe", f"{alert.text} (now {mode})", returns=False
+                    "autopilot_failsafe", f"{alert.text} (now {s.mode})", returns=False
                 )
             silence = self._silence
             if silence is not None and now - silence[0] < _ALERT_RECENT_S:
@@ -123,13 +123,12 @@ class FailsafeGuard(RunnerState):
                 )
                 self._event(why)
                 raise FailsafeTriggered("autopilot_failsafe", why, returns=False)
-            fix = self._vehicle.state.gps_fix_type  # as heard by now, after the alert's wait
+            fix = s.gps_fix_type
             if fix is not None and fix < mavlink.GPS_FIX_TYPE_3D_FIX:
                 # its alert was lost, but its GPS_RAW_INT says why: both autopilots leave
                 # an external-position mode by themselves when the fix goes
                 why = (
-                    f"the autopilot left {self._control_mode} for {self._vehicle.state.mode} "
-                    "with its GPS fix "
+                    f"the autopilot left {self._control_mode} for {s.mode} with its GPS fix "
                     f"lost (GPS_RAW_INT fix_type {fix}; its own failsafe, most likely; no "
                     "alert was heard)"
                 )
