@@ -34,6 +34,13 @@ SECOND_LOOK_REJOIN_M = 0.3  # ... once the vehicle is this near the estimate the
 PLANNED_AT_EDGE = "level set closed along the grid's edge"  # a planned_on: _plan_second_look
 
 
+def _nearest(points: FloatArray, ring: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
+    """For each of ``points``, the index of the nearest point of ``ring``, and its distance."""
+    squared = np.sum((points[:, None] - ring[None]) ** 2, axis=2)
+    nearest = np.argmin(squared, axis=1)
+    return nearest, np.sqrt(squared[np.arange(len(points)), nearest])
+
+
 def _arc_apart(a: Any, b: Any, perimeter_m: float) -> Any:
     """How far apart arc lengths ``a`` and ``b`` are round a closed curve [m]."""
     return np.abs((a - b + perimeter_m / 2) % perimeter_m - perimeter_m / 2)
@@ -226,11 +233,8 @@ class SecondLooks(LoopBoundary):
         boundary elsewhere (a lobe the loop had cut off).
         """
         assert self._look_ring is not None and self._look_band is not None
-        before = self._look_ring[0]
-        squared = np.sum((ring[:, None] - before[None]) ** 2, axis=2)
-        nearest = np.argmin(squared, axis=1)
-        gap = np.sqrt(squared[np.arange(len(ring)), nearest]) - self._look_band[nearest]
-        return float(max(gap.max(), 0.0))
+        nearest, distance = _nearest(ring, self._look_ring[0])
+        return float(max((distance - self._look_band[nearest]).max(), 0.0))
 
     def _end_second_look(self) -> None:
         """Note what the look flew and bought, then look again or end."""
@@ -244,7 +248,7 @@ class SecondLooks(LoopBoundary):
             ring, half = final.ring_m[:-1], band[:-1]
             for x in self.second_looks:
                 stretch = np.asarray(x["stretch_m"])
-                nearest = np.argmin(np.sum((stretch[:, None] - ring[None]) ** 2, axis=2), axis=1)
+                nearest, _ = _nearest(stretch, ring)
                 x["stretch_band_after_m"] = float(half[nearest].mean())
             self.second_look["stretch_band_after_m"] = self.second_looks[0]["stretch_band_after_m"]
             look["moved_m"] = self._moved_beyond_band_m(ring)
