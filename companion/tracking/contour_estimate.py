@@ -252,7 +252,9 @@ class LogFieldModel:
         residual = self.u - design @ self.trend
         # Cov(trend) = (A^T W A)^-1 chi^2, chi^2 the weighted residual per degree of freedom
         chi2 = float(np.sum(w * residual**2)) / max(len(self.u) - design.shape[1], 1)
-        self.trend_cov = np.linalg.pinv(weighted.T @ weighted) * chi2
+        self._trend_information = weighted.T @ weighted  # A^T W A
+        self._chi2 = chi2
+        self.trend_cov = np.linalg.pinv(self._trend_information) * chi2
         scale = max(float(np.var(residual)) - float(np.mean(self.noise_var)), 1e-4)
         self.signal_var = 1.0
         shape = self._kernel(xy_m, xy_m)  # the kernel at unit variance
@@ -291,6 +293,33 @@ class LogFieldModel:
         trend_var = np.einsum("ij,jk,ik->i", design, self.trend_cov, design)
         var = np.maximum(self.signal_var - np.sum(v * v, axis=0), 1e-12) + trend_var
         return mean, trend_grad + gp_grad, var
+
+    def variance_with(
+        self, q_m: FloatArray, extra_m: FloatArray, extra_noise_var: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """The variance of ``u`` at ``q_m`` now, and once readings at ``extra_m`` are taken too.
+
+        A Gaussian process's variance depends on where it was read, not on
+        what: a look's readings can be priced before it is flown. With
+        ``C`` the posterior covariance given the readings so far and ``F``
+        the new places (noise ``extra_noise_var``),
+        ``var'(q) = var(q) - C(q, F) (C(F, F) + diag(noise))^-1 C(F, q)``
+        for the process; the trend's, ``a(q)^T Cov'(trend) a(q)``, takes the
+        new places' rows into its information ``A^T W A`` (where the loop read
+        nothing, the quadratic's extrapolation is most of the variance).
+        Returns (now (M,), after (M,)).
+        """
+        _, _, now = self.predict(q_m)
+        v_q = np.linalg.solve(self._chol, self._kernel(self.xy, q_m))  # (N, M)
+        v_f = np.linalg.solve(self._chol, self._kernel(self.xy, extra_m))  # (N, K)
+        c_qf = self._kernel(q_m, extra_m) - v_q.T @ v_f
+        c_ff = self._kernel(extra_m, extra_m) - v_f.T @ v_f + np.diag(extra_noise_var)
+        process_gain = np.einsum("mk,km->m", c_qf, np.linalg.solve(c_ff, c_qf.T))
+        design, extra = self._design(q_m), self._design(extra_m)
+        information = self._trend_information + extra.T @ (extra / extra_noise_var[:, None])
+        trend_cov = np.linalg.pinv(information) * self._chi2
+        trend_gain = np.einsum("ij,jk,ik->i", design, self.trend_cov - trend_cov, design)
+        return now, np.maximum(now - process_gain - trend_gain, 1e-12)
 
     def across(self, q_m: FloatArray, sigmas: float) -> tuple[FloatArray, FloatArray]:
         """At points ``q_m`` of a level set: the unit normal into the region, and the band.

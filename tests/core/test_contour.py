@@ -515,6 +515,40 @@ def test_the_log_field_model_places_seeds_on_a_gaussian_level_set():
     assert np.all(std > 0)
 
 
+def test_a_looks_readings_are_priced_before_it_is_flown():
+    # readings round half the r = 2 circle; a look's readings on the unread half narrow
+    # the variance there many times, and on the read half little: re-reading what was
+    # read buys less than reading where nothing was
+    rng = np.random.default_rng(1)
+    read = np.linspace(0.0, np.pi, 60)
+    xy = CENTRE + RADIUS_M * np.c_[np.cos(read), np.sin(read)]
+    z = np.array([CircularField().expected(p) for p in xy]) * (1 + rng.normal(0, 0.02, 60))
+    model = LogFieldModel(xy, z, length_m=0.5)
+    unread = np.linspace(1.3 * np.pi, 1.7 * np.pi, 20)
+    far = CENTRE + RADIUS_M * np.c_[np.cos(unread), np.sin(unread)]
+    now, after = model.variance_with(far, far, np.full(len(far), model.noise_var.mean()))
+    assert np.all(after < now)
+    assert np.median(np.sqrt(after / now)) < 0.3
+    near = xy[20:40]
+    now, after = model.variance_with(near, near, model.noise_var[20:40])
+    assert np.median(np.sqrt(after / now)) > 0.6
+    # and it is the process read at both, computed whole: what the look would leave
+    both = np.vstack([xy, far])
+    noise = np.r_[model.noise_var, np.full(len(far), model.noise_var.mean())]
+
+    def process_var(at, places, noise):  # s_f^2 - k^T (K + N)^-1 k
+        k_q = model._kernel(at, places)
+        k = model._kernel(places, places) + np.diag(noise)
+        return model.signal_var - np.sum(k_q * np.linalg.solve(k, k_q.T).T, axis=1)
+
+    design = model._design(both) / np.sqrt(noise)[:, None]
+    trend_cov = np.linalg.pinv(design.T @ design) * model._chi2
+    a = model._design(far)
+    whole = process_var(far, both, noise) + np.einsum("ij,jk,ik->i", a, trend_cov, a)
+    _, after = model.variance_with(far, far, np.full(len(far), model.noise_var.mean()))
+    np.testing.assert_allclose(after, whole, rtol=1e-6)
+
+
 def test_the_log_field_model_places_a_weave_about_a_mixtures_level_set_onto_it():
     # the paper's scene 2, two Gaussians: ln z is not quadratic, and a quadratic trend
     # fitted along the weave underestimates the gradient across it; the process must
