@@ -24,10 +24,10 @@ mission:
   altitude_m: 30.0
   cruise_speed_m_s: 5.0
   geofence: {kind: circle, center_m: [170, 160], radius_m: 450}
-  # no look just to check a loop that passes its checks (second_look_check_ratio is
-  # 1.2 at the paper's scale): measured there only; here it costs 0.9x the boundary
+  # no look just to check a loop that passes its checks (second_look_check_count is
+  # 1 at the paper's scale): measured there only; here it costs 0.9x the boundary
   # (the hotspot: 1,723 m of path for 903 m) and this region has no bay to cut
-  tracker: {method: contour, contour: {second_look_check_ratio: 2.5}}
+  tracker: {method: contour, contour: {second_look_check_count: 0}}
 sim:
   detector: {model: aerial}
   field:

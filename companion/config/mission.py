@@ -106,6 +106,9 @@ class ContourConfig(Frozen):
     second_look_min_band_ratio: NonNegative = 2.5  # ... if this x the median band, or
     second_look_check_ratio: NonNegative = 1.2  # this x, where the estimate passes its checks,
     second_look_check_count: Annotated[int, Field(ge=0)] = 1  # for this many of the looks
+    second_look_max_narrowing: Annotated[float, Field(gt=0, le=1)] = 0.5  # a look not at the
+    # check ratio is flown only where the field model expects its stretch's band to end at
+    # most this fraction of what it is (a stretch wide because the field is flat stays wide)
     second_look_length_m: Positive = 1.0  # the band is averaged over stretches this long
     second_look_lead_m: NonNegative = 0.8  # a second look joins the boundary this far before
     second_look_speed_fraction: Annotated[float, Field(gt=0, le=1)] = 0.5  # of cruise speed

@@ -101,7 +101,8 @@ class SecondLooks(LoopBoundary):
         wanted = self.cfg.second_look_min_band_ratio
         if passed is None:  # the closure judged this estimate already, and says so
             passed = estimate is not None and self._judge(estimate).passed
-        if passed and len(self.second_looks) < self.cfg.second_look_check_count:
+        checking = passed and len(self.second_looks) < self.cfg.second_look_check_count
+        if checking:
             wanted = min(wanted, self.cfg.second_look_check_ratio)
         # the band that says where a look would buy most is the level set's, the
         # estimate a look leads to: where the loop cut something off, it runs where
@@ -137,6 +138,7 @@ class SecondLooks(LoopBoundary):
             "stretch_band_before_m": float(windowed[worst]),
             "band_ratio": float(windowed[worst] / median) if median > 0 else math.inf,
             "planned_on": planned_on,
+            "checking": checking,
         }
         if not self.second_looks:
             self.second_look = {
@@ -155,6 +157,7 @@ class SecondLooks(LoopBoundary):
         cap_m = max(self.cfg.second_look_max_fraction * loop_m, span_m)
         slow_m_s = self.cfg.second_look_speed_fraction * self.speed_m_s
         elapsed_s = self.readings[-1].t - self.readings[0].t
+        narrowing = self.cfg.second_look_max_narrowing
         skipped = None
         if not self.cfg.second_look or len(self.second_looks) >= self.cfg.second_look_count:
             skipped = "" if self.second_looks else "second_look is off"
@@ -163,14 +166,24 @@ class SecondLooks(LoopBoundary):
                 f"the worst stretch's band ({windowed[worst]:.3f} m) is under "
                 f"{wanted:g}x the estimate's median ({median:.3f} m)"
             )
-        elif (
-            self.path_m + transit_m + cap_m > self.cfg.max_path_m
-            or elapsed_s + transit_m / self.speed_m_s + cap_m / slow_m_s > self.cfg.max_time_s
-        ):
-            skipped = "not within the tracker's path and time budget"
+        else:
+            predicted = self._predicted_band_m(
+                ring, s, perimeter_m, entry, span_m, inside[worst], half
+            )
+            look["predicted_band_after_m"] = predicted
+            if not checking and predicted > narrowing * windowed[worst]:
+                skipped = (
+                    f"a look would leave the worst stretch's band at {predicted:.3f} of "
+                    f"{windowed[worst]:.3f} m, over {narrowing:g}x: the field is flat there"
+                )
+            elif (
+                self.path_m + transit_m + cap_m > self.cfg.max_path_m
+                or elapsed_s + transit_m / self.speed_m_s + cap_m / slow_m_s > self.cfg.max_time_s
+            ):
+                skipped = "not within the tracker's path and time budget"
         if skipped is not None:
-            if skipped and not self.second_looks:
-                self.second_look["skipped"] = skipped
+            if skipped:  # why the first look was not flown, or why no more were
+                self.second_look["skipped" if not self.second_looks else "no_more"] = skipped
             self._close()
             return
         self._looked_at.append(ring[worst].copy())
@@ -186,6 +199,42 @@ class SecondLooks(LoopBoundary):
         self._look_start_path_m = self.path_m
         self.phase = "transit"
         self._target = PositionTarget((float(ring[entry][0]), float(ring[entry][1])), False)
+
+    def _predicted_band_m(
+        self,
+        ring: FloatArray,
+        s: FloatArray,
+        perimeter_m: float,
+        entry: int,
+        span_m: float,
+        stretch: NDArray[np.bool_],
+        half: FloatArray,
+    ) -> float:
+        """The stretch's mean band as the field model expects it after the look is flown.
+
+        The look's readings are placed along the estimate from ``entry`` for
+        ``span_m``, as far apart as the loop's were at the look's slower
+        speed, each as noisy as the loop's reading nearest it; the band
+        narrows with the model's variance there (:meth:`LogFieldModel.variance_with`),
+        its slope taken as it is. Where the loop cut across a lobe the level set
+        runs where no reading was, and a look there narrows its band many
+        times; where the band is wide because the field is flat there, the
+        loop's readings are already on it and a look narrows it little.
+        """
+        model = self._field_model(self.loop_start, len(self.readings))
+        loop = model.xy[: (self.loop_end or len(model.xy)) - self.loop_start + 1]
+        spacing_m = float(np.median(np.hypot(*np.diff(loop, axis=0).T)))
+        spacing_m = max(spacing_m * self.cfg.second_look_speed_fraction, 1e-6)
+        along = np.arange(0.0, span_m, spacing_m)
+        if len(along) == 0:
+            return float(half[stretch].mean())
+        closed_s = np.append(s, perimeter_m)
+        closed = np.vstack([ring, ring[:1]])
+        at = (s[entry] + along) % perimeter_m
+        places = np.c_[np.interp(at, closed_s, closed[:, 0]), np.interp(at, closed_s, closed[:, 1])]
+        nearest, _ = _nearest(places, model.xy)
+        now, after = model.variance_with(ring[stretch], places, model.noise_var[nearest])
+        return float((half[stretch] * np.sqrt(after / now)).mean())
 
     def _transit(self, m: Measurement) -> None:
         """Straight to the second look's entry; there, start following along the estimate."""

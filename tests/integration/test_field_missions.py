@@ -20,7 +20,8 @@ from harness import MISSIONS, assert_done, fly_in_memory
 from companion.config import load_mission
 from companion.estimation import signed_area
 from companion.evaluation import hausdorff_m, path_length_m
-from companion.simulation import mission_field, truth_rings
+from companion.simulation import mission_field, simulate, truth_rings
+from companion.tracking.records import TrackerState
 from fakeautopilot.modes import Flavour
 
 
@@ -47,6 +48,27 @@ def test_the_hotspot_is_mapped_done_through_mavlink_against_the_ground_isoline(t
     assert tracked_m <= 1.4 * path_length_m(ground)
     # no position of before the fix, and the GNSS a survey drone has
     assert outcome.summary()["position_accuracy_m"] == 1.0
+
+
+def test_the_plume_flies_no_look_where_its_band_is_wide_only_because_the_field_is_flat():
+    # the plume's two ends are where the band is widest (2.8x the median), 0.9-1.3 km
+    # from where the loop closes: the loop read them, and the field is flat there, so a
+    # look, priced before it is flown, would narrow their band by a third, not half;
+    # flown, the two looks doubled the path (2.15x the perimeter) for 0.03 R_eq
+    mission = load_mission(MISSIONS / "field-plume.yaml")
+    result = simulate(mission)
+    assert result.status.state is TrackerState.CLOSED
+    look = result.extra["second_look"]
+    assert "flown_path_m" not in look and "the field is flat there" in look["skipped"]
+    rings = truth_rings(
+        mission_field(mission), mission.beta(), mission.mission.start_m, mission.mission.threshold
+    )
+    assert rings is not None and result.estimate_m is not None
+    ground, visible = rings
+    radius_m = math.sqrt(abs(signed_area(ground)) / math.pi)
+    assert result.path_length_m <= 1.3 * path_length_m(ground)
+    assert hausdorff_m(result.estimate_m, visible) <= 0.15 * radius_m
+    assert hausdorff_m(result.estimate_m, ground) <= 0.25 * radius_m
 
 
 def test_check_refuses_a_mission_that_could_fly_off_its_map(tmp_path: Path, capsys):
