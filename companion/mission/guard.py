@@ -113,7 +113,20 @@ class FailsafeGuard(RunnerState):
                     "autopilot_failsafe", f"{alert.text} (now {s.mode})", returns=False
                 )
             silence = self._silence
-            if silence is not None and now - silence[0] < _ALERT_RECENT_S:
+            if silence is not None and now - silence[0] >= _ALERT_RECENT_S:
+                silence = None  # an old one: what changed the mode since is not it
+            if silence is not None and not s.armed and silence[1] < f.link_timeout_s:
+                # back disarmed after a silence too short to land in: no failsafe of either
+                # autopilot disarms in the air (they land or return armed). It rebooted, and
+                # ArduPilot streams only its heartbeat after a boot until asked, so the
+                # clock that would show it (_end_if_rebooted) is not heard starting again
+                why = (
+                    f"the autopilot came back disarmed in {s.mode} after {silence[1]:.1f} s "
+                    "without a link: it rebooted, most likely"
+                )
+                self._event(why)
+                raise FailsafeTriggered("autopilot_reboot", why, returns=False)
+            if silence is not None:
                 # its alert was lost with the rest: the mode came back changed after a
                 # silence that PX4's offboard timeout (COM_OF_LOSS_T, 1 s) would end
                 why = (

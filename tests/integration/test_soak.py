@@ -115,10 +115,10 @@ async def test_an_autopilot_reboot_mid_loop_ends_the_mission_with_the_vehicle_sa
     assert flight.outcome.phase is MissionPhase.ABORTED, flight.outcome.events
     failsafe = flight.outcome.failsafe
     assert failsafe is not None
-    if flavour is Flavour.PX4:  # its telemetry says its clock started again: named as such
-        assert failsafe.kind == "autopilot_reboot" and "disarmed" in failsafe.message
-    else:  # the fake ArduPilot streams only heartbeats until asked again: no clock to see
-        assert failsafe.kind == "autopilot_failsafe" and "without a link" in failsafe.message
+    assert failsafe.kind == "autopilot_reboot" and "disarmed" in failsafe.message
+    if flavour is Flavour.ARDUPILOT:  # it streams only heartbeats until asked again: no
+        # clock to see start again, but back disarmed after the silence, as no failsafe is
+        assert "without a link" in failsafe.message
     end = soak_check.vehicle_end(journal)
     assert end is not None and end.safe and end.on_ground and not end.armed, end
     tally = soak_check.tally_readings(journal, [flight.record_path])
