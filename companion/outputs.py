@@ -466,7 +466,7 @@ def plot_mission(
         ax.set_xlim(span[:, 0].min() - pad, span[:, 0].max() + pad)
         ax.set_ylim(span[:, 1].min() - pad, span[:, 1].max() + pad)
     fig.tight_layout()
-    fig.savefig(png)
+    fig.savefig(png, bbox_inches="tight", pad_inches=0.1)  # the legend under the map too
     plt.close(fig)
 
 

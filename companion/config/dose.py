@@ -51,6 +51,7 @@ __all__ = [
     "REFERENCE_HEIGHT_M",
     "Calibration",
     "DetectorCalibration",
+    "at_nominal_height",
     "count_rate_at_height",
     "height_factor",
     "to_uSv_h",
@@ -115,6 +116,31 @@ def height_factor(height_m: float, mu_per_m: float) -> float:
     """
     h = max(height_m, MIN_HEIGHT_M)
     return float(exp1(mu_per_m * h) / exp1(mu_per_m * REFERENCE_HEIGHT_M))
+
+
+def at_nominal_height(
+    cps: float, height_m: float, nominal_m: float, calibration: Calibration
+) -> float:
+    """A reading taken at ``height_m`` as it would read at ``nominal_m`` [cps].
+
+    The height correction aerial surveys apply to each reading from its
+    altimeter: the ground's share, ``cps - background_cps``, times
+    ``E1(mu nominal) / E1(mu height)``; the background does not follow the
+    ground. A vehicle holding 28.4 m for a mission's 30 m (PX4 SIH's
+    altitude hold) reads 3.6 % too much, and that moves a boundary where the
+    field changes 1.2 % a metre by 3 m. The same first-order correction as
+    :func:`count_rate_at_height`: exact over a uniform plane.
+
+    >>> cal = DetectorCalibration(cps_per_uSv_h=1400.0, background_cps=20.0)
+    >>> low = count_rate_at_height(0.23, 28.35, cal)
+    >>> round(low, 2), round(at_nominal_height(low, 28.35, 30.0, cal), 2)
+    (98.01, 94.63)
+    """
+    mu = calibration.air_attenuation_per_m
+    ground = cps - calibration.background_cps
+    return ground * height_factor(nominal_m, mu) / height_factor(height_m, mu) + (
+        calibration.background_cps
+    )
 
 
 def count_rate_at_height(dose_uSv_h: float, height_m: float, calibration: Calibration) -> float:

@@ -39,7 +39,7 @@ from companion.config.base import (
     format_validation_error,
     read_yaml,
 )
-from companion.config.dose import count_rate_at_height, to_uSv_h
+from companion.config.dose import at_nominal_height, count_rate_at_height, to_uSv_h
 from companion.config.link import LinkConfig
 from companion.config.scale import Derived, derive_defaults, mission_scale
 from companion.config.sim import SimConfig, check_detector, mission_context
@@ -387,6 +387,30 @@ class MissionFile(Frozen):
                 threshold.uSv_h, self.mission.altitude_m, self.sensor.calibration
             )
         return float(threshold)
+
+    def at_altitude(self, value: float, height_m: float | None) -> float:
+        """A reading taken ``height_m`` above home, as read at ``mission.altitude_m``.
+
+        The height correction of :func:`~companion.config.dose.at_nominal_height`,
+        for a dose-rate threshold, whose ``beta`` is the reading at the
+        mission's altitude; a threshold in counts, no height known, a height
+        less than half or more than twice the altitude (the take-off, or an
+        altitude the autopilot does not hold), or ``height_correction: false``
+        leave the reading as it was read.
+        """
+        calibration = self.sensor.calibration
+        nominal_m = self.mission.altitude_m
+        if (
+            not isinstance(self.mission.threshold, DoseThreshold)
+            or calibration is None
+            or not calibration.height_correction
+            or height_m is None
+            or not math.isfinite(height_m)
+            or not 0.5 * nominal_m <= height_m <= 2.0 * nominal_m
+            or abs(height_m - nominal_m) < 1e-3  # MAVLink's millimetre: at the altitude
+        ):
+            return value
+        return at_nominal_height(value, height_m, nominal_m, calibration)
 
     _derived: tuple[Derived, ...] = PrivateAttr(default=())
     _scale_why: str = PrivateAttr(default="")

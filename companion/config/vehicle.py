@@ -44,6 +44,9 @@ class SensorCalibration(Frozen):
     cps_per_uSv_h: Positive = 1400.0  # over a uniform plane at 1 m [cps per uSv/h]
     background_cps: NonNegative = 20.0  # what it reads of no ground at all [cps]
     air_attenuation_per_m: Positive = CS137_AIR_ATTENUATION_PER_M  # mu [1/m], 662 keV
+    # the companion corrects each reading to mission.altitude_m from the height it was
+    # taken at, as aerial surveys do (a dose-rate threshold only; docs/fields.md)
+    height_correction: bool = True
 
 
 class SensorConfig(Frozen):

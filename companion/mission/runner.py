@@ -412,7 +412,12 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
         accuracy = self._vehicle.state.gps_accuracy_m
         position = self._vehicle.state.global_position
         height_m = None if position is None else position.relative_alt_m
-        self.record.measurement(m, height_m=height_m, h_acc_m=accuracy)
+        read = m.value
+        # as read at the mission's altitude, which its beta is (a dose-rate threshold):
+        # an autopilot holds its altitude to a metre or two, which moves the boundary metres
+        m = Measurement(m.t, m.xy_m, self.mission.at_altitude(read, height_m))
+        extra = {} if m.value == read else {"read": read}
+        self.record.measurement(m, height_m=height_m, h_acc_m=accuracy, **extra)
         if accuracy is not None:
             self.position_accuracies_m.append(accuracy)
         self.path.append((m.xy_m[0], m.xy_m[1], m.value))

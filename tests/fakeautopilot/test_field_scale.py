@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.special import exp1
 
-from companion.config import SensorConfig, SimMissionFile, load_sim_mission
+from companion.config import MissionFile, SensorConfig, SimMissionFile, load_sim_mission
 from companion.config.dose import DetectorCalibration, count_rate_at_height
 from fakeautopilot.detector import AerialDetector, DoseComponent, GroundMap
 from fakeautopilot.field import AerialField, build_field
@@ -104,6 +104,32 @@ def test_the_aerial_detector_reads_a_uniform_map_at_the_height_corrected_rate(he
     readings = [field.reading([0.0, 0.0], rng, period_s=1.0) for _ in range(2000)]
     assert np.mean(readings) == pytest.approx(want, rel=0.02)
     assert np.var(readings) == pytest.approx(want, rel=0.15)  # Poisson: variance = mean
+
+
+@pytest.mark.parametrize("height_m", [16.0, 28.35, 31.5, 55.0])
+def test_a_reading_off_the_missions_altitude_is_corrected_to_it(height_m):
+    # an autopilot holds its altitude to a metre or two (PX4 SIH: 28.35 m for 30 m); the
+    # reading there is corrected to what the detector would read at 30 m, which beta is
+    mission = MissionFile.model_validate(
+        {
+            "sensor": {"calibration": {}},
+            "mission": {
+                "start_m": [0.0, 0.0],
+                "altitude_m": 30.0,
+                "threshold": {"value": 0.23, "units": "uSv/h"},
+            },
+        }
+    )
+    ground = GroundMap(uniform_uSv_h=0.4)
+    read = AerialField(AerialDetector(ground, CAL), height_m=height_m).rate_cps([0.0, 0.0])
+    at_30 = AerialField(AerialDetector(ground, CAL), height_m=30.0).rate_cps([0.0, 0.0])
+    assert mission.at_altitude(read, height_m) == pytest.approx(at_30, rel=1e-9)
+    assert mission.at_altitude(read, None) == read  # no height known: as read
+    assert mission.at_altitude(read, 70.0) == read  # over twice the altitude: as read
+    counts = mission.model_copy(
+        update={"mission": mission.mission.model_copy(update={"threshold": 95.0})}
+    )
+    assert counts.at_altitude(read, height_m) == read  # a threshold in counts: no kernel
 
 
 def _fwhm_m(xs, z) -> float:

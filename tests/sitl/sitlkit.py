@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from harness import merge  # tests/integration, on the path as for test_sitl
 
 from companion.flight import _die_with_parent  # PR_SET_PDEATHSIG, as the fake autopilot has
 
@@ -72,7 +73,9 @@ def mission_at(base: str, directory: Path, origin: dict[str, float], **mission: 
     raster = data.get("sim", {}).get("field", {}).get("raster")
     if raster is not None:  # relative to the mission file, which moves
         raster["path"] = str(ROOT / "missions" / raster["path"])
-    data.setdefault("mission", {}).update(mission)
+    # merged, not replaced: a tracker override keeps the file's own contour keys (the
+    # field missions' `second_look_check_count: 0` was lost to `tracker={"method": ...}`)
+    data["mission"] = merge(data.get("mission", {}), mission)
     path = directory / f"sitl-{base}"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
