@@ -825,8 +825,7 @@ def reading_resolution(mission: MissionFile) -> tuple[float, float, float] | Non
     east = the_field.expected(points + np.array([step_m, 0.0]))
     north = the_field.expected(points + np.array([0.0, step_m]))
     gradient = float(np.median(np.hypot(np.log(east / here), np.log(north / here)) / step_m))
-    per_second = mission.sensor.units.lower() in ("cps", "counts/s", "counts per second")
-    counts = beta / mission.sensor.rate_hz if per_second else beta
+    counts = beta * mission.sensor.counts_per_unit
     if gradient <= 0 or counts <= 0:
         return None
     return 1.0 / (math.sqrt(counts) * gradient), counts, gradient

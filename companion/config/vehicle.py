@@ -66,3 +66,15 @@ class SensorConfig(Frozen):
         if not value[0] < value[1]:
             raise ValueError("must be [low, high] with low < high")
         return value
+
+    @property
+    def counts_per_unit(self) -> float:
+        """The counts one unit of a reading stands for: what its Poisson noise is in.
+
+        A reading in counts a second (``cps``) is the counts of one sensor
+        period (``1 / rate_hz``) over that period; a reading in ``counts`` (the
+        paper's disk of particles) is counts. At 4 Hz a 95 cps reading is 24
+        counts, as noisy as 24 counts are, not 95.
+        """
+        per_second = self.units.lower() in ("cps", "counts/s", "counts per second")
+        return 1.0 / self.rate_hz if per_second else 1.0

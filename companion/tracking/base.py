@@ -177,9 +177,15 @@ def make_tracker(mission: MissionFile) -> Tracker:
             beta=beta,
             speed_m_s=m.cruise_speed_m_s,
             scale=m.scale_m or 1.0,
+            counts_per_unit=mission.sensor.counts_per_unit,
         )
     if m.tracker.method == "lawnmower":
-        return LawnmowerTracker(m.tracker.lawnmower, start_m=m.start_m, beta=beta)
+        return LawnmowerTracker(
+            m.tracker.lawnmower,
+            start_m=m.start_m,
+            beta=beta,
+            counts_per_unit=mission.sensor.counts_per_unit,
+        )
     return PolarTracker(
         m.tracker, m.acquire, start_m=m.start_m, beta=beta, reference_m=m.reference_point_m
     )

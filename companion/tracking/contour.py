@@ -106,7 +106,6 @@ TRAVEL_READINGS = 3  # the direction of travel is taken over this many readings
 CLOSURE_ALIGN_RAD = 1.2  # closing, the heading is within this of the loop's first heading
 TANGENT_RIDGE = 0.05  # the boundary points' quadratic: ridge on its curvature term [m^4]
 TANGENT_MIN_SPAN = 0.3  # ... fitted once the points span this fraction of the window
-TANGENT_READINGS = 40  # ... of at most this many latest readings
 # a closure whose loop is shorter than its estimate did not go round it: fly on at once.
 # The other checks (a fit that crosses itself, a loop that does not wind round its
 # estimate, a stretch with no reading) fail too where the loop cut a lobe off, which
@@ -228,6 +227,10 @@ class ContourTracker(SecondLooks):
         The mission's length scale ``s`` (``mission.scale_m`` / 1 m): this
         module's own lengths (``PROBE_SPREAD_M`` ...) are the paper's times it,
         as the configuration's are (``companion.config.scale``).
+    counts_per_unit
+        The counts one unit of reading stands for (the sensor's period, for a
+        reading in cps: :attr:`~companion.config.SensorConfig.counts_per_unit`):
+        the field model's noise.
     """
 
     def __init__(
@@ -238,11 +241,13 @@ class ContourTracker(SecondLooks):
         beta: float | None = None,
         speed_m_s: float = 1.0,
         scale: float = 1.0,
+        counts_per_unit: float = 1.0,
     ) -> None:
         self.mode: Literal["step", "continuous"] = "continuous"
         self.cfg = cfg
         self.speed_m_s = speed_m_s
         self.scale = scale
+        self.counts_per_unit = counts_per_unit
         self.start_m = start_m
         self.beta = beta
         self._beta_from_start = beta is None
@@ -281,12 +286,16 @@ class ContourTracker(SecondLooks):
         self._closest_m = math.inf
         self._closing_anchor = 0
         self.anchor_index = 0  # the reading the loop closed on (s = 0 of the estimate)
-        # closure: (reading, where, way on) per anchor, and how far the vehicle has
-        # been from each since; per loop reading, the path to it and the way on from it
-        self._anchors: list[tuple[int, tuple[float, float], float]] = []
-        # (path [m], q [m]) of the latest readings, for the tangent
-        self._boundary_behind: deque[tuple[float, FloatArray]] = deque(maxlen=TANGENT_READINGS)
-        self._away: list[float] = []
+        # closure: per anchor its reading, where it is, the way on from it and how far
+        # the vehicle has been from it since (arrays: every step reads them all); per
+        # loop reading, the path to it, the way on from it and (as anchors need it) where
+        self._anchor_reading: list[int] = []
+        self._anchor_xy: FloatArray = np.zeros((0, 2))
+        self._anchor_way: FloatArray = np.zeros(0)
+        self._away: FloatArray = np.zeros(0)
+        self._loop_xy: FloatArray = np.zeros((0, 2))
+        # (path [m], point) of the boundary behind, for tangent_window_m
+        self._boundary_behind: deque[tuple[float, FloatArray]] = deque()
         self._loop_along: list[float] = []
         self._loop_travel: list[float] = []
         self._next_anchor = 0
@@ -365,7 +374,10 @@ class ContourTracker(SecondLooks):
 
     def _local_model(self, m: Measurement) -> tuple[float, FloatArray]:
         """Value and gradient at ``m.xy_m`` from the readings of the last ``fit_window_s``."""
-        window = [r for r in self.readings[-60:] if m.t - r.t <= self.cfg.fit_window_s]
+        first = len(self.readings)  # the window is a time, whatever the sensor's rate
+        while first > 0 and m.t - self.readings[first - 1].t <= self.cfg.fit_window_s:
+            first -= 1
+        window = self.readings[first:]
         here = np.asarray(m.xy_m)
         offsets = np.array([r.xy_m for r in window]) - here
         values = np.log(np.maximum([r.value for r in window], COUNT_FLOOR))
@@ -479,6 +491,7 @@ class ContourTracker(SecondLooks):
         self._next_anchor = self.loop_start + ANCHOR_READINGS
         self._loop_start_path_m = self.path_m
         self._loop_along = [0.0]
+        self._loop_xy = np.zeros((0, 2))
         self.first_boundary_m = m.xy_m
         self.heading_rad = _tangent_of(gradient)
         self.turn_rad = 0.0
@@ -552,14 +565,23 @@ class ContourTracker(SecondLooks):
         keeps it out of narrow necks and bays, and centring the ridge cut more
         of them (docs/contour.md, "Steering"). The pursuit law, which needs
         the curve ahead, pulls ``c`` towards the previous fit's instead.
+
+        Each point weighs as the counts behind its reading (``counts_per_unit``:
+        a reading in cps at 4 Hz is a quarter of a second's counts), so the
+        ridge holds the same sway over a window read at any rate: read four
+        times as often, the window has four times the points, each as noisy as
+        a quarter of the counts make it.
         """
         window_m = self.cfg.tangent_window_m
         if window_m <= 0:
             return None
         plane_rad = _tangent_of(unit)
         q = np.asarray(m.xy_m) - cross_track_m * unit
-        self._boundary_behind.append((self.path_m, q))
-        recent = [b for s, b in self._boundary_behind if self.path_m - s <= window_m]
+        behind = self._boundary_behind
+        behind.append((self.path_m, q))
+        while self.path_m - behind[0][0] > window_m:  # the window is a length, at any rate
+            behind.popleft()
+        recent = [b for _, b in behind]
         tau = np.array([math.cos(plane_rad), math.sin(plane_rad)])
         offsets = np.array(recent) - q
         x, y = offsets @ tau, offsets @ np.array([-tau[1], tau[0]])
@@ -567,8 +589,9 @@ class ContourTracker(SecondLooks):
             return None
         design = np.c_[np.ones_like(x), x, x * x]
         ridge = TANGENT_RIDGE * self.scale**4  # the x^2 column grows as s^2, its normal as s^4
-        normal = design.T @ design + np.diag([1e-9, 1e-9, ridge])
-        rhs = design.T @ y
+        weight = self.counts_per_unit
+        normal = weight * (design.T @ design) + np.diag([1e-9, 1e-9, ridge])
+        rhs = weight * (design.T @ y)
         if self.cfg.steering == "pursuit":
             rhs[2] += ridge * self._curvature_prior
         a, b, c = (float(v) for v in np.linalg.solve(normal, rhs))
@@ -624,28 +647,26 @@ class ContourTracker(SecondLooks):
         if index - self.loop_start >= ANCHOR_READINGS + TRAVEL_READINGS:
             # the reading TRAVEL_READINGS back now has the way it went on
             self._loop_travel.append(self._travel_rad())
+        new: list[int] = []
         while self._next_anchor - self.loop_start - ANCHOR_READINGS < len(self._loop_travel):
             anchor = self._next_anchor
             if self._loop_along[anchor - self.loop_start] > ANCHOR_FRACTION * along_now:
                 break
-            way = self._loop_travel[anchor - self.loop_start - ANCHOR_READINGS]
-            where = self.readings[anchor].xy_m
-            since = np.array([r.xy_m for r in self.readings[anchor:]]) - where
-            self._anchors.append((anchor, where, way))
-            self._away.append(float(np.max(np.hypot(*since.T))))
+            new.append(anchor)
             self._next_anchor += 1
         self._loop_along.append(along_now)
-        if not self._anchors:
+        if new:
+            self._add_anchors(new)
+        if not self._anchor_reading:
             return
-        xy = np.array([a[1] for a in self._anchors])
-        distances = np.hypot(*(xy - np.asarray(m.xy_m)).T)
-        away = np.maximum(np.asarray(self._away), distances)
-        self._away = away.tolist()
-        ways = np.array([a[2] for a in self._anchors])
+        distances = np.hypot(*(self._anchor_xy - np.asarray(m.xy_m)).T)
+        self._away = away = np.maximum(self._away, distances)
         travel = self._travel_rad()
-        aligned = np.abs((travel - ways + math.pi) % TWO_PI - math.pi) <= CLOSURE_ALIGN_RAD
+        turned = np.abs((travel - self._anchor_way + math.pi) % TWO_PI - math.pi)
         near = (
-            (distances <= self.cfg.closure_radius_m) & aligned & (away >= self.cfg.closure_away_m)
+            (distances <= self.cfg.closure_radius_m)
+            & (turned <= CLOSURE_ALIGN_RAD)
+            & (away >= self.cfg.closure_away_m)
         )
         if not near.any():
             self._closest_m = math.inf
@@ -653,7 +674,7 @@ class ContourTracker(SecondLooks):
         k = int(np.argmin(np.where(near, distances, np.inf)))
         if distances[k] < self._closest_m:
             self._closest_m = float(distances[k])  # still closing in: wait for the closest approach
-            self._closing_anchor = self._anchors[k][0]
+            self._closing_anchor = self._anchor_reading[k]
             return
         self.loop_end = len(self.readings) - 1
         self.anchor_index = self._closing_anchor
@@ -692,7 +713,7 @@ class ContourTracker(SecondLooks):
         self._target = self._target or self._ahead(self.readings[-1])
         self._crossed_at_m = self.path_m
         self._closest_m = math.inf
-        self._away = [0.0] * len(self._anchors)  # every anchor must be left again
+        self._away = np.zeros(len(self._anchor_reading))  # every anchor must be left again
         if len(self.false_closures) > self.cfg.closure_retries:
             self._finish(
                 TrackerState.SUSPECT,
@@ -728,6 +749,25 @@ class ContourTracker(SecondLooks):
                 TrackerState.SUSPECT,
                 f"the budget ended on a loop that failed its checks: {verdict.describe()}",
             )
+
+    def _add_anchors(self, readings: list[int]) -> None:
+        """The loop's readings ``readings`` become anchors, each with how far the vehicle
+        has been from it since it was there."""
+        have = len(self._loop_xy)
+        fresh = [r.xy_m for r in self.readings[self.loop_start + have :]]
+        if fresh:  # the loop's positions, each turned into an array once
+            self._loop_xy = np.vstack([self._loop_xy, np.asarray(fresh, dtype=np.float64)])
+        first = readings[0] - self.loop_start
+        where = self._loop_xy[first : first + len(readings)]
+        away = [
+            float(np.max(np.hypot(*(self._loop_xy[i - self.loop_start :] - xy).T)))
+            for i, xy in zip(readings, where, strict=True)
+        ]
+        ways = [self._loop_travel[i - self.loop_start - ANCHOR_READINGS] for i in readings]
+        self._anchor_reading += readings
+        self._anchor_xy = np.vstack([self._anchor_xy, where])
+        self._anchor_way = np.append(self._anchor_way, ways)
+        self._away = np.append(self._away, away)
 
     def _travel_rad(self) -> float:
         """Direction of travel over the last few readings [rad]."""

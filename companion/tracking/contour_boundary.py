@@ -57,6 +57,7 @@ class LoopBoundary:
     cfg: ContourConfig
     scale: float
     speed_m_s: float
+    counts_per_unit: float
     beta: float | None
     readings: list[Measurement]
     loop_start: int
@@ -264,7 +265,7 @@ class LoopBoundary:
         if len(window) < 3:
             return np.zeros((0, 2)), np.zeros(0), np.zeros(0)
         model = self._field_model(start, stop)
-        xy = model.xy
+        xy = np.array([r.xy_m for r in window])  # the path flown (the model's may be run means)
         along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
         flown = np.arange(0.0, along[-1] + 1e-9, self.scale * SEED_SPACING_M)
         seeds = np.c_[np.interp(flown, along, xy[:, 0]), np.interp(flown, along, xy[:, 1])]
@@ -287,7 +288,9 @@ class LoopBoundary:
             window = self.readings[start:stop]
             xy = np.array([r.xy_m for r in window], dtype=np.float64)
             z = np.array([r.value for r in window], dtype=np.float64)
-            self._models[key] = LogFieldModel(xy, z, length_m=self.cfg.gp_length_m)
+            self._models[key] = LogFieldModel(
+                xy, z, length_m=self.cfg.gp_length_m, counts_per_unit=self.counts_per_unit
+            )
         return self._models[key]
 
     def loop_checks(self, ring_m: FloatArray) -> list[Check]:

@@ -47,12 +47,14 @@ __all__ = [
     "GRID_CELLS",
     "GRID_SPACING_M",
     "LEVEL_SET_WIDER",
+    "MAX_MODEL_READINGS",
     "MIN_GRADIENT_PER_M",
     "BandedFit",
     "LogFieldModel",
     "fit_with_band",
     "level_set_near_path",
     "nearest_parameter",
+    "run_means",
     "stretch_gap_m",
 ]
 
@@ -67,6 +69,9 @@ REPARAMETRISATIONS = 5  # times each point's parameter moves to its nearest plac
 SIGNAL_VAR_FACTORS = np.logspace(0.0, 2.0, 9)  # the process's variance: this x the residuals'
 GRID_SPACING_M = 0.03  # the field model's level set is traced on a grid this fine ...
 GRID_CELLS = 400  # ... or this many cells across its box, if coarser
+# a field model is fitted to at most this many points (its cost is N^2 in memory and N^3
+# in time: 4,400 readings took 1.1 GB): past it, to means of runs of consecutive readings
+MAX_MODEL_READINGS = 1500
 LEVEL_SET_WIDER = 2.0  # a level set that runs off its grid is traced again on one this much wider
 
 
@@ -206,6 +211,18 @@ def fit_with_band(
     )
 
 
+def run_means(a: FloatArray, runs: int) -> FloatArray:
+    """Means of ``a``'s consecutive rows in runs of ``runs`` (the last may be shorter).
+
+    >>> run_means(np.arange(5.0), 2).tolist()
+    [0.5, 2.5, 4.0]
+    """
+    starts = np.arange(0, len(a), runs)
+    sums = np.add.reduceat(np.asarray(a, dtype=np.float64), starts, axis=0)
+    counts = np.diff(np.append(starts, len(a)))
+    return np.asarray(sums / (counts if sums.ndim == 1 else counts[:, None]), dtype=np.float64)
+
+
 class LogFieldModel:
     """``u(x) = ln z(x)`` near the flown path: a quadratic trend plus a Gaussian process.
 
@@ -213,9 +230,10 @@ class LogFieldModel:
     symbol      meaning                                          code
     ==========  ===============================================  ==========
     u_i         ln max(z_i, 1), the log reading                  ``u``
+    c           the counts one unit of z stands for              ``counts_per_unit``
     m(x)        quadratic trend, weighted least squares          ``trend``
     k(x, x')    s_f^2 exp(-abs(x - x')^2 / (2 l^2))              ``length_m``
-    s_n,i^2     1 / max(z_i, 1): a count's variance, in ln z     ``noise_var``
+    s_n,i^2     1 / (c max(z_i, 1)): a count's variance, in ln z ``noise_var``
     mu, var     posterior mean (+ trend) and variance at x       ``predict``
     ==========  ===============================================  ==========
 
@@ -234,12 +252,33 @@ class LogFieldModel:
     onto the level set. The residuals' variance alone held the process too
     close to the trend; the likelihood picks a variance 3-10 times larger,
     which lets the weave's readings either side of the boundary correct it.
+
+    A reading's noise is that of the counts behind it: ``counts_per_unit``
+    (the sensor's period for a reading in cps, ``SensorConfig.counts_per_unit``)
+    times the reading. Over ``max_readings``, the model is fitted to the means
+    of runs of consecutive readings (a long loop is read far more densely
+    than the process's length), each given the noise of one of its readings,
+    not of their sum: a run also averages the field over its length, and at
+    the sum's noise that error is fitted as signal (a kriged survey of 1,891
+    readings in runs of 5 drew its circle 0.036-0.059 m off at the sum's
+    noise, 0.029-0.049 m at one reading's, over six seeds).
     """
 
-    def __init__(self, xy_m: FloatArray, z: FloatArray, *, length_m: float) -> None:
-        counts = np.maximum(z, COUNT_FLOOR)
-        self.u = np.log(counts)
-        self.noise_var = 1.0 / counts
+    def __init__(
+        self,
+        xy_m: FloatArray,
+        z: FloatArray,
+        *,
+        length_m: float,
+        counts_per_unit: float = 1.0,
+        max_readings: int = MAX_MODEL_READINGS,
+    ) -> None:
+        runs = math.ceil(len(z) / max_readings)
+        if runs > 1:
+            xy_m, z = run_means(xy_m, runs), run_means(z, runs)
+        floored = np.maximum(z, COUNT_FLOOR)
+        self.u = np.log(floored)
+        self.noise_var = 1.0 / (floored * counts_per_unit)
         self.centre = xy_m.mean(axis=0)
         self.xy = xy_m
         self.length_m = length_m

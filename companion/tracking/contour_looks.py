@@ -222,7 +222,8 @@ class SecondLooks(LoopBoundary):
         loop's readings are already on it and a look narrows it little.
         """
         model = self._field_model(self.loop_start, len(self.readings))
-        loop = model.xy[: (self.loop_end or len(model.xy)) - self.loop_start + 1]
+        end = len(self.readings) if self.loop_end is None else self.loop_end + 1
+        loop = np.array([r.xy_m for r in self.readings[self.loop_start : end]])
         spacing_m = float(np.median(np.hypot(*np.diff(loop, axis=0).T)))
         spacing_m = max(spacing_m * self.cfg.second_look_speed_fraction, 1e-6)
         along = np.arange(0.0, span_m, spacing_m)

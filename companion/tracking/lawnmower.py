@@ -34,7 +34,12 @@ from companion.config import EstimatorConfig, Interpolation, LawnmowerConfig
 from companion.estimation import largest_closed_ring
 from companion.evaluation import path_length_m
 from companion.tracking.base import BoundaryEstimate, PartialBoundary
-from companion.tracking.contour_estimate import COUNT_FLOOR, GRID_CELLS, LogFieldModel
+from companion.tracking.contour_estimate import (
+    COUNT_FLOOR,
+    GRID_CELLS,
+    MAX_MODEL_READINGS,
+    LogFieldModel,
+)
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 from companion.tracking.verify import Check
 
@@ -47,7 +52,7 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-KRIGING_MAX_READINGS = 1500  # a kriged map is fitted to at most this many (about 2 s)
+KRIGING_MAX_READINGS = MAX_MODEL_READINGS  # a kriged map is fitted to at most this many (2 s)
 
 
 def survey_waypoints(
@@ -78,6 +83,7 @@ def contour_from_readings(
     kriging_length_m: float = 0.9,
     band_sigmas: float = 2.0,
     max_readings: int = KRIGING_MAX_READINGS,
+    counts_per_unit: float = 1.0,
 ) -> BoundaryEstimate | None:
     """The largest closed ring (M, 2) [m] of ``{z = beta}`` in the interpolated readings.
 
@@ -90,8 +96,10 @@ def contour_from_readings(
     follower's level set has (:meth:`LogFieldModel.band`); over
     ``max_readings`` readings, it is fitted to means of consecutive runs of
     them, in the order flown (on a survey of 2000 m, 10,000 readings at 5 Hz,
-    a run is 7 readings, 1.2 m of line; its map takes about 16 s). Returns
-    None when no closed ring exists (the region is not inside the box).
+    a run is 7 readings, 1.2 m of line; its map takes about 16 s).
+    ``counts_per_unit`` is the counts a unit of reading stands for (the
+    sensor's period, for cps). Returns None when no closed ring exists (the
+    region is not inside the box).
 
     >>> xy = np.stack(np.meshgrid(np.linspace(-2, 2, 21), np.linspace(-2, 2, 21)), -1)
     >>> xy = xy.reshape(-1, 2)
@@ -102,8 +110,9 @@ def contour_from_readings(
     """
     if method == "kriging":
         model, xs, ys, u = kriged_map(
-            points_m, values, box_m, grid_spacing_m, kriging_length_m, max_readings
-        )
+            points_m, values, box_m, grid_spacing_m, kriging_length_m, max_readings,
+            counts_per_unit=counts_per_unit,
+        )  # fmt: skip
         ring = largest_closed_ring(xs, ys, u, math.log(max(beta, COUNT_FLOOR)))
         return None if ring is None else BoundaryEstimate(ring, *model.band(ring, band_sigmas))
     xs, ys = _grid(box_m, grid_spacing_m)
@@ -119,6 +128,8 @@ def kriged_map(
     grid_spacing_m: float,
     kriging_length_m: float,
     max_readings: int = KRIGING_MAX_READINGS,
+    *,
+    counts_per_unit: float = 1.0,
 ) -> tuple[LogFieldModel, FloatArray, FloatArray, FloatArray]:
     """The field model of the readings and its mean ``u`` on a grid over ``box_m``.
 
@@ -129,12 +140,15 @@ def kriged_map(
     """
     (x0, y0), (x1, y1) = box_m
     grid_spacing_m = max(grid_spacing_m, max(x1 - x0, y1 - y0) / GRID_CELLS)
-    runs = math.ceil(len(values) / max_readings)
-    if runs > 1:
-        points_m, values = _run_means(points_m, runs), _run_means(values, runs)
     xs, ys = _grid(box_m, grid_spacing_m)
     xx, yy = np.meshgrid(xs, ys)
-    model = LogFieldModel(points_m, values, length_m=kriging_length_m)
+    model = LogFieldModel(
+        points_m,
+        values,
+        length_m=kriging_length_m,
+        counts_per_unit=counts_per_unit,
+        max_readings=max_readings,
+    )
     u = model.mean(np.c_[xx.ravel(), yy.ravel()]).reshape(xx.shape)
     return model, xs, ys, u
 
@@ -157,6 +171,7 @@ def partial_from_readings(
     grid_spacing_m: float = 0.05,
     kriging_length_m: float = 0.9,
     band_sigmas: float = 2.0,
+    counts_per_unit: float = 1.0,
 ) -> PartialBoundary | None:
     """The longest line of ``{z = beta}`` in the kriged map of what the readings cover.
 
@@ -172,7 +187,10 @@ def partial_from_readings(
     (cx0, cy0), (cx1, cy1) = covered
     if cx1 - cx0 < grid_spacing_m or cy1 - cy0 < grid_spacing_m:
         return None
-    model, xs, ys, u = kriged_map(points_m, values, covered, grid_spacing_m, kriging_length_m)
+    model, xs, ys, u = kriged_map(
+        points_m, values, covered, grid_spacing_m, kriging_length_m,
+        counts_per_unit=counts_per_unit,
+    )  # fmt: skip
     level = math.log(max(beta, COUNT_FLOOR))
     lines = [np.asarray(raw, dtype=np.float64) for raw in contour_generator(xs, ys, u).lines(level)]
     lines = [line for line in lines if len(line) >= 2]
@@ -180,18 +198,6 @@ def partial_from_readings(
         return None
     line = max(lines, key=path_length_m)
     return PartialBoundary(line, model.across(line, band_sigmas)[1])
-
-
-def _run_means(a: FloatArray, runs: int) -> FloatArray:
-    """Means of ``a``'s consecutive rows in runs of ``runs`` (the last may be shorter).
-
-    >>> _run_means(np.arange(5.0), 2).tolist()
-    [0.5, 2.5, 4.0]
-    """
-    starts = np.arange(0, len(a), runs)
-    sums = np.add.reduceat(np.asarray(a, dtype=np.float64), starts, axis=0)
-    counts = np.diff(np.append(starts, len(a)))
-    return np.asarray(sums / (counts if sums.ndim == 1 else counts[:, None]), dtype=np.float64)
 
 
 class LawnmowerTracker:
@@ -205,15 +211,23 @@ class LawnmowerTracker:
         Where the vehicle begins [m]; with beta None, the first reading there is beta.
     beta
         The threshold [counts]; None for beta = z(x0).
+    counts_per_unit
+        The counts one unit of reading stands for (:attr:`SensorConfig.counts_per_unit`).
     """
 
     def __init__(
-        self, cfg: LawnmowerConfig, *, start_m: tuple[float, float], beta: float | None = None
+        self,
+        cfg: LawnmowerConfig,
+        *,
+        start_m: tuple[float, float],
+        beta: float | None = None,
+        counts_per_unit: float = 1.0,
     ) -> None:
         self.mode: Literal["step", "continuous"] = "continuous"
         self.cfg = cfg
         self.start_m = start_m
         self.beta = beta
+        self.counts_per_unit = counts_per_unit
         self.reference_m: tuple[float, float] | None = None
         self.state = TrackerState.TRACKING
         self.message = ""
@@ -270,6 +284,7 @@ class LawnmowerTracker:
             method=self.cfg.interpolation,
             kriging_length_m=self.cfg.kriging_length_m,
             band_sigmas=self.cfg.band_sigmas,
+            counts_per_unit=self.counts_per_unit,
         )
         self.estimate_note = (
             ""
@@ -300,6 +315,7 @@ class LawnmowerTracker:
             grid_spacing_m=self.cfg.grid_spacing_m,
             kriging_length_m=self.cfg.kriging_length_m,
             band_sigmas=self.cfg.band_sigmas,
+            counts_per_unit=self.counts_per_unit,
         )
 
     def _finish(self, state: TrackerState, message: str) -> None:

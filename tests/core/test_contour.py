@@ -5,13 +5,24 @@ import math
 import numpy as np
 import pytest
 
-from companion.config import ContourConfig, EstimatorConfig, MissionFile, load_mission
+from companion.config import (
+    ContourConfig,
+    EstimatorConfig,
+    MissionFile,
+    SensorConfig,
+    load_mission,
+)
 from companion.estimation import ring_crossings
 from companion.evaluation import hausdorff_m, path_length_m, resample_polyline
 from companion.simulation import SensorTiming, band_coverage, random_starts, simulate
 from companion.tracking import ContourTracker, Measurement, TrackerState, make_tracker
 from companion.tracking.contour import PLANNED_AT_EDGE, LocalBoundary, fit_local_plane
-from companion.tracking.contour_estimate import LogFieldModel, level_set_near_path, stretch_gap_m
+from companion.tracking.contour_estimate import (
+    MAX_MODEL_READINGS,
+    LogFieldModel,
+    level_set_near_path,
+    stretch_gap_m,
+)
 from companion.tracking.records import PositionTarget, TrackerStatus
 from fakeautopilot.field import RadiationField
 
@@ -513,6 +524,34 @@ def test_the_log_field_model_places_seeds_on_a_gaussian_level_set():
     assert len(kept) > 70
     assert np.abs(np.hypot(*(points - CENTRE).T) - RADIUS_M).max() < 0.05
     assert np.all(std > 0)
+
+
+def test_a_reading_in_cps_is_as_noisy_as_the_counts_of_its_period():
+    # at 4 Hz a 95 cps reading is 24 counts: the field model's noise is theirs
+    cps_4hz = SensorConfig(units="cps", rate_hz=4.0)
+    assert cps_4hz.counts_per_unit == pytest.approx(0.25)
+    assert SensorConfig(units="counts", rate_hz=4.0).counts_per_unit == 1.0
+    xy = CENTRE + RADIUS_M * np.c_[np.cos(np.linspace(0, 6, 40)), np.sin(np.linspace(0, 6, 40))]
+    z = np.array([CircularField().expected(p) for p in xy])
+    as_counts = LogFieldModel(xy, z, length_m=0.5)
+    as_cps = LogFieldModel(xy, z, length_m=0.5, counts_per_unit=cps_4hz.counts_per_unit)
+    np.testing.assert_allclose(as_cps.noise_var, 4.0 * as_counts.noise_var)
+
+
+def test_a_field_model_of_a_long_loop_is_fitted_to_run_means_and_keeps_its_level_set():
+    # 4,000 readings round the r = 2 circle (a 9 Hz sensor on a field-scale loop): the
+    # model's cost is N^2 in memory, so it holds at most MAX_MODEL_READINGS points
+    rng = np.random.default_rng(2)
+    angle = np.linspace(0, 2 * np.pi, 4000, endpoint=False)
+    radius = RADIUS_M + 0.2 * np.sin(7 * angle)
+    xy = CENTRE + np.c_[radius * np.cos(angle), radius * np.sin(angle)]
+    z = rng.poisson([CircularField().expected(p) for p in xy]).astype(float)
+    model = LogFieldModel(xy, z, length_m=0.9)
+    assert len(model.u) <= MAX_MODEL_READINGS
+    level = math.log(CircularField().expected(CENTRE + np.array([RADIUS_M, 0.0])))
+    ring = model.level_set(level, xy, margin_m=0.6)
+    assert ring is not None
+    assert np.abs(np.hypot(*(ring - CENTRE).T) - RADIUS_M).max() < 0.05
 
 
 def test_a_looks_readings_are_priced_before_it_is_flown():

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from companion.config import MissionFile, read_yaml
+from companion.config import MissionFile, load_mission, read_yaml
 from companion.config.scale import PAPER_READING_SPACING_M, scaled_mission
 from companion.simulation import simulate
 
@@ -56,6 +56,37 @@ def test_a_mission_at_the_paper_scale_keeps_the_paper_defaults(paper):
     assert mission.derived == ()
     assert mission.mission.scale_m == 1.0
     assert mission.mission.tracker.contour.closure_radius_m == 0.5
+
+
+HOTSPOT = DEMO.parent / "field-hotspot.yaml"
+
+
+def _at_rate(rate_hz: float) -> tuple[float, float]:
+    """The field hotspot's H / R_eq and path / perimeter, offline, its detector read at
+    ``rate_hz`` (every other key as the file has it)."""
+    raw = read_yaml(HOTSPOT)
+    raw["sensor"]["rate_hz"] = rate_hz
+    result = simulate(load_mission(HOTSPOT, raw))
+    assert result.status.state.value == "closed", result.status.message
+    radius_m = math.sqrt(result.metrics["true_area_m2"] / math.pi)
+    return result.metrics["hausdorff_m"] / radius_m, result.metrics["perimeter_ratio"]
+
+
+@pytest.fixture(scope="module")
+def one_hz() -> tuple[float, float]:
+    return _at_rate(1.0)
+
+
+@pytest.mark.parametrize("rate_hz", [1 / 3, 9.0])
+def test_the_same_mission_read_at_another_rate_flies_the_same_way(rate_hz, one_hz):
+    # a reading every 3 s (a crew's slowest) or nine a second: a reading in cps is as
+    # noisy as the counts of its period, and the follower's windows are a time and a
+    # length, not a count of readings (at 9 Hz they held 40 and 60 readings: 22 m of
+    # a 100 m tangent window, and the loop flew 1.76x its perimeter at 1.4x the error)
+    h, p = _at_rate(rate_hz)
+    h1, p1 = one_hz
+    assert h == pytest.approx(h1, rel=0.25), (h, h1)
+    assert p == pytest.approx(p1, rel=0.25), (p, p1)
 
 
 def test_a_key_in_the_file_wins_over_the_derived_one():
