@@ -1,6 +1,7 @@
 """The field-scale missions: accuracy against the ground, path, time, memory and compute.
 
     python benchmarks/field_scale.py [--missions missions/field-*.yaml] [--starts 10]
+        [--mavlink] [--rates HZ [HZ ...]] [--workers N]
 
 For each mission, ``--starts`` starts spread evenly round the map's own
 isoline on the ground (the first is the file's ``start_m``), each flown
@@ -21,6 +22,10 @@ compute columns are then empty), and scored:
   transit, return and landing (``companion check``'s overheads);
 - the peak resident memory of a worker process (every flight is a task of the
   sweep runner, ``companion.sweep``, a worker a core unless ``--workers``).
+
+``--rates`` flies every mission once per sensor rate given (``sensor.rate_hz``
+set, every other key as the file has it; the table's mission column says the
+rate): the same mission read more or less often should fly the same way.
 
 Issue 20 asks for Hausdorff <= 3 % of R_eq, path and flight <= 1.3x,
 compute median <= 1 ms and p99 <= 10 ms growing < 2x, memory <= 1 GB.
@@ -57,6 +62,7 @@ from companion.mission.runner import MissionOutcome, MissionRunner  # noqa: E402
 from companion.simulation import mission_field, simulate, truth_rings  # noqa: E402
 from companion.sweep import ClusterSpec, Task, sweep_rows  # noqa: E402
 from companion.sweep.deadline import deadline  # noqa: E402
+from companion.sweep.tasks import build_mission  # noqa: E402
 from companion.tracking.base import make_tracker  # noqa: E402
 from companion.tracking.records import Measurement, TrackerStatus  # noqa: E402
 from fakeautopilot.modes import Flavour  # noqa: E402
@@ -186,6 +192,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--starts", type=int, default=10)
     parser.add_argument("--mavlink", action="store_true", help="fly through MAVLink, whole")
     parser.add_argument(
+        "--rates", type=float, nargs="*", help="fly each mission at each sensor rate [Hz]"
+    )
+    parser.add_argument(
         "--workers", type=int, help="the sweep's worker processes (default: one a core)"
     )
     args = parser.parse_args(argv)
@@ -205,9 +214,12 @@ def main(argv: list[str] | None = None) -> int:
         )
         starts = starts_round(ground, args.starts, mission.mission.start_m)
         mode = "mavlink" if args.mavlink else "offline"
+        rates: list[float | None] = list(args.rates) if args.rates else [None]
         tasks += [
             Task.of_mission(path, mission.mission.tracker.method, start_index=i, start_m=start,
-                            mode=mode)
+                            mode=mode,
+                            overrides=() if rate is None else (("sensor.rate_hz", rate),))
+            for rate in rates
             for i, start in enumerate(starts)
         ]  # fmt: skip
     found = sweep_rows(tasks, field_task, cluster=ClusterSpec(workers=args.workers))
@@ -217,8 +229,9 @@ def main(argv: list[str] | None = None) -> int:
         h = r.get("hausdorff_m", math.nan) / R
         hv = r.get("hausdorff_visible_m", math.nan) / R
         closing = "-" if r["closing_s"] is None else f"{r['closing_s']:.2f}"
+        name = Path(task.mission).stem + "".join(f" {k}={v:g}" for k, v in task.overrides)
         print(
-            f"| {Path(task.mission).stem} | {task.start_index} ({start[0]:.0f}, {start[1]:.0f}) "
+            f"| {name} | {task.start_index} ({start[0]:.0f}, {start[1]:.0f}) "
             f"| {r['outcome']} | {r['samples']} | {R:.0f} | {h:.3f} | {hv:.3f} "
             f"| {r['footprint_m'] / R:.3f} | {r['path_ratio']:.2f} | {r['loop_time_ratio']:.2f} "
             f"| {r['step_median_ms']:.2f} | {r['step_p99_ms']:.1f} | {r['growth']:.2f} "
@@ -233,7 +246,7 @@ def main(argv: list[str] | None = None) -> int:
 def field_task(task: Task, timeout_s: float) -> dict[str, Any]:
     """The sweep runner's task: one start of one mission, offline or through MAVLink; its row
     and the worker's peak resident memory so far [MB]."""
-    mission = load_mission(task.mission)
+    mission = build_mission(task)  # the file, with the task's overrides
     assert task.start_m is not None
     if task.mode == "mavlink":
         row = fly_through_mavlink(mission, task.start_m)

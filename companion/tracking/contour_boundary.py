@@ -48,6 +48,9 @@ MAX_STRETCH_GAP_M = 1.0  # a placed point nearer a stretch of path this far from
 # COVER_WINDOWS of one from a placed reading (companion.tracking.verify, "coverage")
 GAP_WINDOWS = 3.0
 COVER_WINDOWS = 0.5
+# the field models kept (the fit, the level set and a look's price of one set of readings
+# share one); a loop that closes again and again builds one each time
+MODELS_KEPT = 4
 
 
 class LoopBoundary:
@@ -285,6 +288,8 @@ class LoopBoundary:
         explored points and the level set of the same readings share one."""
         key = (start, stop)
         if key not in self._models:
+            while len(self._models) >= MODELS_KEPT:  # each is up to 60 MB: the oldest goes
+                del self._models[next(iter(self._models))]
             window = self.readings[start:stop]
             xy = np.array([r.xy_m for r in window], dtype=np.float64)
             z = np.array([r.value for r in window], dtype=np.float64)

@@ -439,16 +439,18 @@ def test_the_tangent_follows_the_boundary_points_not_the_planes_direction():
     assert off._tangent(None, north) == 0.0
 
 
-def _fit_along_a_bend(steering, radius_m=1.4, readings=20):
-    """The local boundary after flying ``readings`` boundary points 0.2 m apart on a
-    counter-clockwise circle, the plane's gradient pointing at its centre."""
-    tracker = ContourTracker(ContourConfig(steering=steering), start_m=(radius_m, 0.0))
+def _fit_along_a_bend(steering, radius_m=1.4, readings=20, spacing_m=0.2, counts_per_unit=1.0):
+    """The local boundary after flying ``readings`` boundary points ``spacing_m`` apart on
+    a counter-clockwise circle, the plane's gradient pointing at its centre."""
+    tracker = ContourTracker(
+        ContourConfig(steering=steering), start_m=(radius_m, 0.0), counts_per_unit=counts_per_unit
+    )
     for k in range(readings):
-        angle = 0.2 * k / radius_m
-        tracker.path_m = 0.2 * k
+        angle = spacing_m * k / radius_m
+        tracker.path_m = spacing_m * k
         xy = (radius_m * math.cos(angle), radius_m * math.sin(angle))
         inward = -np.array([math.cos(angle), math.sin(angle)])
-        local = tracker._local_boundary(Measurement(0.2 * k, xy, 100.0), 0.0, inward)
+        local = tracker._local_boundary(Measurement(spacing_m * k, xy, 100.0), 0.0, inward)
     error = tracker._tangent(local, inward) - (angle + math.pi / 2)
     return local, math.degrees((error + math.pi) % (2 * math.pi) - math.pi)
 
@@ -462,6 +464,15 @@ def test_the_pursuit_law_keeps_a_steady_bend_that_the_intercept_law_straightens(
     true_c = 1.0 / (2 * 1.4)
     assert straight.coefficients[2] < 0.6 * true_c and straight_error < -8.0
     assert bent.coefficients[2] == pytest.approx(true_c, rel=0.3) and abs(bent_error) < 3.0
+
+
+def test_the_tangent_window_is_a_length_and_bends_as_much_read_at_five_times_the_rate():
+    # the last 1 m of a bend read every 5 cm, or every 1 cm by a cps sensor at 5x the
+    # rate (each point a fifth of the counts): the same window, the same pull of the
+    # ridge. Cut at 40 points, the fast window was 0.4 m of full-weight points
+    slow, _ = _fit_along_a_bend("intercept", readings=80, spacing_m=0.05)
+    fast, _ = _fit_along_a_bend("intercept", readings=400, spacing_m=0.01, counts_per_unit=0.2)
+    assert fast.coefficients[2] == pytest.approx(slow.coefficients[2], rel=0.1)
 
 
 def test_the_pursuit_heading_aims_at_the_boundary_one_lookahead_beyond_the_predicted_position():
