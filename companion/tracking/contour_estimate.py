@@ -72,6 +72,7 @@ GRID_CELLS = 400  # ... or this many cells across its box, if coarser
 # a field model is fitted to at most this many points (its cost is N^2 in memory and N^3
 # in time: 4,400 readings took 1.1 GB): past it, to means of runs of consecutive readings
 MAX_MODEL_READINGS = 1500
+MEAN_CHUNK_ELEMENTS = 2_000_000  # grid points x readings in one chunk of LogFieldModel.mean
 LEVEL_SET_WIDER = 2.0  # a level set that runs off its grid is traced again on one this much wider
 
 
@@ -382,8 +383,15 @@ class LogFieldModel:
         outer = ring_m[:-1] - half[:, None] * inward
         return np.vstack([inner, inner[:1]]), np.vstack([outer, outer[:1]])
 
-    def mean(self, q_m: FloatArray, chunk: int = 4096) -> FloatArray:
-        """Mean ``mu`` (M,) of ``u`` at ``q_m``, without :meth:`predict`'s gradient and variance."""
+    def mean(self, q_m: FloatArray, chunk: int | None = None) -> FloatArray:
+        """Mean ``mu`` (M,) of ``u`` at ``q_m``, without :meth:`predict`'s gradient and variance.
+
+        In chunks of ``chunk`` points: by default as many as keep the kernel's
+        differences (chunk, N, 2) near 32 MB (4,096 points against 1,500
+        readings took 100 MB at once).
+        """
+        if chunk is None:
+            chunk = max(256, MEAN_CHUNK_ELEMENTS // max(len(self.xy), 1))
         out = np.empty(len(q_m))
         for start in range(0, len(q_m), chunk):
             q = q_m[start : start + chunk]

@@ -82,6 +82,7 @@ FloatArray = NDArray[np.float64]
 COVER_SAMPLES = 400  # the ring is judged for coverage at this many even points
 WOUND_FRACTION = 0.5  # "winds_once": the loop winds round at least this share of the region
 WOUND_SAMPLES = 2000  # ... judged at about this many points inside it
+WINDING_CHUNK_ELEMENTS = 1_000_000  # points x path segments at once in winding_numbers
 FOLLOWED_FRACTION = 0.5  # "follows_loop": this share of the loop's readings lie near the ring
 
 
@@ -195,10 +196,17 @@ def winding_numbers(path_m: ArrayLike, points_m: ArrayLike) -> NDArray[np.int64]
     """
     path = np.asarray(path_m, dtype=np.float64)
     closed = np.vstack([path, path[:1]])
-    offsets = closed[None, :, :] - np.asarray(points_m, dtype=np.float64).reshape(-1, 2)[:, None]
-    angles = np.arctan2(offsets[..., 1], offsets[..., 0])  # (points, path)
-    turns = (np.diff(angles, axis=1) + math.pi) % (2 * math.pi) - math.pi
-    return np.rint(turns.sum(axis=1) / (2 * math.pi)).astype(np.int64)
+    points = np.asarray(points_m, dtype=np.float64).reshape(-1, 2)
+    out = np.empty(len(points), dtype=np.int64)
+    # a few (points, path) arrays at once: in chunks of points, so that a long loop
+    # (8,000 readings against 2,000 points took 650 MB) costs time, not memory
+    chunk = max(1, WINDING_CHUNK_ELEMENTS // len(closed))
+    for start in range(0, len(points), chunk):
+        offsets = closed[None, :, :] - points[start : start + chunk, None]
+        angles = np.arctan2(offsets[..., 1], offsets[..., 0])  # (points, path)
+        turns = (np.diff(angles, axis=1) + math.pi) % (2 * math.pi) - math.pi
+        out[start : start + chunk] = np.rint(turns.sum(axis=1) / (2 * math.pi))
+    return out
 
 
 def wound_fraction(path_m: ArrayLike, ring_m: ArrayLike, samples: int = WOUND_SAMPLES) -> float:
