@@ -52,7 +52,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-KRIGING_MAX_READINGS = MAX_MODEL_READINGS  # a kriged map is fitted to at most this many (2 s)
 
 
 def survey_waypoints(
@@ -82,7 +81,7 @@ def contour_from_readings(
     method: Interpolation = "kriging",
     kriging_length_m: float = 0.9,
     band_sigmas: float = 2.0,
-    max_readings: int = KRIGING_MAX_READINGS,
+    max_readings: int = MAX_MODEL_READINGS,
     counts_per_unit: float = 1.0,
 ) -> BoundaryEstimate | None:
     """The largest closed ring (M, 2) [m] of ``{z = beta}`` in the interpolated readings.
@@ -127,7 +126,7 @@ def kriged_map(
     box_m: tuple[tuple[float, float], tuple[float, float]],
     grid_spacing_m: float,
     kriging_length_m: float,
-    max_readings: int = KRIGING_MAX_READINGS,
+    max_readings: int = MAX_MODEL_READINGS,
     *,
     counts_per_unit: float = 1.0,
 ) -> tuple[LogFieldModel, FloatArray, FloatArray, FloatArray]:
