@@ -24,7 +24,7 @@ from companion.config import (
     read_signing_key,
 )
 from companion.errors import LinkNotOpened, LinkUrlError
-from companion.mavlink.url import listens_everywhere, parse_url
+from companion.mavlink.url import listens_everywhere, off_host, parse_url
 from fakeautopilot.truth import FieldTooLargeError
 
 __all__ = ["main"]
@@ -184,6 +184,14 @@ def _fly(args: argparse.Namespace) -> int:
                 "interface the autopilot is on (udpin:IP:PORT) or sign the link (--signing-key)",
                 file=sys.stderr,
             )
+        elif off_host(url) and mission.link.signing is None:
+            print(
+                f"warning: --connect {url} is a network link without MAVLink signing: the "
+                "companion answers only the autopilot's address, but whoever can send from that "
+                "address (or spoof it) can still speak for the autopilot and the sensor; sign "
+                "the link (--signing-key)",
+                file=sys.stderr,
+            )
     truth = None
     if getattr(args, "truth", None):
         try:
@@ -317,6 +325,13 @@ def link_lines(link: dict[str, typing.Any]) -> list[str]:
     if link.get("signing", "off") != "off":
         dropped = ", ".join(f"{k} {v}" for k, v in link.get("frames_dropped", {}).items())
         lines.append(f"link signed ({link['signing']}): dropped {dropped}")
+    if link.get("other_addresses"):
+        lines.append(
+            f"dropped {link['other_addresses']} datagrams from addresses other than"
+            f" the autopilot's ({link.get('peer')})"
+        )
+    if link.get("peer_moves"):
+        lines.append(f"the autopilot's address moved {link['peer_moves']} times (signed frames)")
     others = link.get("other_senders") or {}
     if others:
         lines.append("ignored senders: " + ", ".join(f"{k} ({v})" for k, v in others.items()))

@@ -55,6 +55,7 @@ __all__ = [
     "LinkNotOpened",
     "LinkUrlError",
     "MissionError",
+    "SigningNotSetUp",
     "StateTimeout",
     "UnsupportedMode",
     "VehicleError",
@@ -137,6 +138,10 @@ class StateTimeout(VehicleError, TimeoutError):
         super().__init__(f"vehicle not in {what} within {timeout_s:g} s")
         self.what = what
         self.timeout_s = timeout_s
+
+
+class SigningNotSetUp(VehicleError):
+    """The autopilot did not start signing after SETUP_SIGNING (``link.signing.setup``)."""
 
 
 class UnsupportedMode(VehicleError, ValueError):

@@ -40,8 +40,6 @@ from companion.config import (
 )
 from companion.errors import LinkLost, LinkNotOpened
 from companion.mavlink.clock import AutopilotClock
-from companion.mavlink.connection import MavLink
-from companion.mavlink.signing import LinkSigning, signing_timestamp
 from companion.mission.flight_outputs import (
     EstimateOutputs,
     estimate_details,
@@ -55,6 +53,7 @@ from companion.mission.outcome import MissionOutcome
 from companion.mission.record import FlightRecord, measurement_of, read_records, utc_now
 from companion.mission.resume import Resumed, read_flight, resume_flight
 from companion.mission.runner import MissionRunner
+from companion.mission.signing import open_link
 from companion.tracking.base import make_tracker
 from companion.tracking.contour_looks import SECOND_LOOK_TAIL_M
 from companion.tracking.verify import judged_estimate, outcome_label
@@ -140,9 +139,7 @@ def _run_flight(
         async with contextlib.AsyncExitStack() as stack:
             clock = AutopilotClock(speedup, lockstep=lockstep)
             try:
-                link = await stack.enter_async_context(
-                    MavLink.from_url(url, clock=clock, signing=link_signing(mission))
-                )
+                link = await stack.enter_async_context(open_link(mission, url, clock=clock))
             except LinkLost as exc:  # from the transport's open: the vehicle is untouched
                 raise LinkNotOpened(f"cannot open the link: {exc}") from exc
             if resume is None:  # a last flight's record stays until this one's
@@ -164,14 +161,6 @@ def _run_flight(
                     return await runner.run()
 
     return asyncio.run(go())
-
-
-def link_signing(mission: MissionFile) -> LinkSigning | None:
-    """The signing of the mission's link (``link.signing``), from the wall clock now; or None."""
-    cfg = mission.link.signing
-    if cfg is None:
-        return None
-    return LinkSigning(cfg.key(), timestamp=signing_timestamp(time.time()), required=cfg.required)
 
 
 @contextlib.contextmanager

@@ -207,7 +207,10 @@ async def _serve(args: argparse.Namespace, mission: SimMissionFile) -> None:
         bound = ", ".join(f"{e} -> {fake.hub.bound.get(str(e))}" for e in fake.endpoints)
         # said whatever the log level: whoever started it waits for this line
         print(f"fakeautopilot: fake {args.flavour} serving on {bound}", file=sys.stderr, flush=True)
-        await fake.wait_closed()
+        try:
+            await fake.wait_closed()
+        finally:  # what it would not take, for whoever reads its log
+            print(f"fakeautopilot: {fake.refused_line()}", file=sys.stderr, flush=True)
 
 
 def _main_serve(argv: Sequence[str]) -> int:

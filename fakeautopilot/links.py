@@ -9,10 +9,17 @@ callbacks, so there are no reader tasks and nothing ever blocks the loop.
 URLs, as mavutil and SITL spell them (``?mode=onboard`` marks an onboard
 link, which PX4 streams faster)::
 
-    udpin:127.0.0.1:14550     listen; answer the last peer that spoke
+    udpin:127.0.0.1:14550     listen; answer the first peer that spoke
     udpout:127.0.0.1:14540    send to that address (PX4 SITL's style)
     tcpin:127.0.0.1:5760      listen; every accepted client is its own link
     tcp:127.0.0.1:5762        connect as a client (retrying)
+
+A ``udpin`` link pins its peer as PX4 and ArduPilot do: the address of the
+first good frame it takes (signed and valid where signing is active; PX4
+takes an unsigned HEARTBEAT even then); another address's datagrams are
+dropped and counted (``Link.other_addresses``), never answered, never routed.
+While signing is active a valid signed frame from the peer's ids moves the
+peer there; unsigned, it never moves.
 
 >>> parse_endpoint("udpout:127.0.0.1:14540?mode=onboard")
 Endpoint(scheme='udpout', host='127.0.0.1', port=14540, kind=<LinkKind.ONBOARD: 'onboard'>)
@@ -94,6 +101,9 @@ class Link:
     closed: bool = False
     received: int = 0
     sent: int = 0
+    other_addresses: int = 0
+    """``udpin``: datagrams dropped from an address other than the pinned peer's."""
+    peer_moves: int = 0
     parser: mavlink.MAVLink = field(default_factory=lambda: _parser())
     _encoders: dict[tuple[int, int], mavlink.MAVLink] = field(default_factory=dict)
     signing: AutopilotSigning | None = None
@@ -141,6 +151,8 @@ OnLink = Callable[[Link], None]
 
 
 class _Datagram(asyncio.DatagramProtocol):
+    """A UDP link: to a fixed peer (``udpout``), or to the peer it pins (``udpin``)."""
+
     def __init__(
         self, link: Link, on_message: OnMessage, fixed_peer: tuple[str, int] | None
     ) -> None:
@@ -148,7 +160,9 @@ class _Datagram(asyncio.DatagramProtocol):
         self.on_message = on_message
         self.peer = fixed_peer
         self.learn_peer = fixed_peer is None
+        self.peer_ids: tuple[int, int] | None = None
         self.transport: asyncio.DatagramTransport | None = None
+        self._strangers: set[tuple[str, int]] = set()
         link._send = self._send
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
@@ -161,14 +175,55 @@ class _Datagram(asyncio.DatagramProtocol):
     def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
         if self.link.closed:
             return
-        if self.learn_peer:
-            self.peer = addr  # answer whoever spoke last, as SITL and mavutil do
-        for msg in self.link.feed(data):
+        if not self.learn_peer or addr == self.peer:
+            messages = self.link.feed(data)
+        else:
+            messages = self._stranger(data, addr)
+        for msg in messages:
             self.on_message(self.link, msg)
+
+    def _stranger(self, data: bytes, addr: tuple[str, int]) -> list[mavlink.MAVLink_message]:
+        """A ``udpin`` datagram from another address than the peer's: pin, move or drop."""
+        signing = self.link.signing
+        signed = signing is not None and signing.active
+        if self.peer is not None and not signed:
+            return self._drop(addr)
+        parser = _parser() if signing is None else signing.parser()  # apart from the peer's
+        messages = [m for m in parser.parse_buffer(data) or [] if m.get_type() != "BAD_DATA"]
+        if self.peer is None:  # as PX4 and ArduPilot: the first sender of a good frame
+            if not messages:
+                return []
+            self.peer = addr
+            self.peer_ids = _ids(messages[0])
+            logger.info("%s: the peer is %s:%d (%d/%d)", self.link.link_id, *addr, *self.peer_ids)
+        elif any(_ids(m) == self.peer_ids and m.get_signed() for m in messages):
+            logger.warning(
+                "%s: the peer moved from %s:%d to %s:%d (a valid signed frame)",
+                self.link.link_id,
+                *self.peer,
+                *addr,
+            )
+            self.peer = addr
+            self.link.peer_moves += 1
+        else:
+            return self._drop(addr)
+        self.link.received += len(messages)
+        return messages
+
+    def _drop(self, addr: tuple[str, int]) -> list[mavlink.MAVLink_message]:
+        self.link.other_addresses += 1
+        if addr not in self._strangers and len(self._strangers) < 64:
+            self._strangers.add(addr)
+            logger.warning("%s: dropping datagrams from %s:%d", self.link.link_id, *addr)
+        return []
 
     def error_received(self, exc: Exception) -> None:
         # ICMP port unreachable while nobody listens on a udpout target: keep sending
         logger.debug("%s: %s", self.link.link_id, exc)
+
+
+def _ids(msg: mavlink.MAVLink_message) -> tuple[int, int]:
+    return msg.get_srcSystem(), msg.get_srcComponent()
 
 
 class _Stream(asyncio.Protocol):

@@ -233,6 +233,15 @@ class FakeAutopilot:
             self._runner = asyncio.create_task(self._run(), name="fakeautopilot")
         return self
 
+    def refused_line(self) -> str:
+        """What the autopilot would not take: signing's drops, and other addresses' datagrams."""
+        dropped = ", ".join(
+            f"{reason} {self.signing.dropped.get(reason, 0)}"
+            for reason in ("unsigned", "bad_signature", "replayed")
+        )
+        others = sum(link.other_addresses for link in self.hub.links)
+        return f"signing dropped {dropped}; {others} datagrams from other addresses dropped"
+
     async def __aexit__(self, *exc: object) -> None:
         await self.close()
 

@@ -75,10 +75,26 @@ class SigningConfig(Frozen):
         Drop (and count) every frame that is unsigned, wrongly signed or
         replayed. ``false``: sign what we send, check what is signed, and
         still take unsigned frames (a link being moved over to signing).
+    timestamp_file
+        Where the last signing timestamp sent is kept across restarts,
+        relative to the mission file; default: the key file's name with
+        ``.timestamp`` added. An onboard computer without a real-time clock
+        boots with an old time, and a frame signed behind what the autopilot
+        last took from us is a replay to it: the companion never signs below
+        the timestamp kept there (`companion.mavlink.signing_store`).
+    setup
+        Send the key to the autopilot with SETUP_SIGNING once it is found,
+        disarmed, before anything else (ArduPilot takes it on any link and
+        signs at once; PX4 takes it on USB only). Until the autopilot's first
+        signed frame, its unsigned frames are taken; then signing is as
+        ``required`` says. For the bench, on a link no one else can hear:
+        the key crosses it in the clear.
     """
 
     key_file: Path
     required: bool = True
+    timestamp_file: Path | None = None
+    setup: bool = False
 
     @field_validator("key_file")
     @classmethod
@@ -87,9 +103,21 @@ class SigningConfig(Frozen):
         read_signing_key(path)  # a key that will not read is refused before anything flies
         return path
 
+    @field_validator("timestamp_file")
+    @classmethod
+    def _relative(cls, value: Path | None, info: ValidationInfo) -> Path | None:
+        return None if value is None else mission_relative(value, info)
+
     def key(self) -> bytes:
         """The 32-byte secret key."""
         return read_signing_key(self.key_file)
+
+    @property
+    def timestamp_path(self) -> Path:
+        """The file the last signing timestamp is kept in (see `timestamp_file`)."""
+        if self.timestamp_file is not None:
+            return self.timestamp_file
+        return self.key_file.with_name(self.key_file.name + ".timestamp")
 
 
 class LinkConfig(Frozen):

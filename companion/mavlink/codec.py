@@ -213,17 +213,37 @@ class Codec:
                 pos += 1
                 continue
             pos += frame_len
-            reason = None if self.signing is None else self.signing.check(frame)
-            if reason is not None:  # a real frame, but not one we trust: all of it goes
-                self.stats.dropped[reason] += 1
-                self.stats.skipped_bytes += frame_len
-                continue
+            if self.signing is not None:
+                reason = self.signing.check(frame)
+                if reason is not None:  # a real frame, but not one we trust: all of it goes
+                    self.stats.dropped[reason] += 1
+                    self.stats.skipped_bytes += frame_len
+                    continue
+                # our parser holds no key, so it cannot say; `signing` has checked it
+                msg._signed = _is_signed(frame)
             self.stats.messages += 1
             out.append(msg)
         del buf[:pos]
         if len(buf) > _MAX_BUFFER:  # cannot happen with real frames; bound memory anyway
             self.stats.skipped_bytes += len(buf)
             buf.clear()
+        return out
+
+    def receive_datagram(self, data: bytes) -> list[Message]:
+        """Decode one datagram on its own, apart from the stream `receive_data` reassembles.
+
+        A UDP datagram holds whole frames: what it leaves incomplete is
+        dropped (counted in ``stats.skipped_bytes``), and a partial frame held
+        from the stream stays held. For a datagram from an address the link
+        has not taken yet (`companion.mavlink.peer`): it can neither feed the
+        peer's stream nor take bytes from it. Signing is checked as on the stream.
+        """
+        held, self._buffer = self._buffer, bytearray()
+        try:
+            out = self.receive_data(data)
+            self.stats.skipped_bytes += len(self._buffer)
+        finally:
+            self._buffer = held
         return out
 
     @staticmethod
@@ -250,3 +270,8 @@ class Codec:
             self.stats.unknown_messages += 1
             return None
         return msg
+
+
+def _is_signed(frame: bytes | bytearray) -> bool:
+    """Whether a MAVLink frame carries a signature block."""
+    return bool(frame[0] == mavlink.PROTOCOL_MARKER_V2 and frame[2] & mavlink.MAVLINK_IFLAG_SIGNED)

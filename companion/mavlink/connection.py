@@ -15,6 +15,11 @@ While open, two long-lived tasks run in one ``asyncio.TaskGroup``:
 
 If the transport fails, the reader ends every subscription with `LinkLost`
 (and `MavLink.failure` says why) rather than tearing down the caller's task.
+
+On a ``udpin`` transport, which anyone who reaches its port can send to, the
+reader takes and answers one peer: it judges each datagram's sender with the
+transport's `~companion.mavlink.peer.PeerPin` before anything of it is
+dispatched (the autopilot's first valid heartbeat pins it).
 """
 
 from __future__ import annotations
@@ -32,8 +37,11 @@ from companion.errors import LinkClosed, LinkError, LinkLost
 from companion.mavlink.clock import AutopilotClock, Clock, ScaledClock
 from companion.mavlink.codec import DEFAULT_COMPONENT_ID, DEFAULT_SYSTEM_ID, Codec, Message
 from companion.mavlink.fanout import DEFAULT_QUEUE_SIZE, MessageFilter, Subscription
+from companion.mavlink.peer import PeerPin, is_autopilot_heartbeat
 from companion.mavlink.signing import LinkSigning
+from companion.mavlink.signing_store import TimestampStore
 from companion.mavlink.transport import Transport, open_transport
+from companion.mavlink.udp import UdpInTransport
 from companion.mavlink.url import LinkUrl
 
 __all__ = ["LinkState", "MavLink", "Received"]
@@ -71,6 +79,12 @@ class MavLink:
     signing
         MAVLink 2 signing of everything sent and checked on everything
         received (`LinkSigning`); None: none.
+    peer
+        On a ``udpin`` transport, the HEARTBEAT that pins the one peer taken
+        and answered (default: an autopilot's; `companion.mavlink.peer`).
+    signing_store
+        Where the signing timestamp is kept across restarts (saved with each
+        heartbeat, at most once a wall second, and when the link closes).
 
     Attributes
     ----------
@@ -103,11 +117,20 @@ class MavLink:
         clock: Clock | None = None,
         heartbeat_rate_hz: float = 1.0,
         signing: LinkSigning | None = None,
+        peer: Callable[[Message], bool] = is_autopilot_heartbeat,
+        signing_store: TimestampStore | None = None,
     ) -> None:
         if heartbeat_rate_hz < 0:
             raise ValueError(f"heartbeat_rate_hz must be >= 0, got {heartbeat_rate_hz}")
         self.transport = transport
         self.codec = Codec(system_id, component_id, signing=signing)
+        self.signing_store = signing_store if signing is not None else None
+        self.pin: PeerPin | None = None
+        if isinstance(transport, UdpInTransport):
+            self.pin = PeerPin(
+                signed=signing is not None, is_peer=peer, where=transport.description
+            )
+            transport.pin = self.pin
         self.clock: Clock = clock or ScaledClock()
         self._observe = self.clock.observe if isinstance(self.clock, AutopilotClock) else None
         self.heartbeat_rate_hz = heartbeat_rate_hz
@@ -135,6 +158,8 @@ class MavLink:
         clock: Clock | None = None,
         heartbeat_rate_hz: float = 1.0,
         signing: LinkSigning | None = None,
+        peer: Callable[[Message], bool] = is_autopilot_heartbeat,
+        signing_store: TimestampStore | None = None,
     ) -> MavLink:
         """A link over the transport `url` names (see `companion.mavlink.url`).
 
@@ -150,6 +175,8 @@ class MavLink:
             clock=clock,
             heartbeat_rate_hz=heartbeat_rate_hz,
             signing=signing,
+            peer=peer,
+            signing_store=signing_store,
         )
 
     @property
@@ -213,6 +240,7 @@ class MavLink:
             assert self._task_group is not None
             await self._task_group.__aexit__(exc_type, exc, tb)
         finally:
+            self._keep_timestamp(flush=True)
             await self.transport.close()
             for subscription in tuple(self._subscriptions):
                 subscription.end(LinkClosed, f"{self.transport.description}: closed")
@@ -352,8 +380,7 @@ class MavLink:
     async def _read_forever(self) -> None:
         try:
             while True:
-                data = await self.transport.recv()
-                messages = self.codec.receive_data(data)
+                messages = await self._receive()
                 if self.gate is not None:
                     await self._take_in_steps(messages)
                     continue
@@ -372,6 +399,18 @@ class MavLink:
             self.failure = exc
             for subscription in tuple(self._subscriptions):
                 subscription.end(LinkLost, str(exc))
+
+    async def _receive(self) -> list[Message]:
+        """The next chunk's messages: on ``udpin``, only what the peer's address sent."""
+        pin = self.pin
+        if pin is None:
+            return self.codec.receive_data(await self.transport.recv())
+        assert isinstance(self.transport, UdpInTransport)
+        data, sender = await self.transport.recv_from()
+        if pin.address is not None and sender == pin.address:
+            return self.codec.receive_data(data)
+        messages = self.codec.receive_datagram(data)  # a stranger's: apart from the stream
+        return messages if pin.admit(sender, messages) else []
 
     async def _take_in_steps(self, messages: list[Message]) -> None:
         """Lockstep: each of the autopilot's times taken in whole, and handled, before the next.
@@ -419,4 +458,15 @@ class MavLink:
             except LinkError as exc:
                 logger.warning("%s: heartbeat stopped: %s", self.transport.description, exc)
                 return
+            self._keep_timestamp()
             await self.clock.sleep(period_s)
+
+    def _keep_timestamp(self, *, flush: bool = False) -> None:
+        """Keep the signing timestamp on disk (throttled, unless `flush`), if there is a store."""
+        store, signing = self.signing_store, self.codec.signing
+        if store is None or signing is None:
+            return
+        if flush:
+            store.flush(signing.state.timestamp)
+        else:
+            store.save(signing.state.timestamp)

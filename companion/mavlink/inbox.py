@@ -23,17 +23,23 @@ from __future__ import annotations
 
 import asyncio
 import collections
+from typing import Generic, TypeVar
 
 from companion.errors import LinkError
 
 __all__ = ["DEFAULT_INBOX_CHUNKS", "Inbox"]
 
+T = TypeVar("T")
+
 DEFAULT_INBOX_CHUNKS = 4096
 """Received chunks a transport keeps before dropping the oldest."""
 
 
-class Inbox:
+class Inbox(Generic[T]):
     """Received chunks waiting for `recv`, bounded: when full the oldest is dropped.
+
+    A chunk is bytes, or what a transport keeps with them (a datagram and its
+    sender); an empty chunk is not queued.
 
     Parameters
     ----------
@@ -47,13 +53,13 @@ class Inbox:
     """
 
     def __init__(self, max_chunks: int = DEFAULT_INBOX_CHUNKS) -> None:
-        self._chunks: collections.deque[bytes] = collections.deque()
+        self._chunks: collections.deque[T] = collections.deque()
         self._max_chunks = max_chunks
         self._ready = asyncio.Event()
         self._failure: tuple[type[LinkError], str] | None = None
         self.dropped = 0
 
-    def put(self, data: bytes) -> None:
+    def put(self, data: T) -> None:
         """Queue one received chunk (ignored once the inbox has failed)."""
         if self._failure is not None or not data:
             return
@@ -74,7 +80,7 @@ class Inbox:
         """Whether `fail` was called."""
         return self._failure is not None
 
-    async def get(self) -> bytes:
+    async def get(self) -> T:
         """Wait for the next chunk, or raise the failure given to `fail`."""
         while not self._chunks:
             if self._failure is not None:

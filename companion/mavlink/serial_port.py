@@ -51,7 +51,7 @@ class SerialTransport:
         self.baud = baud
         self.dropped_sends = 0
         self._port: serial.Serial | None = None
-        self._inbox = Inbox()
+        self._inbox: Inbox[bytes] = Inbox()
         self._pending = bytearray()
         self._closed = False
         self._loop: asyncio.AbstractEventLoop | None = None

@@ -93,7 +93,7 @@ class MemoryTransport:
         self.on_send = on_send
         self.peer: MemoryTransport | None = None
         self.sent = 0
-        self._inbox = Inbox()
+        self._inbox: Inbox[bytes] = Inbox()
         self._closed = False
 
     async def open(self) -> None:

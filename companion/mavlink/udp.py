@@ -1,9 +1,17 @@
-"""UDP transports: ``udpin`` (listen, reply to the last sender) and ``udpout`` (send to).
+"""UDP transports: ``udpin`` (listen, answer the peer it pinned) and ``udpout`` (send to).
 
 Both are thin wrappers over asyncio's datagram endpoints; each datagram is
 one chunk for the codec. Socket errors reported by the kernel for a single
 datagram (an ICMP "port unreachable" while the vehicle is not up yet) are
 counted and logged, not fatal: the link-loss failsafe works from heartbeats.
+
+A ``udpin`` port takes datagrams from anyone who can reach it, so it answers
+only the peer its link pinned (`companion.mavlink.peer.PeerPin`: the address
+the autopilot's first valid heartbeat came from). Until the link has pinned
+one, every datagram goes up with its sender's address (`UdpInTransport.recv_from`)
+for the link to judge; once it has, another address's datagrams are dropped
+here and counted, unless the link is signed, where a valid signed frame from
+the autopilot's ids may still move the peer.
 """
 
 from __future__ import annotations
@@ -14,6 +22,7 @@ from typing import Any
 
 from companion.errors import LinkClosed, LinkLost
 from companion.mavlink.inbox import Inbox
+from companion.mavlink.peer import PeerPin
 
 __all__ = ["UdpInTransport", "UdpOutTransport"]
 
@@ -49,7 +58,7 @@ class _UdpTransport:
         """Datagram errors reported by the kernel (e.g. ICMP port unreachable)."""
         self.dropped_sends = 0
         """Chunks not sent (no peer yet, or the socket refused them)."""
-        self._inbox = Inbox()
+        self._inbox: Inbox[Any] = Inbox()
         self._transport: asyncio.DatagramTransport | None = None
         self._closed = False
 
@@ -100,7 +109,7 @@ class _UdpTransport:
 
 
 class UdpInTransport(_UdpTransport):
-    """``udpin:HOST:PORT``: listen on a UDP port, reply to whoever sent last.
+    """``udpin:HOST:PORT``: listen on a UDP port, answer only the peer pinned.
 
     Parameters
     ----------
@@ -112,32 +121,49 @@ class UdpInTransport(_UdpTransport):
 
     Attributes
     ----------
-    peer
-        ``(host, port)`` of the last sender, or None before the first datagram.
+    pin
+        The `PeerPin` the link judges senders with (`MavLink` sets it up
+        for its signing); it says who the peer is and counts the rest.
     """
 
     def __init__(self, host: str, port: int) -> None:
         super().__init__("udpin", host, port)
-        self.peer: Any = None
+        self.pin = PeerPin(signed=False, where=self.description)
+
+    @property
+    def peer(self) -> Any:
+        """``(host, port)`` of the pinned peer, or None before it is pinned."""
+        return self.pin.address
 
     async def open(self) -> None:
         """Bind the socket."""
         await self._open(local_addr=(self.host, self.port))
 
     def _received(self, data: bytes, addr: Any) -> None:
-        if addr != self.peer:
-            logger.info("%s: peer is now %s", self.description, addr)
-            self.peer = addr
-        super()._received(data, addr)
+        if not data:
+            return
+        if addr != self.pin.address and not self.pin.movable:
+            self.pin.admit(addr, ())  # counted and dropped, never parsed
+            return
+        self._inbox.put((data, addr))
+
+    async def recv_from(self) -> tuple[bytes, Any]:
+        """Wait for the next datagram and its sender's address."""
+        data, addr = await self._inbox.get()
+        return data, addr
+
+    async def recv(self) -> bytes:
+        """Wait for the next datagram (the link reads `recv_from`, to judge its sender)."""
+        return (await self.recv_from())[0]
 
     def send(self, data: bytes) -> None:
-        """Send to the last peer; dropped (and counted) until someone has sent to us."""
-        if self.peer is None:
+        """Send to the pinned peer; dropped (and counted) until there is one."""
+        if self.pin.address is None:
             if self._closed:
                 raise LinkClosed(f"{self.description}: closed")
             self.dropped_sends += 1
             return
-        self._sendto(data, self.peer)
+        self._sendto(data, self.pin.address)
 
 
 class UdpOutTransport(_UdpTransport):

@@ -6,8 +6,9 @@ guesses: the scheme is required, and ``udp:`` is refused because it means
 
 =========================  ==============================================
 ``udpin:10.41.1.2:14540``  listen on a UDP port of one interface (the one
-                           the autopilot's link comes in on); reply to
-                           the last sender
+                           the autopilot's link comes in on); answer
+                           only the autopilot that spoke first
+                           (`companion.mavlink.peer`)
 ``udpout:127.0.0.1:14580`` send to a UDP address; answers come back to us
 ``tcp:127.0.0.1:5760``     TCP client (ArduPilot SITL), reconnects
 ``serial:/dev/ttyACM0:57600`` serial port at a baud rate
@@ -19,6 +20,8 @@ Examples
 LinkUrl(scheme='udpin', host='10.41.1.2', port=14540)
 >>> listens_everywhere(parse_url("udpin:0.0.0.0:14540"))
 True
+>>> [off_host(parse_url(u)) for u in ("udpin:10.41.1.2:14540", "tcp:127.0.0.1:5760")]
+[True, False]
 >>> parse_url("serial:/dev/ttyUSB0:921600").baud
 921600
 >>> parse_url("tcp:[::1]:5760").host
@@ -36,7 +39,7 @@ from typing import Literal, cast
 
 from companion.errors import LinkUrlError
 
-__all__ = ["LinkUrl", "Scheme", "listens_everywhere", "parse_url"]
+__all__ = ["LinkUrl", "Scheme", "listens_everywhere", "off_host", "parse_url"]
 
 Scheme = Literal["udpin", "udpout", "tcp", "serial"]
 _SCHEMES: tuple[Scheme, ...] = ("udpin", "udpout", "tcp", "serial")
@@ -138,3 +141,17 @@ def listens_everywhere(url: LinkUrl) -> bool:
     sensor: without MAVLink 2 signing, bind the autopilot's interface instead.
     """
     return url.scheme == "udpin" and url.host in _EVERY_INTERFACE
+
+
+def off_host(url: LinkUrl) -> bool:
+    """Whether `url` reaches past this computer: a network others may share.
+
+    Loopback (``127.0.0.0/8``, ``localhost``, ``::1``) and serial ports are
+    this computer's own; any other address is a network where, without
+    signing, a stranger who can send from (or spoof) the autopilot's address
+    speaks for it.
+    """
+    if url.scheme == "serial":
+        return False
+    host = url.host.strip("[]").lower()
+    return not (host == "localhost" or host == "::1" or host.startswith("127."))

@@ -1,9 +1,10 @@
 """What a flight counted, for its summary: readings, the link's drops, the senders ignored.
 
 `flight_counters` reads a finished (or ending) `MissionRunner`; `link_counters`
-reads its link alone: what MAVLink 2 signing dropped, by reason, and every
-sender on the link that the mission did not listen to (another vehicle, a
-second sensor, a ground station), with how many messages each sent.
+reads its link alone: what MAVLink 2 signing dropped, by reason; on a
+``udpin`` link the peer's address and the datagrams dropped from any other;
+and every sender on the link that the mission did not listen to (another
+vehicle, a second sensor, a ground station), with how many messages each sent.
 
 >>> link_counters(None, None, sensor_component_id=158)
 {'signing': 'off'}
@@ -50,6 +51,8 @@ def link_counters(
         out["frames_dropped"] = {k: link.codec.stats.dropped.get(k, 0) for k in DROP_REASONS}
         out["frames_signed"] = signing.accepted_signed
         out["frames_unsigned_taken"] = signing.accepted_unsigned
+    if link.pin is not None:  # udpin: the one address taken, and what came from others
+        out.update(link.pin.counters())
     expected = set() if autopilot is None else {autopilot, (autopilot[0], sensor_component_id)}
     out["other_senders"] = {
         f"{system}/{component}": count

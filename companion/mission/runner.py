@@ -54,6 +54,7 @@ from companion.mission.outcome import MissionOutcome
 from companion.mission.phases import MissionPhase
 from companion.mission.record import utc_now
 from companion.mission.runner_state import POLL_S
+from companion.mission.signing import setup_signing
 from companion.mission.streams import RunnerStreams
 from companion.tracking.base import BoundaryEstimate, PartialBoundary
 from companion.tracking.records import Measurement, TrackerState, TrackerStatus
@@ -114,6 +115,13 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
         except IsolineError as exc:
             return self._finish(FailsafeTriggered("connect", str(exc), returns=False), None)
         self.say(f"autopilot: {found.autopilot.name}, system {found.system_id}")
+        signing = self.mission.link.signing
+        if signing is not None and signing.setup:
+            try:
+                await setup_signing(self.link, found, required=signing.required)
+            except IsolineError as exc:
+                return self._finish(FailsafeTriggered("connect", str(exc), returns=False), None)
+            self.say("signing: the autopilot took the key (SETUP_SIGNING) and signs")
         if isinstance(self.clock, AutopilotClock):
             self.clock.follow(found.system_id)  # its time, not another system's
         commander = Commander(self.link, max_attempts=_COMMAND_ATTEMPTS)

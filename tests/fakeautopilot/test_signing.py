@@ -181,5 +181,6 @@ async def test_the_standalone_sensor_signs_over_udp_and_a_wrong_key_is_not_heard
     assert (node.tracker.fix is not None) is heard  # it heard the autopilot's signed position
     if heard:
         assert not fake.signing.dropped and not node.signing.dropped
-    else:
-        assert fake.signing.dropped["bad_signature"] > 0 and node.signing.dropped
+    else:  # its frames all failed: the autopilot's udpin never took it for its peer
+        assert fake.signing.dropped["bad_signature"] > 0
+        assert not node.signing.dropped  # so nothing was ever sent back to it

@@ -25,12 +25,12 @@ import yaml
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.config import MissionFile, load_mission, load_sim_mission
-from companion.flight import link_signing
 from companion.mavlink.clock import FakeClock
 from companion.mavlink.connection import MavLink
 from companion.mavlink.transport import memory_pair
 from companion.mission.record import FlightRecord
 from companion.mission.runner import MissionOutcome, MissionRunner
+from companion.mission.signing import link_signing
 from fakeautopilot.modes import Flavour, FlightMode, decode_custom_mode, encode_custom_mode
 from fakeautopilot.server import FakeAutopilot
 
@@ -197,7 +197,9 @@ async def fly_in_memory(
                     wire.up.append((clock.now(), msg))
                 fake.receive(link, data)
 
-        async with MavLink(companion_end, clock=clock, signing=link_signing(mission)) as mav:
+        signed = link_signing(mission)
+        signing, store = (None, None) if signed is None else signed
+        async with MavLink(companion_end, clock=clock, signing=signing, signing_store=store) as mav:
             with FlightRecord(record_path) as record:
                 runner = MissionRunner(
                     mission, mav, record, say=lines.append, offload_compute=False

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -203,6 +204,13 @@ def test_readings_are_fsynced_once_a_second_and_every_other_record_at_once(
     assert sum(r["kind"] == "measurement" for r in read_records(tmp_path / "flight.jsonl")) == 200
 
 
+def free_udp_port() -> int:
+    """A UDP port on loopback nobody holds now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
 def test_a_companion_killed_in_the_air_takes_the_vehicle_back_from_the_autopilots_failsafe(
     tmp_path: Path,
 ) -> None:
@@ -213,17 +221,17 @@ def test_a_companion_killed_in_the_air_takes_the_vehicle_back_from_the_autopilot
         tmp_path, {"sim": {"vehicle": {"offboard_loss_action": "hold"}}}, base="demo.yaml"
     )
     out, log, journal = tmp_path / "out", tmp_path / "fake.log", tmp_path / "journal.jsonl"
+    # a real vehicle's wiring: PX4 sends to the companion's fixed port, and a companion
+    # started again listens there again (the autopilot answers the peer it took first)
+    port = free_udp_port()
     fake_cmd = [sys.executable, "-m", "fakeautopilot.cli", str(path), "--listen"]
-    fake_cmd += ["udpin:127.0.0.1:0", "--flavour", "px4", "--speedup", "5", "--no-status"]
+    fake_cmd += [f"udpout:127.0.0.1:{port}", "--flavour", "px4", "--speedup", "5", "--no-status"]
     fake_cmd += ["--journal", str(journal)]
     with log.open("wb") as fh:
         fake = subprocess.Popen(fake_cmd, stdout=fh, stderr=subprocess.STDOUT)
     try:
-        from companion.flight import _wait_until_serving
-
-        port = _wait_until_serving(fake, log)
         fly = [sys.executable, "-m", "companion.cli", "fly", str(path), "--speedup", "5"]
-        fly += ["--connect", f"udpout:127.0.0.1:{port}"]
+        fly += ["--connect", f"udpin:127.0.0.1:{port}"]
         _kill_when_swept([*fly, "--out", str(out)], out, 0.4)
         _await_mode(journal, "HOLD")  # past COM_OF_LOSS_T, PX4 holds (AUTO.LOITER)
         resumed = subprocess.run(

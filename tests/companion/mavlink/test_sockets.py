@@ -13,6 +13,7 @@ from companion.errors import LinkClosed, LinkLost
 from companion.mavlink.clock import FakeClock, ScaledClock
 from companion.mavlink.codec import Codec
 from companion.mavlink.connection import MavLink
+from companion.mavlink.peer import any_heartbeat
 from companion.mavlink.serial_port import SerialTransport
 from companion.mavlink.tcp import TcpTransport
 from companion.mavlink.transport import open_transport
@@ -29,7 +30,11 @@ async def test_udpin_and_udpout_talk_over_loopback() -> None:
     clock = ScaledClock()
     server = open_transport("udpin:127.0.0.1:0")
     assert isinstance(server, UdpInTransport)
-    async with MavLink(server, clock=clock, component_id=1, heartbeat_rate_hz=0) as vehicle:
+    # the vehicle's end pins the first component whose HEARTBEAT it hears
+    pin_any = {"peer": any_heartbeat}
+    async with MavLink(
+        server, clock=clock, component_id=1, heartbeat_rate_hz=0, **pin_any
+    ) as vehicle:
         host, port = server.local_address
         assert host == "127.0.0.1"
         statustext(vehicle, "nobody to send to yet")  # dropped: no peer
@@ -38,6 +43,8 @@ async def test_udpin_and_udpout_talk_over_loopback() -> None:
         assert isinstance(client, UdpOutTransport)
         async with MavLink(client, clock=clock, heartbeat_rate_hz=0) as companion:
             with vehicle.subscribe("STATUSTEXT") as at_vehicle:
+                statustext(companion, "before the heartbeat: not taken")
+                companion.send(companion.codec.mav.heartbeat_encode(18, 8, 0, 0, 4))
                 statustext(companion, "hello vehicle")
                 async with asyncio.timeout(WAIT_S):
                     got = await at_vehicle.get()
