@@ -11,6 +11,7 @@ a caller can catch the whole family in one clause and let bugs through::
     │   └── LinkNotOpened         the transport would not open: nothing was flown
     ├── VehicleError              the vehicle is not what we need
     │   ├── AutopilotNotFound     no autopilot heartbeat before the timeout
+    │   ├── SigningNotSetUp       the autopilot did not sign after SETUP_SIGNING
     │   ├── StateTimeout          the vehicle did not reach a state in time
     │   │                         (also TimeoutError)
     │   └── UnsupportedMode       a flight mode the autopilot has not got
