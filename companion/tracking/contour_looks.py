@@ -31,6 +31,7 @@ FloatArray = NDArray[np.float64]
 SECOND_LOOK_JOIN_M = 0.25  # a second look's transit ends this near its entry ...
 SECOND_LOOK_TAIL_M = 0.6  # ... and the look this far past its stretch ...
 SECOND_LOOK_REJOIN_M = 0.3  # ... once the vehicle is this near the estimate there
+MAX_PRICED_READINGS = 500  # a look is priced with at most this many readings along it
 PLANNED_AT_EDGE = "level set closed along the grid's edge"  # a planned_on: _plan_second_look
 
 
@@ -225,7 +226,10 @@ class SecondLooks(LoopBoundary):
         end = len(self.readings) if self.loop_end is None else self.loop_end + 1
         loop = np.array([r.xy_m for r in self.readings[self.loop_start : end]])
         spacing_m = float(np.median(np.hypot(*np.diff(loop, axis=0).T)))
-        spacing_m = max(spacing_m * self.cfg.second_look_speed_fraction, 1e-6)
+        spacing_m = spacing_m * self.cfg.second_look_speed_fraction
+        # at most MAX_PRICED_READINGS: readings piled in one place (a hover, a sensor far
+        # faster than the vehicle moves, a flood of forged ones) would price millions
+        spacing_m = max(spacing_m, span_m / MAX_PRICED_READINGS, 1e-6)
         along = np.arange(0.0, span_m, spacing_m)
         if len(along) == 0:
             return float(half[stretch].mean())

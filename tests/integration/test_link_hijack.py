@@ -62,3 +62,37 @@ def test_forged_datagrams_from_another_address_change_nothing(
         assert link["frames_dropped"]["bad_signature"] == attacker.sent
     readings = [row[2] for row in flown.samples]
     assert max(readings) < 10.0 * (flown.outcome.beta or 0.0)  # no forged reading got in
+
+
+def test_unsigned_forged_readings_from_the_autopilots_own_address_get_in_and_fail_the_checks(
+    tmp_path: Path,
+) -> None:
+    """What pinning cannot stop: without signing, frames that come from the autopilot's own
+    address are the autopilot's. Readings 10x the threshold, forged as 1/158 on the
+    autopilot's downlink from t = 12 s (in memory: the same chunks), are taken; the loop
+    they make fails its checks (``suspect``, never ``done``), and the look's pricing, fed
+    readings piled in one place, stays bounded (it once asked for 84 TiB)."""
+    import itertools
+
+    from harness import fly_in_memory
+
+    from companion.mission.flight_outputs import write_flight_outputs
+    from fakeautopilot.modes import Flavour
+
+    path = link_hijack.write_flight_mission(tmp_path, signed=False)
+    forger = link_hijack.Forger(signed=False, threshold_counts=170.0, origin_e7=(0, 0))
+    forger._turn = itertools.cycle([("NAMED_VALUE_FLOAT", 158)])
+    now = {"t": 0.0}
+
+    def during(fake: object, t: float) -> None:
+        now["t"] = t
+
+    def mangle(data: bytes) -> list[bytes]:
+        return [data] if now["t"] < 12.0 else [data + forger.next_frame()]
+
+    flight = asyncio.run(
+        fly_in_memory(path, Flavour.PX4, out=tmp_path, during=during, mangle=mangle, max_sim_s=400)
+    )
+    summary, _ = write_flight_outputs(tmp_path / "out", flight.mission, flight.outcome)
+    assert max(row[2] for row in flight.outcome.path) == 1700.0  # the forged readings got in
+    assert summary["outcome"] == "suspect", summary["outcome"]
