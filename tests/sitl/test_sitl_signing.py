@@ -27,7 +27,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from sitlkit import BIN, ardupilot, mission_at
+from sitlkit import BIN, PX4_HOME, ardupilot, mission_at, px4
 
 from companion.cli import main
 from companion.flight import _die_with_parent
@@ -107,3 +107,26 @@ def test_a_signed_flight_on_ardupilot_sets_its_key_and_flies_again_a_day_behind(
         assert link["frames_signed"] > 1000  # ArduPilot signed what it sent
         assert link["frames_dropped"]["bad_signature"] == 0
         assert link["frames_dropped"]["replayed"] == 0
+
+
+@pytest.mark.px4
+def test_px4_sitl_does_not_sign_and_a_signed_mission_is_refused_before_anything_moves(
+    tmp_path: Path,
+) -> None:
+    """The PX4 built here (docs/sitl.md) has no MAVLink signing: SETUP_SIGNING is ignored and
+    nothing it sends is signed. ``link.signing.setup`` then ends at the connect, disarmed."""
+    key = tmp_path / "isoline.key"
+    key.write_text("isoline on px4 sitl\n")
+    data = yaml.safe_load(
+        mission_at("demo.yaml", tmp_path, PX4_HOME, threshold=THRESHOLD).read_text()
+    )
+    data["link"] = {"signing": {"key_file": str(key), "setup": True}}
+    mission = tmp_path / "signed.yaml"
+    mission.write_text(yaml.safe_dump(data, sort_keys=False))
+    with px4(speed_factor=SPEEDUP) as stack:
+        out = tmp_path / "out"
+        code = main(["fly", str(mission), "--connect", stack.companion_url, "--out", str(out)])
+    assert code == 2
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "no_link"
+    assert "SETUP_SIGNING: PX4 sent no signed frame" in summary["message"]
