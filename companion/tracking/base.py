@@ -25,6 +25,7 @@ from companion.tracking.records import Measurement, TrackerState, TrackerStatus
 
 if TYPE_CHECKING:
     from companion.config import EstimatorConfig, MissionFile
+    from companion.tracking.ground import GroundView
     from companion.tracking.verify import Check
 
 __all__ = ["BoundaryEstimate", "PartialBoundary", "Tracker", "make_tracker"]
@@ -153,6 +154,22 @@ class Tracker(Protocol):
         ...
 
 
+def ground_view(mission: MissionFile) -> GroundView | None:
+    """The ground's view of a mission whose threshold is a dose rate read through a calibrated
+    detector (``sensor.calibration``), from its altitude; None otherwise (a threshold in counts,
+    the paper's disk: the readings' own line is the boundary)."""
+    from companion.tracking.ground import DetectorKernel, GroundView
+
+    m, cal = mission.mission, mission.sensor.calibration
+    uSv_h = getattr(m.threshold, "uSv_h", None)
+    if uSv_h is None or cal is None:
+        return None
+    kernel = DetectorKernel(
+        cal.cps_per_uSv_h, cal.background_cps, cal.air_attenuation_per_m, m.altitude_m
+    )
+    return GroundView(kernel, float(uSv_h), float(m.scale_m or kernel.radius_m(0.5)))
+
+
 def make_tracker(mission: MissionFile) -> Tracker:
     """The tracker a mission file asks for (``mission.tracker.method``).
 
@@ -185,6 +202,7 @@ def make_tracker(mission: MissionFile) -> Tracker:
             start_m=m.start_m,
             beta=beta,
             counts_per_unit=mission.sensor.counts_per_unit,
+            ground=ground_view(mission),
         )
     return PolarTracker(
         m.tracker, m.acquire, start_m=m.start_m, beta=beta, reference_m=m.reference_point_m

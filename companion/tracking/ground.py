@@ -58,7 +58,14 @@ from scipy.special import exp1, j0
 
 from companion.config.dose import MIN_HEIGHT_M, REFERENCE_HEIGHT_M
 
-__all__ = ["DetectorKernel", "GroundEstimate", "GroundModel", "fit_ground"]
+__all__ = [
+    "DetectorKernel",
+    "GroundEstimate",
+    "GroundModel",
+    "GroundView",
+    "band_across",
+    "fit_ground",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -66,8 +73,12 @@ LENGTH_FACTORS = (0.35, 0.5, 0.7, 1.0, 1.4)
 """The prior's length ``l`` tried, in units of the detector's height plus the scale."""
 SIGMA_FACTORS = (0.5, 1.0, 2.0, 4.0)
 """Its standard deviation tried, in units of the spread of the readings' dose."""
-MAX_READINGS = 1500
-"""At most this many readings fitted (means of runs of neighbours past it)."""
+MAX_READINGS = 2500
+"""At most this many readings in the model (means over cells past it: `bin_readings`)."""
+HYPER_READINGS = 600
+"""At most this many choose the prior's length and variance (the marginal likelihood's grid)."""
+MAX_GRID_SIDE = 120
+"""Cells a side of the grid the level sets are drawn on, at most (coarser cells past it)."""
 MODEL_ERROR = 0.02
 """Each reading's error beyond its counts, relative: the kernel's against the real detector
 (the companion's and the simulator's agree within 3 %), the height correction's, the
@@ -271,6 +282,34 @@ def _fit_one(
     return loglik, chol, alpha, s_inv_ones, ones_s_ones, mean
 
 
+def bin_readings(
+    xy_m: FloatArray, cps: FloatArray, counts_per_unit: float, max_points: int
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """At most ``max_points`` readings: means over square cells, the cell the smallest that does.
+
+    Returns (places (K, 2), values (K,), counts each stands for (K,)). A mean
+    over a cell is taken at its readings' mean place: the cells start at a
+    metre and grow by half until few enough are filled, so a survey's lines
+    are smeared along themselves by a cell, far less than the footprint.
+    """
+    if len(xy_m) <= max_points:
+        return xy_m, cps, np.full(len(cps), counts_per_unit)
+    cell = 1.0
+    while True:
+        keys = np.floor(xy_m / cell).astype(np.int64)
+        _, which, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+        if len(counts) <= max_points:
+            break
+        cell *= 1.5
+    which = which.ravel()
+    n = len(counts)
+    places = np.c_[
+        np.bincount(which, xy_m[:, 0], n) / counts, np.bincount(which, xy_m[:, 1], n) / counts
+    ]
+    values = np.bincount(which, cps, n) / counts
+    return places, values, counts_per_unit * counts.astype(np.float64)
+
+
 def fit_ground(
     kernel: DetectorKernel,
     xy_m: ArrayLike,
@@ -285,50 +324,43 @@ def fit_ground(
     ``counts_per_unit``: the counts one unit of a reading stands for (its
     Poisson noise: a reading ``n`` has variance ``n / counts_per_unit``).
     ``scale_m``: the mission's scale, which sets the lengths tried (with the
-    height) unless ``lengths_m`` are given.
+    height) unless ``lengths_m`` are given. The length and variance are
+    chosen on at most `HYPER_READINGS` of the readings (cell means), the
+    model then made from at most `MAX_READINGS`.
     """
-    xy = np.asarray(xy_m, dtype=np.float64)
-    y = np.asarray(cps, dtype=np.float64)
-    if len(xy) > MAX_READINGS:  # means of runs of neighbours along the path
-        runs = np.array_split(np.arange(len(xy)), MAX_READINGS)
-        counts = np.array([len(r) for r in runs], dtype=np.float64)
-        xy = np.array([xy[r].mean(axis=0) for r in runs])
-        y = np.array([y[r].mean() for r in runs])
-        per_reading = counts_per_unit * counts
-    else:
-        per_reading = np.full(len(y), counts_per_unit)
-    noise_var = np.maximum(y, 1.0) / per_reading + (MODEL_ERROR * y) ** 2
-    excess = y - kernel.background_cps
+    xy_all = np.asarray(xy_m, dtype=np.float64)
+    y_all = np.asarray(cps, dtype=np.float64)
     f = kernel.plane_cps_per_uSv_h
-    spread = max(float(np.std(excess)) / f, 1e-6)
     base = kernel.height_m + scale_m
     lengths = lengths_m or tuple(base * x for x in LENGTH_FACTORS)
-    extent = float(np.ptp(xy[:, 0]) + np.ptp(xy[:, 1]))
-    best: GroundModel | None = None
+    extent = float(np.ptp(xy_all[:, 0]) + np.ptp(xy_all[:, 1]))
+
+    def prepared(max_points: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        xy, y, per_reading = bin_readings(xy_all, y_all, counts_per_unit, max_points)
+        noise_var = np.maximum(y, 1.0) / per_reading + (MODEL_ERROR * y) ** 2
+        return xy, y - kernel.background_cps, noise_var
+
+    xy, excess, noise_var = prepared(HYPER_READINGS)
+    spread = max(float(np.std(excess)) / f, 1e-6)
+    chosen: tuple[float, float, float] | None = None  # (log likelihood, length, sigma)
+    tables_of: dict[float, _Tables] = {}
     for length in lengths:
         reach = extent + 4.0 * length + kernel.radius_m(0.99)
-        tables = _tables(kernel, length, reach)
+        tables_of[length] = _tables(kernel, length, reach)
         for factor in SIGMA_FACTORS:
-            sigma = spread * factor
-            loglik, chol, alpha, s_inv_ones, ones_s_ones, mean = _fit_one(
-                kernel, tables, xy, excess, noise_var, sigma
-            )
-            if best is None or loglik > best.log_likelihood:
-                best = GroundModel(
-                    kernel,
-                    length,
-                    sigma,
-                    xy,
-                    mean,
-                    loglik,
-                    tables,
-                    chol,
-                    alpha,
-                    s_inv_ones,
-                    ones_s_ones,
-                )
-    assert best is not None
-    return best
+            loglik = _fit_one(kernel, tables_of[length], xy, excess, noise_var, spread * factor)[0]
+            if chosen is None or loglik > chosen[0]:
+                chosen = (loglik, length, spread * factor)
+    assert chosen is not None
+    _, length, sigma = chosen
+    xy, excess, noise_var = prepared(MAX_READINGS)
+    loglik, chol, alpha, s_inv_ones, ones_s_ones, mean = _fit_one(
+        kernel, tables_of[length], xy, excess, noise_var, sigma
+    )
+    return GroundModel(
+        kernel, length, sigma, xy, mean, loglik, tables_of[length], chol, alpha,
+        s_inv_ones, ones_s_ones,
+    )  # fmt: skip
 
 
 @dataclass
@@ -354,6 +386,7 @@ class GroundEstimate:
         """The level sets nearest the ring ``near_m`` (the visible estimate), or None."""
         lo = near_m.min(axis=0) - margin_m
         hi = near_m.max(axis=0) + margin_m
+        cell_m = max(cell_m, float(np.max(hi - lo)) / MAX_GRID_SIDE)  # the closing's cost
         xs = np.arange(lo[0], hi[0] + cell_m, cell_m)
         ys = np.arange(lo[1], hi[1] + cell_m, cell_m)
         xx, yy = np.meshgrid(xs, ys)
@@ -365,6 +398,32 @@ class GroundEstimate:
         inner = _nearest_ring(xs, ys, mean - sigmas * sd, threshold_uSv_h, ring)
         outer = _nearest_ring(xs, ys, mean + sigmas * sd, threshold_uSv_h, ring)
         return cls(ring, inner, outer, (xs, ys, mean, sd))
+
+
+def band_across(
+    model: GroundModel, ring_m: FloatArray, *, sigmas: float = 2.0, step_m: float = 1.0
+) -> tuple[FloatArray, FloatArray]:
+    """Rings ``sigmas`` posterior standard deviations inside and outside ``ring_m``, point by point.
+
+    At each point the half-width is ``sigmas * sd / |grad mean|``, across the
+    ring along the mean's gradient (into the region where the dose rises),
+    as the follower's field model draws its band: the rings keep the ring's
+    points, one for one (`BoundaryEstimate`). The gradient is the posterior
+    mean's, by central differences ``step_m`` apart; where it is flatter than
+    the standard deviation over the region's scale, the band is that scale.
+    """
+    ring = np.asarray(ring_m, dtype=np.float64)
+    _, sd = model.predict(ring)
+    dx = np.array([step_m, 0.0])
+    dy = np.array([0.0, step_m])
+    gx = model.predict(ring + dx, with_sd=False)[0] - model.predict(ring - dx, with_sd=False)[0]
+    gy = model.predict(ring + dy, with_sd=False)[0] - model.predict(ring - dy, with_sd=False)[0]
+    grad = np.c_[gx, gy] / (2.0 * step_m)
+    slope = np.hypot(grad[:, 0], grad[:, 1])
+    floor = np.maximum(sd, 1e-9) / model.length_m  # a band of the prior's length at most
+    inward = grad / np.maximum(slope, 1e-12)[:, None]
+    half = sigmas * sd / np.maximum(slope, floor)
+    return ring + half[:, None] * inward, ring - half[:, None] * inward
 
 
 def _nearest_ring(
@@ -390,3 +449,45 @@ def _winds_round(ring: FloatArray, point: FloatArray) -> bool:
     from matplotlib.path import Path as PolygonPath
 
     return bool(PolygonPath(ring).contains_point(tuple(point)))
+
+
+@dataclass(frozen=True)
+class GroundView:
+    """What a tracker needs to hand over the ground's line: the kernel, the crew's threshold.
+
+    ``scale_m`` is the mission's scale (the prior's lengths are tried round
+    the height plus it).
+    """
+
+    kernel: DetectorKernel
+    threshold_uSv_h: float
+    scale_m: float
+
+    def estimate(
+        self,
+        xy_m: FloatArray,
+        values: FloatArray,
+        counts_per_unit: float,
+        *,
+        near_m: FloatArray,
+        sigmas: float,
+    ) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+        """The ground's line nearest ``near_m`` and its band's rings, point for point; or None.
+
+        Readings at ``xy_m`` with values ``values`` [cps], all at the kernel's
+        height. None where the model's level set does not close round the
+        region within the footprint of ``near_m``.
+        """
+        model = fit_ground(self.kernel, xy_m, values, counts_per_unit, scale_m=self.scale_m)
+        found = GroundEstimate.of(
+            model,
+            self.threshold_uSv_h,
+            near_m,
+            margin_m=self.kernel.radius_m(0.9),
+            cell_m=5.0,
+            sigmas=sigmas,
+        )
+        if found is None:
+            return None
+        inner, outer = band_across(model, found.ring_m, sigmas=sigmas)
+        return found.ring_m, inner, outer

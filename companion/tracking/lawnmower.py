@@ -40,6 +40,7 @@ from companion.tracking.contour_estimate import (
     MAX_MODEL_READINGS,
     LogFieldModel,
 )
+from companion.tracking.ground import GroundView
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 from companion.tracking.verify import Check
 
@@ -212,6 +213,11 @@ class LawnmowerTracker:
         The threshold [counts]; None for beta = z(x0).
     counts_per_unit
         The counts one unit of reading stands for (:attr:`SensorConfig.counts_per_unit`).
+    ground
+        For a dose-rate threshold read from the air: the detector's kernel and
+        the crew's threshold. The boundary handed over is then the ground's
+        line (`companion.tracking.ground`), and the map's line of the readings
+        (the isoline the detector sees) is kept as ``visible_estimate``.
     """
 
     def __init__(
@@ -221,8 +227,12 @@ class LawnmowerTracker:
         start_m: tuple[float, float],
         beta: float | None = None,
         counts_per_unit: float = 1.0,
+        ground: GroundView | None = None,
     ) -> None:
         self.mode: Literal["step", "continuous"] = "continuous"
+        self.ground = ground
+        self.visible_estimate: BoundaryEstimate | None = None
+        self.estimate_from = "map"  # "ground model" once the ground's line is handed over
         self.cfg = cfg
         self.start_m = start_m
         self.beta = beta
@@ -291,7 +301,25 @@ class LawnmowerTracker:
             else f"no line of beta={self.beta:g} closes inside lawnmower.box_m: the region "
             "runs out of the box (or is not in it); widen the box"
         )
-        return found
+        if found is None or self.ground is None:
+            return found
+        self.visible_estimate = found
+        on_ground = self.ground.estimate(
+            self.boundary_points(),
+            np.array([r.value for r in self.readings]),
+            self.counts_per_unit,
+            near_m=found.ring_m,
+            sigmas=self.cfg.band_sigmas,
+        )
+        if on_ground is None:
+            self.estimate_note = (
+                f"the ground model's line of {self.ground.threshold_uSv_h:g} uSv/h does not "
+                "close near the map's: the boundary is the line the detector sees"
+            )
+            return found
+        self.estimate_from = "ground model"
+        ring, inner, outer = on_ground
+        return BoundaryEstimate(ring, inner, outer)
 
     def loop_checks(self, ring_m: FloatArray) -> list[Check]:
         """A survey flies no loop: only the polygon's own checks judge its map's line."""
