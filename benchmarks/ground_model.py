@@ -12,8 +12,9 @@ Poisson counts:
   fitted to the loop's readings alone: its level set at the crew's threshold
   and its band's coverage;
 - the lawnmower over the crew's box (the region's bounding box plus 25 % a
-  side) at each of ``--spacings``: its kriged map's line, and the ground
-  model fitted to its readings: the baseline whose readings cover the region.
+  side) at each of ``--spacings``: its kriged map's line of the readings, and
+  the boundary it hands over, the ground model's (`LawnmowerTracker` with its
+  `GroundView`): the baseline whose readings cover the region.
 
 Every Hausdorff distance is to the ground's line, over the region's
 equivalent radius R_eq; "footprint" is the exact visible isoline's against
@@ -45,7 +46,9 @@ from companion.config import MissionFile, load_mission  # noqa: E402
 from companion.estimation import signed_area  # noqa: E402
 from companion.evaluation import hausdorff_m  # noqa: E402
 from companion.simulation import band_coverage, mission_field, simulate, truth_rings  # noqa: E402
+from companion.tracking.base import make_tracker  # noqa: E402
 from companion.tracking.ground import DetectorKernel, GroundEstimate, fit_ground  # noqa: E402
+from companion.tracking.lawnmower import LawnmowerTracker  # noqa: E402
 
 
 def kernel_of(mission: MissionFile) -> DetectorKernel:
@@ -108,13 +111,21 @@ def lawnmower(mission: MissionFile, spacing_m: float) -> dict[str, Any]:
     mission = mission.model_copy(
         update={"mission": m.model_copy(update={"tracker": tracker, "start_m": box[0]})}
     )
-    result = simulate(mission)
+    tracker = make_tracker(mission)
+    assert isinstance(tracker, LawnmowerTracker)
+    t0 = time.perf_counter()
+    result = simulate(mission, tracker=tracker)
     row: dict[str, Any] = {"samples": len(result.path), "path_m": result.path_length_m}
     row["radius_m"] = math.sqrt(abs(signed_area(truth)) / math.pi)
     row["footprint_m"] = hausdorff_m(visible, truth)
-    if result.estimate_m is not None:
-        row["kriged_m"] = hausdorff_m(result.estimate_m, truth)
-    row["ground"] = ground_fit(mission, result.path, visible, truth)
+    if tracker.visible_estimate is not None:  # the kriged map's line of the readings
+        row["kriged_m"] = hausdorff_m(tracker.visible_estimate.ring_m, truth)
+    ground: dict[str, Any] = {"estimate_from": tracker.estimate_from}
+    ground["flight_and_fit_s"] = time.perf_counter() - t0
+    if result.estimate_m is not None and tracker.estimate_from == "ground model":
+        ground["hausdorff_m"] = hausdorff_m(result.estimate_m, truth)
+        ground["coverage"] = result.metrics.get("band_coverage")
+    row["ground"] = ground
     return row
 
 
@@ -164,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
             )
         print(f"\n{name}: the lawnmower over the crew's box\n")
         print("| spacing m | path m | samples | kriged map's line | ground model | "
-              "its band's coverage | fit s |")  # fmt: skip
+              "its band's coverage | flight + fit s |")  # fmt: skip
         print("|---|---|---|---|---|---|---|")
         for spacing in args.spacings:
             row = lawnmower(mission, spacing)
@@ -173,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
             print(
                 f"| {spacing:g} | {row['path_m']:.0f} | {row['samples']} "
                 f"| {_r(row.get('kriged_m'), radius)} | {_r(g.get('hausdorff_m'), radius)} "
-                f"| {_c(g.get('coverage'))} | {g.get('fit_s', math.nan):.1f} |",
+                f"| {_c(g.get('coverage'))} | {g.get('flight_and_fit_s', math.nan):.1f} |",
                 flush=True,
             )
         follow = [r for r in rows if r["mission"] == name and r["method"] == "contour"]
