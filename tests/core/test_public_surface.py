@@ -8,6 +8,7 @@ MODULES = [
     "companion.config",
     "companion.estimation",
     "companion.evaluation",
+    "companion.flight",
     "companion.outputs",
     "companion.simulation",
     "companion.sweep",

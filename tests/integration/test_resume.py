@@ -219,9 +219,9 @@ def test_a_companion_killed_in_the_air_takes_the_vehicle_back_from_the_autopilot
     with log.open("wb") as fh:
         fake = subprocess.Popen(fake_cmd, stdout=fh, stderr=subprocess.STDOUT)
     try:
-        from companion.flight import _wait_until_serving
+        from companion.flight.fake_process import wait_until_serving
 
-        port = _wait_until_serving(fake, log)
+        port = wait_until_serving(fake, log)
         fly = [sys.executable, "-m", "companion.cli", "fly", str(path), "--speedup", "5"]
         fly += ["--connect", f"udpout:127.0.0.1:{port}"]
         _kill_when_swept([*fly, "--out", str(out)], out, 0.4)

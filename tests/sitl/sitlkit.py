@@ -26,7 +26,7 @@ from typing import Any
 import yaml
 from harness import merge  # tests/integration, on the path as for test_sitl
 
-from companion.flight import _die_with_parent  # PR_SET_PDEATHSIG, as the fake autopilot has
+from companion.flight.fake_process import die_with_parent  # PR_SET_PDEATHSIG, as the fake has
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -140,7 +140,7 @@ def _child(
             stderr=subprocess.STDOUT,
             env=env,
             start_new_session=True,
-            preexec_fn=_die_with_parent,  # a killed test run leaves no stack behind
+            preexec_fn=die_with_parent,  # a killed test run leaves no stack behind
         )
         try:
             yield child  # the companion's link retries until the stack listens
@@ -197,7 +197,7 @@ def fly(
         sensor_log.open("wb") as sensor_fh,
     ):
         companion = subprocess.Popen(
-            cmd, stdout=fh, stderr=subprocess.STDOUT, env=env, preexec_fn=_die_with_parent
+            cmd, stdout=fh, stderr=subprocess.STDOUT, env=env, preexec_fn=die_with_parent
         )
         # ArduPilot's second port listens once the first has a client and the vehicle
         # boots: the sensor's tcp: link retries until it does, so no wait here
@@ -216,7 +216,7 @@ def fly(
                 stdout=subprocess.DEVNULL,
                 stderr=sensor_fh,
                 # a sensor left by a killed run holds its port: the next run's fails
-                preexec_fn=_die_with_parent,
+                preexec_fn=die_with_parent,
             )
         try:
             code = companion.wait(timeout=timeout_s)

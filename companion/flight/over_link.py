@@ -1,0 +1,128 @@
+"""One flight over a MAVLink link, as ``fly`` and ``demo`` both make it.
+
+:func:`run_flight` opens the link on the autopilot's clock, records into
+``flight.jsonl`` and runs :class:`MissionRunner`; the first Ctrl-C ends the
+mission as a failsafe that returns. :func:`outcome_exit_code` is the
+commands' exit code for what it produced.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import signal
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from companion.config import MissionFile
+from companion.errors import LinkLost, LinkNotOpened
+from companion.mavlink.clock import AutopilotClock
+from companion.mavlink.connection import MavLink
+from companion.mavlink.signing import LinkSigning, signing_timestamp
+from companion.mission.outcome import MissionOutcome
+from companion.mission.record import FlightRecord
+from companion.mission.resume import Resumed
+from companion.mission.runner import MissionRunner
+
+__all__ = ["FlightLimits", "link_signing", "outcome_exit_code", "run_flight"]
+
+
+@dataclass(frozen=True)
+class FlightLimits:
+    """A flight run unattended (a sweep's task): its wall-time limit [s]."""
+
+    timeout_s: float
+
+
+def _silent(line: str) -> None:
+    """The progress lines of a flight nobody watches."""
+
+
+def run_flight(
+    mission: MissionFile,
+    url: str,
+    out: Path,
+    speedup: float,
+    *,
+    lockstep: bool = False,
+    unattended: FlightLimits | None = None,
+    resume: Resumed | None = None,
+) -> MissionOutcome:
+    """Fly over the link at ``url``, recording into ``out/flight.jsonl``.
+
+    On the autopilot's clock; in ``lockstep``, reporting its progress to the
+    fake autopilot (`companion.mavlink.lockstep`). ``unattended`` (a sweep's
+    task, off the main thread): nothing said, no signal handlers, and the
+    flight given at most its ``timeout_s`` of wall time. ``resume``: continue
+    the flight recorded there (`companion.flight.onboard.resume_from`), appending to its record.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    record_path = out / "flight.jsonl"
+
+    async def go() -> MissionOutcome:
+        async with contextlib.AsyncExitStack() as stack:
+            clock = AutopilotClock(speedup, lockstep=lockstep)
+            try:
+                link = await stack.enter_async_context(
+                    MavLink.from_url(url, clock=clock, signing=link_signing(mission))
+                )
+            except LinkLost as exc:  # from the transport's open: the vehicle is untouched
+                raise LinkNotOpened(f"cannot open the link: {exc}") from exc
+            if resume is None:  # a last flight's record stays until this one's
+                record_path.unlink(missing_ok=True)
+            with FlightRecord(record_path) as record:
+                runner = MissionRunner(
+                    mission,
+                    link,
+                    record,
+                    progress_every_s=2.0 * speedup,
+                    lockstep=lockstep,
+                    say=print if unattended is None else _silent,
+                    resume=resume,
+                )
+                if unattended is not None:
+                    async with asyncio.timeout(unattended.timeout_s):
+                        return await runner.run()
+                with interrupts_abort(runner):
+                    return await runner.run()
+
+    return asyncio.run(go())
+
+
+def link_signing(mission: MissionFile) -> LinkSigning | None:
+    """The signing of the mission's link (``link.signing``), from the wall clock now; or None."""
+    cfg = mission.link.signing
+    if cfg is None:
+        return None
+    return LinkSigning(cfg.key(), timestamp=signing_timestamp(time.time()), required=cfg.required)
+
+
+@contextlib.contextmanager
+def interrupts_abort(runner: MissionRunner) -> Iterator[None]:
+    """The first Ctrl-C (or SIGTERM) ends the mission as a failsafe that returns.
+
+    The vehicle is flown home and the outputs are written from what was
+    measured; a second Ctrl-C stops at once (``flight.jsonl`` is kept).
+    """
+    loop = asyncio.get_running_loop()
+
+    def interrupted(name: str) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(sig)  # the next one is Python's own: stop at once
+        runner.say(f"{name}: ending the mission and returning (again to stop at once)")
+        runner.abort(f"{name} from the operator")
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, interrupted, sig.name)
+    try:
+        yield
+    finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(sig)
+
+
+def outcome_exit_code(outcome: MissionOutcome) -> int:
+    """0 done (a closed boundary that passed its checks), 3 anything else (``outcome.label``)."""
+    return 0 if outcome.label == "done" else 3
