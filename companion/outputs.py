@@ -31,8 +31,8 @@ from matplotlib.path import Path as MplPath
 from numpy.typing import NDArray
 
 from companion.config import Origin
-from companion.mission.record import PathRow
 from companion.tracking.base import PartialBoundary
+from companion.tracking.records import PathRow
 
 __all__ = ["EVALUATION_KEYS", "PathRow", "as_written", "local_to_wgs84", "write_outputs"]
 

@@ -8,9 +8,8 @@ from typing import Any
 from companion.errors import FailsafeTriggered
 from companion.evaluation import highest_reading, path_length_m
 from companion.mission.phases import MissionPhase
-from companion.mission.record import PathRow
 from companion.tracking.base import BoundaryEstimate, PartialBoundary
-from companion.tracking.records import TrackerStatus
+from companion.tracking.records import PathRow, TrackerStatus
 from companion.tracking.verify import outcome_label
 
 __all__ = ["MissionOutcome"]

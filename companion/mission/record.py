@@ -32,9 +32,7 @@ from typing import Any, TextIO
 from companion.config import ConfigError
 from companion.tracking.records import Measurement, TrackerStatus
 
-__all__ = ["FlightRecord", "PathRow", "cut_torn_line", "read_records", "utc_now"]
-
-PathRow = tuple[float | None, str, float | None]  # a reading's (t [s], UTC, height [m])
+__all__ = ["FlightRecord", "cut_torn_line", "read_records", "utc_now"]
 
 
 def utc_now() -> str:

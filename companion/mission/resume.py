@@ -34,9 +34,9 @@ from typing import Any
 
 from companion.config import ConfigError, MissionFile
 from companion.evaluation import path_length_m
-from companion.mission.record import PathRow, measurement_of, read_records
+from companion.mission.record import measurement_of, read_records
 from companion.tracking.base import Tracker, make_tracker
-from companion.tracking.records import Measurement, TrackerState, TrackerStatus
+from companion.tracking.records import Measurement, PathRow, TrackerState, TrackerStatus
 
 __all__ = [
     "COMPARED",

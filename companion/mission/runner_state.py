@@ -33,10 +33,10 @@ from companion.mission.frame import MissionFrame
 from companion.mission.geofence import Geofence
 from companion.mission.intake import Reading, ReadingIntake
 from companion.mission.phases import MissionPhase, PhaseMachine
-from companion.mission.record import FlightRecord, PathRow, utc_now
+from companion.mission.record import FlightRecord, utc_now
 from companion.mission.resume import Resumed
 from companion.tracking.base import PartialBoundary, Tracker, make_tracker
-from companion.tracking.records import TrackerStatus
+from companion.tracking.records import PathRow, TrackerStatus
 
 __all__ = ["POLL_S", "RunnerState"]
 

@@ -5,7 +5,14 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
-__all__ = ["NO_LEVEL_AT_START", "Measurement", "PositionTarget", "TrackerState", "TrackerStatus"]
+__all__ = [
+    "NO_LEVEL_AT_START",
+    "Measurement",
+    "PathRow",
+    "PositionTarget",
+    "TrackerState",
+    "TrackerStatus",
+]
 
 NO_LEVEL_AT_START = (
     "the reading at the start x0 is 0, so beta = z(x0) bounds no region: "
@@ -31,6 +38,11 @@ class Measurement:
     t: float
     xy_m: tuple[float, float]
     value: float
+
+
+# What the crew's files say of a reading besides its `Measurement`: (t [s], UTC, height
+# above home [m]); the runner fills it in flight, the outputs write it (path_local.csv).
+PathRow = tuple[float | None, str, float | None]
 
 
 @dataclass(frozen=True)
