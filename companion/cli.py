@@ -16,6 +16,7 @@ from pathlib import Path
 
 from companion.config import (
     ConfigError,
+    FieldTooLargeError,
     LinkConfig,
     MissionFile,
     SigningConfig,
@@ -25,7 +26,6 @@ from companion.config import (
 )
 from companion.errors import LinkNotOpened, LinkUrlError
 from companion.mavlink.url import listens_everywhere, parse_url
-from fakeautopilot.truth import FieldTooLargeError
 
 __all__ = ["main"]
 

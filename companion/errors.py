@@ -21,6 +21,12 @@ a caller can catch the whole family in one clause and let bugs through::
     └── MissionError              the mission cannot go on
         └── FailsafeTriggered     a failsafe ended it (``kind``, ``returns``)
 
+The mission file's errors live with its schema, in ``companion.config``, so
+that the fake autopilot, which imports nothing else of the companion, raises
+the companion's own type: ``ConfigError`` (a file's field that cannot be
+flown) and ``FieldTooLargeError`` (a simulated field too large to compute,
+naming its key), both also ``ValueError``.
+
 Errors from outside (``OSError``, ``serial.SerialException``, pymavlink's
 ``MAVError``) are translated once, at the edge where they happen, with the
 original kept as ``__cause__``::

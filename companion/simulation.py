@@ -31,7 +31,7 @@ import numpy as np
 from matplotlib.path import Path as PolygonPath
 from numpy.typing import ArrayLike, NDArray
 
-from companion.config import MissionConfig, MissionFile
+from companion.config import FieldTooLargeError, MissionConfig, MissionFile
 from companion.estimation import region_measures, signed_area
 from companion.evaluation import (
     hausdorff_m,
@@ -46,7 +46,6 @@ from companion.tracking.verify import judged_estimate, outcome_label
 from fakeautopilot.dynamics import Kinematics, MotionLimits, PositionCommand, advance
 from fakeautopilot.field import AerialField, RadiationField, build_field
 from fakeautopilot.sensor import IntegratingField, RateCounter
-from fakeautopilot.truth import FieldTooLargeError
 
 __all__ = [
     "FieldLike",

@@ -26,6 +26,7 @@ import numpy as np
 from matplotlib.path import Path as PolygonPath
 from numpy.typing import ArrayLike, NDArray
 
+from companion.config.base import FieldTooLargeError  # the schema's: the companion catches it
 from companion.config.sim import MAX_GRID_CELLS
 
 __all__ = [
@@ -42,14 +43,6 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 Box = tuple[float, float, float, float]
 Sampler = Callable[[FloatArray, FloatArray], FloatArray]  # xs (nx,), ys (ny,) -> z (ny, nx)
-
-
-class FieldTooLargeError(ValueError):
-    """A field whose ground truth needs a grid over :data:`MAX_GRID_CELLS`; ``key`` is the cause."""
-
-    def __init__(self, key: str, message: str) -> None:
-        self.key = key
-        super().__init__(f"{key}: {message}")
 
 
 def check_cells(nx: int, ny: int, spacing_m: float, key: str) -> None:

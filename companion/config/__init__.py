@@ -6,7 +6,8 @@ and, for the simulator only, ``sim`` (the field, the vehicle, the faults).
 Defaults live in the models and nowhere else; a file holding only the keys of
 ``docs/missions.md``'s minimal example is a complete mission.
 
-- ``base``: the error that names file and field, the frozen base model, YAML;
+- ``base``: the errors that name a file's field (``ConfigError``) or the
+  key whose field is too large to simulate, the frozen base model, YAML;
 - ``vehicle``: ``origin`` and ``sensor``, the real world both sides read;
 - ``mission``: the companion's ``mission`` section and the whole file;
 - ``sim``, ``sim_vehicle``, ``faults``: the simulator's ``sim`` section. The
@@ -18,7 +19,12 @@ Defaults live in the models and nowhere else; a file holding only the keys of
 'contour'
 """
 
-from companion.config.base import ConfigError, format_validation_error, read_yaml
+from companion.config.base import (
+    ConfigError,
+    FieldTooLargeError,
+    format_validation_error,
+    read_yaml,
+)
 from companion.config.dose import (
     CS137_AIR_ATTENUATION_PER_M,
     count_rate_at_height,
@@ -83,6 +89,7 @@ __all__ = [
     "FaultsConfig",
     "FieldComponent",
     "FieldConfig",
+    "FieldTooLargeError",
     "Interpolation",
     "LawnmowerConfig",
     "LinkConfig",

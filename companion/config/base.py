@@ -1,7 +1,10 @@
-"""What every part of the mission file's schema shares: its error, its base model, YAML.
+"""What every part of the mission file's schema shares: its errors, its base model, YAML.
 
 >>> str(ConfigError("missions/x.yaml", "mission.start_m", "field required"))
 'missions/x.yaml: mission.start_m: field required'
+>>> err = FieldTooLargeError("sim.field", "too fine for its size")
+>>> err.key, isinstance(err, ValueError)
+('sim.field', True)
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationIn
 
 __all__ = [
     "ConfigError",
+    "FieldTooLargeError",
     "Frozen",
     "Mat2",
     "NonNegative",
@@ -39,6 +43,19 @@ class ConfigError(ValueError):
         self.message = message
         where = f"{self.path}: {field}: " if field else f"{self.path}: "
         super().__init__(where + message)
+
+
+class FieldTooLargeError(ValueError):
+    """A simulated field whose grids would not fit (``sim.MAX_GRID_CELLS``); ``key`` is the cause.
+
+    The simulator raises it (``fakeautopilot.truth``); it lives with the schema,
+    whose key it names and whose cap it enforces, so that the companion catches
+    it without importing the simulator.
+    """
+
+    def __init__(self, key: str, message: str) -> None:
+        self.key = key
+        super().__init__(f"{key}: {message}")
 
 
 class Frozen(BaseModel):

@@ -35,6 +35,23 @@ def test_a_bad_mission_file_exits_2_and_names_the_field(
     assert not (tmp_path / "flight.jsonl").exists()  # nothing flew
 
 
+def test_a_field_too_large_to_simulate_exits_2_naming_the_file_and_the_key(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The simulator's own error, caught by the CLI as the schema's type (issue 35)."""
+    import companion.flight
+    from fakeautopilot.truth import check_cells
+
+    def too_large(*args: object, **kwargs: object) -> None:
+        check_cells(4000, 4000, 0.01, "sim.field.components")
+
+    monkeypatch.setattr(companion.flight, "map_gap", too_large)
+    path = write_mission(tmp_path)
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {path}: sim.field.components: the ground truth needs"), err
+
+
 @pytest.mark.parametrize(
     ("lines", "said"),
     [
