@@ -23,9 +23,14 @@ def _fly(out: Path, speedup: float) -> dict:
     return summary
 
 
+pytestmark = pytest.mark.xdist_group("made_demo")  # the 5x flight is make demo's
+
+
 @pytest.fixture(scope="module")
-def at_5x(tmp_path_factory: pytest.TempPathFactory) -> dict:
-    return _fly(tmp_path_factory.mktemp("demo") / "5x", 5.0)
+def at_5x(made_demo) -> dict:  # type: ignore[no-untyped-def]
+    """``make demo``'s flight (its session fixture: flown once for this and the README's test)."""
+    assert made_demo.summary["outcome"] == "done"
+    return made_demo.summary
 
 
 def _same_flight(a: dict, b: dict) -> None:
