@@ -23,8 +23,12 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy companion fakeautopilot
 
+# On $(TEST_WORKERS) pytest-xdist workers, a test file to a worker (conftest.py), the
+# longest first; a single test or file runs as ever with plain `$(BIN)/pytest PATH`.
+TEST_WORKERS ?= 3
 unit: $(STAMP)
-	$(BIN)/pytest companion fakeautopilot tests
+	$(BIN)/pytest -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder \
+		companion fakeautopilot tests
 
 test: lint typecheck unit
 
