@@ -30,7 +30,7 @@ import yaml
 from sitlkit import BIN, PX4_HOME, ardupilot, mission_at, px4
 
 from companion.cli import main
-from companion.flight import _die_with_parent
+from companion.flight.fake_process import die_with_parent
 from companion.mavlink.signing_store import TimestampStore
 
 AP_HOME = {"lat_deg": 36.4440, "lon_deg": 136.5930, "alt_m": 0.0}
@@ -47,7 +47,7 @@ def _sensor(mission: Path, url: str, key: Path, log: Path) -> Iterator[None]:
             cmd,
             stdout=subprocess.DEVNULL,
             stderr=fh,
-            preexec_fn=_die_with_parent,
+            preexec_fn=die_with_parent,
         )
         try:
             yield
