@@ -23,8 +23,8 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy companion fakeautopilot
 
-# On $(TEST_WORKERS) pytest-xdist workers (one a core here), a test file to a worker (conftest.py), the
-# longest first; a single test or file runs as ever with plain `$(BIN)/pytest PATH`.
+# On $(TEST_WORKERS) pytest-xdist workers (one a core here), a test file to a worker
+# (conftest.py), the longest first; one test or file runs as ever: `$(BIN)/pytest PATH`.
 TEST_WORKERS ?= 2
 unit: $(STAMP)
 	$(BIN)/pytest -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder \
