@@ -24,7 +24,7 @@ from companion.config import (
     load_mission,
     read_signing_key,
 )
-from companion.errors import LinkNotOpened, LinkUrlError
+from companion.errors import FakeAutopilotFailed, LinkNotOpened, LinkUrlError
 from companion.mavlink.url import listens_everywhere, off_host, parse_url
 
 __all__ = ["main"]
@@ -538,6 +538,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except FieldTooLargeError as exc:  # the simulated field's grids would not fit: its key
         print(f"error: {args.mission}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except FakeAutopilotFailed as exc:  # demo's simulator would not start: nothing flew
+        print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     return EXIT_BAD_INPUT
 

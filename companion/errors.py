@@ -16,6 +16,7 @@ a caller can catch the whole family in one clause and let bugs through::
     │   │                         (also TimeoutError)
     │   └── UnsupportedMode       a flight mode the autopilot has not got
     │                             (also ValueError)
+    ├── FakeAutopilotFailed       demo's fake autopilot would not start
     ├── CommandError              a COMMAND_LONG did not succeed
     │   ├── CommandDenied         the vehicle answered with a non-accepted result
     │   └── CommandTimeout        no final answer after every attempt
@@ -55,6 +56,7 @@ __all__ = [
     "CommandError",
     "CommandTimeout",
     "FailsafeTriggered",
+    "FakeAutopilotFailed",
     "IsolineError",
     "LinkClosed",
     "LinkError",
@@ -145,6 +147,10 @@ class StateTimeout(VehicleError, TimeoutError):
         super().__init__(f"vehicle not in {what} within {timeout_s:g} s")
         self.what = what
         self.timeout_s = timeout_s
+
+
+class FakeAutopilotFailed(IsolineError):
+    """The bundled fake autopilot (``demo``'s) would not start; the message says its log's why."""
 
 
 class SigningNotSetUp(VehicleError):

@@ -211,6 +211,20 @@ class SimConfig(Frozen):
     vehicle: VehicleConfig = VehicleConfig()
     faults: FaultsConfig = FaultsConfig()
 
+    @model_validator(mode="before")
+    @classmethod
+    def _aerial_counts_photons(cls, data: Any) -> Any:
+        """The aerial detector's noise is Poisson unless the file says otherwise (and then
+        ``_detector_reads_the_field`` refuses anything else): a file that leaves it out gets
+        poisson, written so in the resolved mission that ``demo`` hands the fake."""
+        if not isinstance(data, dict):
+            return data
+        detector, field = data.get("detector"), data.get("field")
+        model = detector.get("model") if isinstance(detector, dict) else None
+        if model == "aerial" and isinstance(field, dict) and "noise" not in field:
+            return {**data, "field": {**field, "noise": {"kind": "poisson"}}}
+        return data
+
     @model_validator(mode="after")
     def _detector_reads_the_field(self) -> SimConfig:
         f = self.field

@@ -18,6 +18,8 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+from companion.errors import FakeAutopilotFailed
+
 __all__ = ["die_with_parent", "fake_autopilot", "journal_t", "wait_until_serving"]
 
 _CHILD_START_TIMEOUT_S = 60.0  # the fake autopilot's start-up [s, wall]
@@ -139,8 +141,18 @@ def wait_until_serving(
     deadline = time.monotonic() + timeout_s
     while (found := _SERVING_PORT.search(log.read_bytes())) is None:
         if child.poll() is not None:
-            raise RuntimeError(f"fakeautopilot exited with {child.returncode}; see {log}")
+            raise FakeAutopilotFailed(
+                f"the fake autopilot exited with {child.returncode}{_last_line(log)} (see {log})"
+            )
         if time.monotonic() > deadline:
-            raise RuntimeError(f"fakeautopilot did not start within {timeout_s:g} s; see {log}")
+            raise FakeAutopilotFailed(
+                f"the fake autopilot did not start within {timeout_s:g} s (see {log})"
+            )
         time.sleep(0.05)
     return int(found.group(1))
+
+
+def _last_line(log: Path) -> str:
+    """``: `` and the log's last line, what the fake said before it stopped; or ''."""
+    lines = [line for line in log.read_text(errors="replace").splitlines() if line.strip()]
+    return f": {lines[-1].strip()}" if lines else ""

@@ -221,3 +221,42 @@ def test_the_flight_says_the_speed_it_will_fly(hotspot: Flight, tmp_path: Path) 
         "speed: cruise 3 m/s is over the autopilot's MPC_XY_VEL_MAX of 1.5 m/s: "
         "the vehicle flies at 1.5 m/s"
     ) in fast.lines
+
+
+def test_an_aerial_detector_without_a_noise_kind_counts_photons(tmp_path: Path) -> None:
+    """Issue 33's first day: ``sim.detector: {model: aerial}`` without ``noise`` once passed
+    ``check`` and then killed ``demo`` with a traceback (its resolved mission said
+    ``particles``, which the fake refuses). Poisson is the aerial detector's own."""
+    import yaml
+
+    from companion.config import load_sim_mission
+
+    missions = Path(__file__).resolve().parents[2] / "missions"
+    data = yaml.safe_load((missions / "field-hotspot.yaml").read_text())
+    del data["sim"]["field"]["noise"]
+    data["sim"]["field"]["raster"]["path"] = str(missions / data["sim"]["field"]["raster"]["path"])
+    path = tmp_path / "mission.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    assert load_mission(path).sim.field.noise.kind == "poisson"
+    assert load_sim_mission(path).sim.field.noise.kind == "poisson"
+
+
+def test_a_fake_autopilot_that_will_not_start_is_an_error_not_a_traceback(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import subprocess
+    import sys
+
+    from companion.errors import FakeAutopilotFailed
+    from companion.flight.fake_process import wait_until_serving
+
+    log = tmp_path / "fake.log"
+    with log.open("wb") as fh:
+        child = subprocess.Popen(
+            [sys.executable, "-c", "import sys; print('fakeautopilot: no'); sys.exit(2)"],
+            stdout=fh,
+            stderr=subprocess.STDOUT,
+        )
+        child.wait()
+    with pytest.raises(FakeAutopilotFailed, match=r"exited with 2: fakeautopilot: no"):
+        wait_until_serving(child, log)
