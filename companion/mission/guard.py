@@ -78,10 +78,24 @@ class FailsafeGuard(RunnerState):
                         self._awaiting_reading = False
                     if self._queued_t:
                         self._queued_t.popleft()
+                    before = self._readings_from_ms
+                    if before is not None and reading.time_boot_ms <= before:
+                        continue  # taken before the tracking began, placed only since
+                    self._readings_from_ms = None  # readings are placed in time order
                     self._fed_arrival_t = arrival_t
                     return reading
 
     def _drain_readings(self) -> None:
+        """Drop the readings taken so far: the tracking begins with the next one.
+
+        Which readings are "so far" is decided by their time, not by what has
+        been queued: a reading of this very instant may be placed (its
+        position heard) a moment before this or after, as the host schedules
+        the sensor's task; dropped by time, it goes the same way on every host
+        (in lockstep: the same flight at any speed-up).
+        """
+        position = self._vehicle.state.global_position
+        self._readings_from_ms = None if position is None else position.time_boot_ms
         while not self.readings.empty():
             self.readings.get_nowait()
         self._queued_t.clear()

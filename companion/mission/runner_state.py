@@ -149,6 +149,9 @@ class RunnerState:
         self._computing_from: float | None = None  # a compute under way since [s, clock]
         self._queued_t: collections.deque[float] = collections.deque()  # readings' arrivals
         self._awaiting_reading = False  # the tracking loop waits on the readings queue
+        # readings taken up to this time [ms, the autopilot's] were before the tracking began
+        # (`_drain_readings`): dropped by their time, not by whether they had been queued yet
+        self._readings_from_ms: int | None = None
         self._flight_start_t: float | None = None
         self._last_reading_t: float | None = None
         self._sensor_needed_t: float | None = None  # the phase that needs readings began [s]
