@@ -241,7 +241,7 @@ class GroundModel:
         """Posterior mean and standard deviation of the ground's dose at ``q_m`` (M, 2)."""
         q = np.atleast_2d(np.asarray(q_m, dtype=np.float64))
         mean = np.empty(len(q))
-        sd = np.empty(len(q))
+        sd = np.full(len(q), np.nan)  # unless with_sd
         s2 = self.sigma_uSv_h**2
         for lo in range(0, len(q), 2048):
             chunk = q[lo : lo + 2048]
@@ -382,19 +382,26 @@ class GroundEstimate:
         margin_m: float,
         cell_m: float,
         sigmas: float = 2.0,
+        with_band: bool = True,
     ) -> GroundEstimate | None:
-        """The level sets nearest the ring ``near_m`` (the visible estimate), or None."""
+        """The level sets nearest the ring ``near_m`` (the visible estimate), or None.
+
+        ``with_band`` False: the mean's level set alone (the posterior's standard
+        deviation on the grid, the costliest part, is not computed).
+        """
         lo = near_m.min(axis=0) - margin_m
         hi = near_m.max(axis=0) + margin_m
         cell_m = max(cell_m, float(np.max(hi - lo)) / MAX_GRID_SIDE)  # the closing's cost
         xs = np.arange(lo[0], hi[0] + cell_m, cell_m)
         ys = np.arange(lo[1], hi[1] + cell_m, cell_m)
         xx, yy = np.meshgrid(xs, ys)
-        mean, sd = model.predict(np.c_[xx.ravel(), yy.ravel()])
+        mean, sd = model.predict(np.c_[xx.ravel(), yy.ravel()], with_sd=with_band)
         mean, sd = mean.reshape(xx.shape), sd.reshape(xx.shape)
         ring = _nearest_ring(xs, ys, mean, threshold_uSv_h, near_m)
         if ring is None:
             return None
+        if not with_band:
+            return cls(ring, None, None, (xs, ys, mean, sd))
         inner = _nearest_ring(xs, ys, mean - sigmas * sd, threshold_uSv_h, ring)
         outer = _nearest_ring(xs, ys, mean + sigmas * sd, threshold_uSv_h, ring)
         return cls(ring, inner, outer, (xs, ys, mean, sd))
@@ -485,7 +492,7 @@ class GroundView:
             near_m,
             margin_m=self.kernel.radius_m(0.9),
             cell_m=5.0,
-            sigmas=sigmas,
+            with_band=False,  # the band handed over is across the ring, point for point
         )
         if found is None:
             return None
