@@ -66,9 +66,22 @@ def _text(codec: Codec, text: str) -> bytes:
     return codec.encode(codec.mav.statustext_encode(mavlink.MAV_SEVERITY_INFO, text.encode()))
 
 
-async def _settle() -> None:
-    for _ in range(20):
-        await asyncio.sleep(0.01)
+async def _until(condition: Callable[[], bool]) -> None:
+    """Until ``condition`` holds (what was sent has been taken in), WAIT_S at most."""
+    async with asyncio.timeout(WAIT_S):
+        while not condition():
+            await asyncio.sleep(0.001)
+
+
+def _link(signed: bool) -> MavLink:
+    """A companion's ``udpin`` link on a free loopback port, signed with KEY or not."""
+    signing = LinkSigning(KEY, timestamp=signing_timestamp(1.8e9)) if signed else None
+    transport = open_transport("udpin:127.0.0.1:0")
+    return MavLink(transport, clock=ScaledClock(), heartbeat_rate_hz=0, signing=signing)
+
+
+def _port(link: MavLink) -> int:
+    return int(link.transport.local_address[1])  # type: ignore[attr-defined]
 
 
 @pytest.mark.parametrize("signed", [False, True], ids=["unsigned", "signed"])
@@ -76,59 +89,52 @@ async def test_the_first_autopilot_heartbeat_pins_the_peer_and_strangers_get_not
     signed: bool, sockets: Callable[[], Awaitable[Socket]]
 ) -> None:
     key = KEY if signed else None
-    link_signing = None if key is None else LinkSigning(key, timestamp=signing_timestamp(1.8e9))
-    transport = open_transport("udpin:127.0.0.1:0")
-    async with MavLink(
-        transport, clock=ScaledClock(), heartbeat_rate_hz=0, signing=link_signing
-    ) as link:
-        port = transport.local_address[1]  # type: ignore[attr-defined]
+    async with _link(signed) as link:
+        port, pin = _port(link), link.pin
+        assert pin is not None
         vehicle, stranger = await sockets(), await sockets()
         assert vehicle.transport is not None and stranger.transport is not None
         autopilot = _autopilot(key=key)
         with link.subscribe("STATUSTEXT") as texts:
             # before the autopilot's heartbeat, nothing is taken, from anyone
             stranger.transport.sendto(_text(autopilot, "before"), ("127.0.0.1", port))
-            await _settle()
+            await _until(lambda: pin.before_pin == 1)
             vehicle.transport.sendto(_heartbeat(autopilot), ("127.0.0.1", port))
-            await _settle()
-            assert link.pin is not None and link.pin.ids == (1, 1)
+            await _until(lambda: pin.ids is not None)
+            assert pin.ids == (1, 1)
             # the stranger forges the autopilot's ids, unsigned and with a wrong key
             stranger.transport.sendto(_text(_autopilot(), "forged"), ("127.0.0.1", port))
             wrong = _autopilot(key=bytes(range(1, 33)), t=86400.0)
             stranger.transport.sendto(_text(wrong, "forged, signed"), ("127.0.0.1", port))
+            await _until(lambda: pin.other_addresses == 2)
             vehicle.transport.sendto(_text(autopilot, "real"), ("127.0.0.1", port))
             async with asyncio.timeout(WAIT_S):
                 got = await texts.get()
             assert got.text == "real"
             link.send(link.codec.mav.statustext_encode(mavlink.MAV_SEVERITY_INFO, b"to you"))
-            await _settle()
+            await _until(lambda: len(vehicle.received) == 1)
         assert stranger.received == []  # never answered
         assert len(vehicle.received) == 1
-        assert link.pin.before_pin == 1 and link.pin.other_addresses == 2 and link.pin.moves == 0
+        assert pin.before_pin == 1 and pin.other_addresses == 2 and pin.moves == 0
 
 
 async def test_a_signed_autopilot_that_moves_address_is_followed_an_unsigned_one_is_not(
     sockets: Callable[[], Awaitable[Socket]],
 ) -> None:
     for signed in (True, False):
-        key = KEY if signed else None
-        link_signing = None if key is None else LinkSigning(key, timestamp=signing_timestamp(1.8e9))
-        transport = open_transport("udpin:127.0.0.1:0")
-        async with MavLink(
-            transport, clock=ScaledClock(), heartbeat_rate_hz=0, signing=link_signing
-        ) as link:
-            port = transport.local_address[1]  # type: ignore[attr-defined]
+        async with _link(signed) as link:
+            port, pin = _port(link), link.pin
+            assert pin is not None
             before, after = await sockets(), await sockets()
             assert before.transport is not None and after.transport is not None
-            autopilot = _autopilot(key=key)
+            autopilot = _autopilot(key=KEY if signed else None)
             before.transport.sendto(_heartbeat(autopilot), ("127.0.0.1", port))
-            await _settle()
+            await _until(lambda: pin.address is not None)  # noqa: B023
             after.transport.sendto(_heartbeat(autopilot), ("127.0.0.1", port))  # rebooted
-            await _settle()
+            await _until(lambda: pin.moves + pin.other_addresses == 1)  # noqa: B023
             link.send(link.codec.mav.statustext_encode(mavlink.MAV_SEVERITY_INFO, b"where?"))
-            await _settle()
-            assert link.pin is not None
-            assert link.pin.moves == (1 if signed else 0), signed
+            await _until(lambda: len(after.received) + len(before.received) == 1)  # noqa: B023
+            assert pin.moves == (1 if signed else 0), signed
             assert (len(after.received), len(before.received)) == ((1, 0) if signed else (0, 1))
 
 
