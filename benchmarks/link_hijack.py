@@ -55,6 +55,7 @@ PASSPHRASE = "isoline hijack benchmark\n"
 WRONG_KEY = bytes(range(100, 132))
 PX4_POSCTL = 3 << 16  # PX4's custom_mode: main mode 3, POSCTL
 FAR_DEG_E7 = 450_000  # 0.045 deg: about 5 km of latitude
+ALL_KINDS = ("HEARTBEAT", "GLOBAL_POSITION_INT", "BATTERY_STATUS", "NAMED_VALUE_FLOAT")
 
 
 @dataclass
@@ -68,13 +69,14 @@ class Forger:
     signed: bool
     threshold_counts: float
     origin_e7: tuple[int, int]
+    kinds: tuple[str, ...] = ALL_KINDS
+    components: tuple[int, ...] = (1, 158)
     boot_ms: int = 0
     _encoders: dict[tuple[int, int], mavlink.MAVLink] = field(default_factory=dict)
     _turn: Any = None
 
     def __post_init__(self) -> None:
-        kinds = ("HEARTBEAT", "GLOBAL_POSITION_INT", "BATTERY_STATUS", "NAMED_VALUE_FLOAT")
-        self._turn = itertools.cycle(itertools.product(kinds, (1, 158)))
+        self._turn = itertools.cycle(itertools.product(self.kinds, self.components))
 
     def next_frame(self) -> bytes:
         kind, component = next(self._turn)

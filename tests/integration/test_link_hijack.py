@@ -72,16 +72,19 @@ def test_unsigned_forged_readings_from_the_autopilots_own_address_get_in_and_fai
     autopilot's downlink from t = 12 s (in memory: the same chunks), are taken; the loop
     they make fails its checks (``suspect``, never ``done``), and the look's pricing, fed
     readings piled in one place, stays bounded (it once asked for 84 TiB)."""
-    import itertools
-
     from harness import fly_in_memory
 
     from companion.mission.flight_outputs import write_flight_outputs
     from fakeautopilot.modes import Flavour
 
     path = link_hijack.write_flight_mission(tmp_path, signed=False)
-    forger = link_hijack.Forger(signed=False, threshold_counts=170.0, origin_e7=(0, 0))
-    forger._turn = itertools.cycle([("NAMED_VALUE_FLOAT", 158)])
+    forger = link_hijack.Forger(
+        signed=False,
+        threshold_counts=170.0,
+        origin_e7=(0, 0),
+        kinds=("NAMED_VALUE_FLOAT",),
+        components=(158,),
+    )
     now = {"t": 0.0}
 
     def during(fake: object, t: float) -> None:
