@@ -51,6 +51,18 @@ def crews_box(ring) -> tuple[tuple[float, float], tuple[float, float]]:
     )
 
 
+def crews_survey(mission: MissionFile, ground, spacing_m: float) -> MissionFile:
+    """The mission flown as the lawnmower over the crew's box of ``ground``, lines ``spacing_m``
+    apart, from the box's corner."""
+    m = mission.mission
+    box = crews_box(ground)
+    lawnmower = m.tracker.lawnmower.model_copy(update={"box_m": box, "line_spacing_m": spacing_m})
+    tracker = m.tracker.model_copy(update={"method": "lawnmower", "lawnmower": lawnmower})
+    return mission.model_copy(
+        update={"mission": m.model_copy(update={"tracker": tracker, "start_m": box[0]})}
+    )
+
+
 def fly(mission: MissionFile, ground) -> dict[str, float | str]:
     result = simulate(mission)
     cost = overheads(mission)
@@ -134,13 +146,7 @@ def lawnmower_task(task: Task, timeout_s: float) -> dict[str, float | str]:
     mission, ground = setup(task.mission)
     spacing = dict(task.params)["spacing_m"]
     if task.method == "lawnmower":
-        m = mission.mission
-        box = crews_box(ground)
-        lawnmower = m.tracker.lawnmower.model_copy(update={"box_m": box, "line_spacing_m": spacing})
-        tracker = m.tracker.model_copy(update={"method": "lawnmower", "lawnmower": lawnmower})
-        mission = mission.model_copy(
-            update={"mission": m.model_copy(update={"tracker": tracker, "start_m": box[0]})}
-        )
+        mission = crews_survey(mission, ground, spacing)
     with deadline(timeout_s):
         return fly(mission, ground)
 

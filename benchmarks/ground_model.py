@@ -39,7 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from field_lawnmower import crews_box  # noqa: E402
+from field_lawnmower import crews_survey  # noqa: E402
 from field_scale import starts_round  # noqa: E402
 
 from companion.config import MissionFile, load_mission  # noqa: E402
@@ -105,12 +105,7 @@ def follower(mission: MissionFile, start: tuple[float, float]) -> dict[str, Any]
 def lawnmower(mission: MissionFile, spacing_m: float) -> dict[str, Any]:
     m = mission.mission
     truth, visible = truth_rings(mission_field(mission), mission.beta(), m.start_m, m.threshold)  # type: ignore[misc]
-    box = crews_box(truth)
-    mower = m.tracker.lawnmower.model_copy(update={"box_m": box, "line_spacing_m": spacing_m})
-    tracker = m.tracker.model_copy(update={"method": "lawnmower", "lawnmower": mower})
-    mission = mission.model_copy(
-        update={"mission": m.model_copy(update={"tracker": tracker, "start_m": box[0]})}
-    )
+    mission = crews_survey(mission, truth, spacing_m)
     tracker = make_tracker(mission)
     assert isinstance(tracker, LawnmowerTracker)
     t0 = time.perf_counter()
