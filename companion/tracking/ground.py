@@ -52,6 +52,7 @@ from dataclasses import dataclass, field
 
 import contourpy
 import numpy as np
+from matplotlib.path import Path as PolygonPath
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import cho_factor, cho_solve, solve_triangular
 from scipy.special import exp1, j0
@@ -453,8 +454,6 @@ def _nearest_ring(
 
 
 def _winds_round(ring: FloatArray, point: FloatArray) -> bool:
-    from matplotlib.path import Path as PolygonPath
-
     return bool(PolygonPath(ring).contains_point(tuple(point)))
 
 
