@@ -21,8 +21,9 @@ with no simulator (the test holds it against the fake's
 ``D``, observed through linear functionals of it (Rasmussen and Williams
 2006, section 9.1; the airborne-survey form of it is a deconvolution of the
 detector's kernel, Billings, Minty and Newsam 2003). ``D`` has an unknown
-constant mean ``m`` and a squared-exponential covariance
-``s^2 exp(-|y - y'|^2 / 2 l^2)``; each reading is ``b + (K D)(x) + e`` with
+constant mean ``m`` and a Matern covariance of smoothness 5/2, variance
+``s^2`` and length ``l`` (Rasmussen and Williams 2006, 4.2.1; the squared
+exponential is too sure of itself here, `SMOOTHNESS`); each reading is ``b + (K D)(x) + e`` with
 ``e`` its Poisson noise (the counts it stands for). The kernel and the prior
 are both isotropic, so every covariance the model needs is a function of a
 distance alone, computed once on a radial table through the Hankel transform:
@@ -34,8 +35,9 @@ and the posterior of ``D(q)`` is universal kriging with those (the mean
 ``m`` estimated with its own uncertainty, generalised least squares). All
 readings are taken at one height: the companion corrects each to
 ``mission.altitude_m`` as it arrives (``sensor.calibration.height_correction``).
-The length and variance ``(l, s)`` are chosen by the marginal likelihood
-over a small grid. Pure: numpy and scipy, no I/O.
+The length and variance ``(l, s)`` are chosen on a small grid by the
+restricted (marginal) likelihood: of those within `LIKELIHOOD_DROP` of the
+best, the shortest length. Pure: numpy and scipy, no I/O.
 
 **The boundary** (`GroundEstimate`): the posterior mean's level set at the
 crew's threshold, and its band: the ground where the threshold is within two
@@ -74,6 +76,14 @@ LENGTH_FACTORS = (0.35, 0.5, 0.7, 1.0, 1.4)
 """The prior's length ``l`` tried, in units of the detector's height plus the scale."""
 SIGMA_FACTORS = (0.5, 1.0, 2.0, 4.0)
 """Its standard deviation tried, in units of the spread of the readings' dose."""
+SMOOTHNESS = 2.5
+"""The prior's Matern smoothness nu (`spectral_density`). The squared exponential (nu
+infinite) is too sure of itself: from noise-free readings over the whole of field-plume's
+box its 2-sigma band held the ground's line on 59 % of it (docs/results/ground_model.md)."""
+LIKELIHOOD_DROP = 2.0
+"""A length and variance whose restricted log likelihood is within this of the best may be
+chosen; of those, the shortest length is (the readings cannot tell the ground's finer lengths
+apart: the shortest they allow makes the widest, honest band)."""
 MAX_READINGS = 2500
 """At most this many readings in the model (means over cells past it: `bin_readings`)."""
 HYPER_READINGS = 600
@@ -182,20 +192,35 @@ class _Tables:
         return np.interp(r, self.r_m, self.reading_reading, right=0.0)
 
 
-def _tables(kernel: DetectorKernel, length_m: float, reach_m: float) -> _Tables:
+def spectral_density(w: FloatArray, length_m: float, smoothness: float) -> FloatArray:
+    """The prior's covariance in the 2-D Fourier domain, normalised so that ``rho(0) = 1``.
+
+    ``smoothness`` is Matern's nu (Rasmussen and Williams 2006, eq. 4.15, in
+    two dimensions): ``4 pi nu a^nu (a + w^2)^-(nu + 1)`` with ``a = 2 nu / l^2``;
+    infinite is the squared exponential's ``2 pi l^2 exp(-l^2 w^2 / 2)``.
+    """
+    if math.isinf(smoothness):
+        return np.asarray(2.0 * math.pi * length_m**2 * np.exp(-0.5 * (length_m * w) ** 2))
+    a = 2.0 * smoothness / length_m**2
+    return np.asarray(4.0 * math.pi * smoothness * a**smoothness * (a + w * w) ** -(smoothness + 1))
+
+
+def _tables(kernel: DetectorKernel, length_m: float, reach_m: float, smoothness: float) -> _Tables:
     """The radial covariance tables, through the 2-D Fourier transform of isotropic functions.
 
     For isotropic ``f`` the transform is the Hankel transform
     ``F(w) = 2 pi int f(r) J0(w r) r dr``, and a convolution is a product:
     ``(rho * k)(r) = 1/(2 pi) int rho^(w) k^(w) J0(w r) w dw``, with the
-    Gaussian's ``rho^(w) = 2 pi l^2 exp(-l^2 w^2 / 2)``. The readings' table
+    prior's ``rho^(w)`` (`spectral_density`). The readings' table
     is then a sum of ``J0(w r)`` with weights ``rho^ k^2 >= 0``: positive
     definite as a covariance must be (a convolution on a lag grid by FFT, then
     interpolated, is so only nearly, and a Cholesky factor fails on it).
     """
     h = max(kernel.height_m, MIN_HEIGHT_M)
     finest = min(length_m, h)
-    w = np.linspace(0.0, 12.0 / finest, 1200)  # rho^ is e^-72 of its peak at the end
+    # at the end the kernel's k^ is about e^-12 of its peak (it falls as e^(-h w)), and the
+    # prior's rho^ e^-72 (squared exponential) or under 1e-5 (Matern 5/2)
+    w = np.linspace(0.0, 12.0 / finest, 1200)
     dw = w[1] - w[0]
     r_in = np.arange(0.0, reach_m, min(finest / 20.0, 1.0))
     dr = r_in[1] - r_in[0]
@@ -203,7 +228,7 @@ def _tables(kernel: DetectorKernel, length_m: float, reach_m: float) -> _Tables:
     weights = kernel.weight(r_in) * r_in * dr * 2.0 * math.pi
     for lo in range(0, len(w), 200):
         k_hat[lo : lo + 200] = j0(np.outer(w[lo : lo + 200], r_in)) @ weights
-    rho_hat = 2.0 * math.pi * length_m**2 * np.exp(-0.5 * (length_m * w) ** 2)
+    rho_hat = spectral_density(w, length_m, smoothness)
     r_out = np.arange(0.0, reach_m, min(finest / 40.0, 0.5))
     basis = j0(np.outer(r_out, w)) * (w * dw / (2.0 * math.pi))
     return _Tables(
@@ -343,17 +368,19 @@ def fit_ground(
 
     xy, excess, noise_var = prepared(HYPER_READINGS)
     spread = max(float(np.std(excess)) / f, 1e-6)
-    chosen: tuple[float, float, float] | None = None  # (log likelihood, length, sigma)
+    tried: list[tuple[float, float, float]] = []  # (log likelihood, length, sigma)
     tables_of: dict[float, _Tables] = {}
     for length in lengths:
         reach = extent + 4.0 * length + kernel.radius_m(0.99)
-        tables_of[length] = _tables(kernel, length, reach)
+        tables_of[length] = _tables(kernel, length, reach, SMOOTHNESS)
         for factor in SIGMA_FACTORS:
             loglik = _fit_one(kernel, tables_of[length], xy, excess, noise_var, spread * factor)[0]
-            if chosen is None or loglik > chosen[0]:
-                chosen = (loglik, length, spread * factor)
-    assert chosen is not None
-    _, length, sigma = chosen
+            tried.append((loglik, length, spread * factor))
+    best = max(tried)[0]
+    # the shortest length the readings do not reject: the band's honest end of them
+    _, length, sigma = min(
+        (t for t in tried if t[0] >= best - LIKELIHOOD_DROP), key=lambda t: (t[1], -t[0])
+    )
     xy, excess, noise_var = prepared(MAX_READINGS)
     loglik, chol, alpha, s_inv_ones, ones_s_ones, mean = _fit_one(
         kernel, tables_of[length], xy, excess, noise_var, sigma
