@@ -10,14 +10,20 @@ detector, no MAVLink), or with ``--mavlink`` whole through MAVLink against
 the fake PX4 in lockstep (take-off to landing, as ``companion demo``; the
 compute columns are then empty), and scored:
 
-- Hausdorff to the ground isoline over the region's equivalent radius
-  (sqrt(area / pi)), and to the isoline the detector sees from its height
-  (the footprint's share of the error is the distance between the two);
+- the boundary handed over (at field scale the ground model's line, after
+  the ground survey: companion/tracking/contour_ground.py): its Hausdorff
+  distance to the ground isoline over the region's equivalent radius
+  (sqrt(area / pi)), and its 2-sigma band's coverage of the ground isoline;
+- the line the follower flew round, the isoline seen (the tracker's
+  ``visible_estimate``), to the ground isoline: what was handed over before;
+- "footprint": the exact isoline the detector sees from its height against
+  the ground's, what a perfect follower of the readings would hand over;
 - tracking path over the ground perimeter, and the loop's time over the
   perimeter at cruise;
 - the follower's compute per reading (``tracker.step``, wall time on this
-  host): median and 99th percentile, the closing step (the one-off estimate)
-  apart, and the median of the loop's last 100 readings over its first 100;
+  host): median and 99th percentile, the closing (the closing step and the
+  estimate handed over, the ground model's fit included) apart, and the
+  median of the loop's last 100 readings over its first 100;
 - through MAVLink, the whole flight over perimeter / cruise plus take-off,
   transit, return and landing (``companion check``'s overheads);
 - the peak resident memory of a worker process (every flight is a task of the
@@ -27,8 +33,10 @@ compute columns are then empty), and scored:
 set, every other key as the file has it; the table's mission column says the
 rate): the same mission read more or less often should fly the same way.
 
-Issue 20 asks for Hausdorff <= 3 % of R_eq, path and flight <= 1.3x,
-compute median <= 1 ms and p99 <= 10 ms growing < 2x, memory <= 1 GB.
+Issue 33 asks for band coverage median >= 0.9 and every start >= 0.8, the
+Hausdorff distance at most 0.6x the footprint's (median), path and flight
+<= 1.1x what they were, a reading's compute median <= 1 ms, closing <= 30 s,
+memory <= 1 GB.
 """
 
 from __future__ import annotations
@@ -59,7 +67,12 @@ from companion.mavlink.clock import AutopilotClock  # noqa: E402
 from companion.mavlink.connection import MavLink  # noqa: E402
 from companion.mission.record import FlightRecord  # noqa: E402
 from companion.mission.runner import MissionOutcome, MissionRunner  # noqa: E402
-from companion.simulation import mission_field, simulate, truth_rings  # noqa: E402
+from companion.simulation import (  # noqa: E402
+    band_coverage,
+    mission_field,
+    simulate,
+    truth_rings,
+)
 from companion.sweep import ClusterSpec, Task, sweep_rows  # noqa: E402
 from companion.sweep.deadline import deadline  # noqa: E402
 from companion.sweep.tasks import build_mission  # noqa: E402
@@ -76,6 +89,7 @@ class TimedTracker:
         self.inner = inner
         self.step_s: list[float] = []
         self.closing_s: float | None = None
+        self.estimate_s = 0.0  # the estimate handed over, made after the last step
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.inner, name)
@@ -89,6 +103,12 @@ class TimedTracker:
         else:
             self.step_s.append(elapsed)
         return status
+
+    def estimate(self, cfg: Any) -> Any:
+        start = time.perf_counter()
+        found = self.inner.estimate(cfg)
+        self.estimate_s += time.perf_counter() - start
+        return found
 
 
 def starts_round(ring: np.ndarray, count: int, first: tuple[float, float]) -> list[tuple]:
@@ -147,9 +167,14 @@ def fly_through_mavlink(mission: MissionFile, start: tuple[float, float]) -> dic
         "closing_s": None,
         "growth": math.nan,
     }
-    if outcome.estimate is not None:
-        row["hausdorff_m"] = hausdorff_m(outcome.estimate.ring_m, ground)
-        row["hausdorff_visible_m"] = hausdorff_m(outcome.estimate.ring_m, visible)
+    found = outcome.estimate
+    if found is not None:
+        row["hausdorff_m"] = hausdorff_m(found.ring_m, ground)
+        if found.inner_m is not None and found.outer_m is not None:
+            row["coverage"] = band_coverage(ground, found.inner_m, found.outer_m)
+        seen = found.ring_m if outcome.visible_m is None else outcome.visible_m
+        row["seen_m"] = hausdorff_m(seen, ground)
+        row["estimate_from"] = summary.get("estimate_from")
     return row
 
 
@@ -173,14 +198,17 @@ def fly(mission: MissionFile, start: tuple[float, float]) -> dict[str, Any]:
         "loop_time_ratio": result.flight_time_s / (perimeter_m / m.cruise_speed_m_s),
         "step_median_ms": 1e3 * statistics.median(tracker.step_s),
         "step_p99_ms": 1e3 * float(np.percentile(tracker.step_s, 99)),
-        "closing_s": tracker.closing_s,
+        "closing_s": None if tracker.closing_s is None else tracker.closing_s + tracker.estimate_s,
         "growth": statistics.median(tracker.step_s[-100:]) / statistics.median(tracker.step_s[:100])
         if len(tracker.step_s) >= 200
         else math.nan,
     }
     if result.estimate_m is not None:
         row["hausdorff_m"] = hausdorff_m(result.estimate_m, ground)
-        row["hausdorff_visible_m"] = hausdorff_m(result.estimate_m, visible)
+        row["coverage"] = result.metrics.get("band_coverage", math.nan)
+        seen = result.estimate_m if result.visible_m is None else result.visible_m
+        row["seen_m"] = hausdorff_m(seen, ground)
+        row["estimate_from"] = result.extra.get("estimate_from")
     return row
 
 
@@ -200,11 +228,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     time_column = "whole flight ratio" if args.mavlink else "loop time ratio"
     print(
-        "| mission | start | outcome | samples | R_eq m | H ground / R_eq | H visible / R_eq | "
-        f"footprint / R_eq | path / perimeter | {time_column} | step median ms | p99 ms | "
-        "last/first 100 | closing s |"
+        "| mission | start | outcome | samples | R_eq m | handed over | H / R_eq | ratio to "
+        "footprint | band coverage | the line seen / R_eq | footprint / R_eq | "
+        f"path / perimeter | {time_column} | step median ms | p99 ms | last/first 100 | "
+        "closing s |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     tasks = []
     for path in args.missions:
         mission = load_mission(path)
@@ -227,19 +256,34 @@ def main(argv: list[str] | None = None) -> int:
         start, R = task.start_m, r["radius_m"]
         assert start is not None
         h = r.get("hausdorff_m", math.nan) / R
-        hv = r.get("hausdorff_visible_m", math.nan) / R
+        seen = r.get("seen_m", math.nan) / R
+        foot = r["footprint_m"] / R
         closing = "-" if r["closing_s"] is None else f"{r['closing_s']:.2f}"
         name = Path(task.mission).stem + "".join(f" {k}={v:g}" for k, v in task.overrides)
         print(
             f"| {name} | {task.start_index} ({start[0]:.0f}, {start[1]:.0f}) "
-            f"| {r['outcome']} | {r['samples']} | {R:.0f} | {h:.3f} | {hv:.3f} "
-            f"| {r['footprint_m'] / R:.3f} | {r['path_ratio']:.2f} | {r['loop_time_ratio']:.2f} "
+            f"| {r['outcome']} | {r['samples']} | {R:.0f} | {r.get('estimate_from') or '-'} "
+            f"| {h:.3f} | {h / foot:.2f} | {r.get('coverage', math.nan):.2f} | {seen:.3f} "
+            f"| {foot:.3f} | {r['path_ratio']:.2f} | {r['loop_time_ratio']:.2f} "
             f"| {r['step_median_ms']:.2f} | {r['step_p99_ms']:.1f} | {r['growth']:.2f} "
             f"| {closing} |",
             flush=True,
         )
     peak_mb = max(r["peak_mb"] for r in found)
     print(f"peak resident memory of a worker process: {peak_mb:.0f} MB")
+    for name in sorted({t.mission for t in tasks}):
+        rows = [r for t, r in zip(tasks, found, strict=True) if t.mission == name]
+        done = [r for r in rows if "hausdorff_m" in r]
+        if not done:
+            print(f"{Path(name).stem}: no start handed over a boundary")
+            continue
+        ratio = statistics.median(r["hausdorff_m"] / r["footprint_m"] for r in done)
+        cover = [r.get("coverage", math.nan) for r in done]
+        print(
+            f"{Path(name).stem}: {len(done)} of {len(rows)} starts handed over a boundary; "
+            f"H / footprint median {ratio:.2f}; band coverage median "
+            f"{statistics.median(cover):.2f}, lowest {min(cover):.2f}"
+        )
     return 0
 
 

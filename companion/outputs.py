@@ -187,6 +187,8 @@ def write_outputs(
     units: str = "counts",
     band_sigmas: float = 2.0,
     track_m: Sequence[tuple[float, float]] | None = None,
+    visible_m: FloatArray | None = None,
+    altitude_m: float | None = None,
 ) -> list[Path]:
     """Write every output file into ``out_dir``; return the paths written.
 
@@ -207,7 +209,11 @@ def write_outputs(
     length added to ``summary`` as
     ``partial_boundary_length_m``. ``fence_m`` (the geofence as a closed
     ring) and ``home_m`` (where the vehicle took off) are drawn where given:
-    a flight that stops at the fence says why on the map.
+    a flight that stops at the fence says why on the map. ``visible_m``, at
+    field scale where the boundary is the ground's line, is the line the
+    detector sees from its height: ``boundary_visible_local.csv``,
+    ``boundary_visible.geojson`` and ``.kml`` (for comparison with maps drawn
+    from the air, which are footprint-blurred), and drawn dashed.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -248,6 +254,8 @@ def write_outputs(
         p = out / "boundary.kml"
         p.write_text(_kml(ring, title), encoding="utf-8")
         written.append(p)
+        if visible_m is not None:
+            written.extend(_write_visible(out, visible_m, origin, record, title, altitude_m))
     p = out / "summary.json"
     p.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     written.append(p)
@@ -269,9 +277,40 @@ def write_outputs(
         summary=summary,
         fence_m=fence_m,
         home_m=home_m,
+        visible_m=visible_m if estimate_m is not None else None,
     )
     written.append(p)
     return written
+
+
+def _write_visible(
+    out: Path,
+    visible_m: FloatArray,
+    origin: Origin,
+    record: dict[str, Any],
+    title: str,
+    altitude_m: float | None,
+) -> list[Path]:
+    """The line seen from the flight's height, beside the ground's: CSV, GeoJSON, KML."""
+    p_csv = out / "boundary_visible_local.csv"
+    _write_csv(p_csv, ["x_east_m", "y_north_m"], [(float(x), float(y)) for x, y in visible_m])
+    ring = local_to_wgs84(visible_m, origin)
+    seen_from = "from the air" if altitude_m is None else f"from {altitude_m:g} m"
+    props = {
+        "role": "visible",
+        "mission_name": record.get("mission_name"),
+        "description": (
+            f"the isoline the detector sees {seen_from}: the ground's field smoothed by its "
+            "footprint (what a map drawn from the air outlines); the boundary handed over, "
+            "boundary.geojson, is the ground's line"
+        ),
+    }
+    p_geo = out / "boundary_visible.geojson"
+    collection = {"type": "FeatureCollection", "features": [_feature(ring, props)]}
+    p_geo.write_text(json.dumps(collection, indent=1) + "\n", encoding="utf-8")
+    p_kml = out / "boundary_visible.kml"
+    p_kml.write_text(_kml(ring, f"{title}: the line seen {seen_from}"), encoding="utf-8")
+    return [p_csv, p_geo, p_kml]
 
 
 def _write_path(
@@ -382,6 +421,7 @@ def plot_mission(
     track_m: Sequence[tuple[float, float]] | None = None,
     field_label: str = "",
     units: str = "counts",
+    visible_m: FloatArray | None = None,
 ) -> None:
     """The field's contours, the truth, the visited points by reading, the estimate, the fence.
 
@@ -440,8 +480,14 @@ def plot_mission(
         for edge in (outer, inner):
             if edge is not None:
                 ax.plot(edge[:, 0], edge[:, 1], color="#1a9c3a", lw=0.6, ls="--")
+    if visible_m is not None:  # the ground's line is the estimate; this, the line seen
+        ax.plot(
+            visible_m[:, 0], visible_m[:, 1], color="#7b3fa0", lw=1.4, ls="--", zorder=3.6,
+            label="the line seen from the air",
+        )  # fmt: skip
     if estimate_m is not None:
-        ax.plot(estimate_m[:, 0], estimate_m[:, 1], color="#1a9c3a", lw=2.0, label="estimate")
+        label = "estimate" if visible_m is None else "estimate: the ground's line"
+        ax.plot(estimate_m[:, 0], estimate_m[:, 1], color="#1a9c3a", lw=2.0, label=label)
     if partial is not None:
         _plot_partial(ax, partial)
     if reference_m is not None:

@@ -40,7 +40,7 @@ from companion.evaluation import (
     path_length_m,
     resample_polyline,
 )
-from companion.tracking.base import PartialBoundary, Tracker, make_tracker
+from companion.tracking.base import PartialBoundary, Tracker, make_tracker, visible_ring
 from companion.tracking.records import Measurement, PositionTarget, TrackerState, TrackerStatus
 from companion.tracking.verify import judged_estimate, outcome_label
 from fakeautopilot.dynamics import Kinematics, MotionLimits, PositionCommand, advance
@@ -90,6 +90,7 @@ class SimulationResult:
     outer_m: FloatArray | None = None
     first_pass_m: FloatArray | None = None  # contour: the estimate before the second look
     partial: PartialBoundary | None = None  # no estimate: the stretch of boundary followed
+    visible_m: FloatArray | None = None  # at field scale: the line seen, beside the ground's
     extra: dict[str, Any] = field(default_factory=dict)  # band and second-look detail
     quality: dict[str, Any] | None = None  # the boundary's checks (verify.quality_record)
 
@@ -354,6 +355,7 @@ def _fly_continuous(
         outer_m=None if found is None else found.outer_m,
         partial=partial,
         quality=quality,
+        visible_m=None if found is None else visible_ring(tracker),
     )
     first_pass = getattr(tracker, "first_estimate", None)
     if first_pass is not None:
@@ -367,6 +369,9 @@ def _fly_continuous(
     second_look = getattr(tracker, "second_look", None)
     if second_look:
         result.extra["second_look"] = dict(second_look)
+    survey = getattr(tracker, "ground_survey", None)
+    if survey:
+        result.extra["ground_survey"] = dict(survey)
     width = None if found is None else found.half_width_m()
     if width is not None:
         result.extra["band_half_width_mean_m"] = float(width.mean())

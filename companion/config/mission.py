@@ -115,6 +115,8 @@ class ContourConfig(Frozen):
     second_look_offset_m: NonNegative = 0.06  # a second look rides this far outside the boundary
     second_look_max_fraction: NonNegative = 1.5  # of the loop's length: longest second look
     second_look_count: Annotated[int, Field(ge=0)] = 2  # at most this many second looks
+    ground_survey: bool = True  # a dose-rate threshold through a calibrated detector: once
+    # closed, fly offset rings round the line seen and hand over the ground model's line
     max_path_m: Positive = 300.0  # budget: status budget_exhausted past this path ...
     max_time_s: Positive = 900.0  # ... or this time since the first reading
 

@@ -16,11 +16,11 @@ __all__ = ["simulate_to"]
 
 
 def _estimate_label(summary: dict[str, Any], m: MissionConfig) -> str:
-    """What the estimate is, for a plot's title: the fit, or the field model's level set;
-    for the lawnmower, the level set of its map, or the ground model's line."""
+    """What the estimate is, for a plot's title: the ground model's line; the fit, or the
+    field model's level set; for the lawnmower, the level set of its map."""
+    if summary.get("estimate_from") == "ground model":
+        return "the ground model's line (the footprint deconvolved)"
     if m.tracker.method == "lawnmower":
-        if summary.get("estimate_from") == "ground model":
-            return "the ground model's line (the footprint deconvolved)"
         how = m.tracker.lawnmower.interpolation
         return f"level set of the {'kriged' if how == 'kriging' else how} map"
     looks = summary.get("second_look", {}).get("looks", 0)
@@ -73,5 +73,6 @@ def simulate_to(
         title=f"{mission_path.name}: {m.tracker.label} + {_estimate_label(summary, m)}",
         home_m=mission.sim.vehicle.home_m,
         path_rows=rows,
+        visible_m=result.visible_m,
     )
     return result, summary, written

@@ -41,6 +41,7 @@ def estimate_details(tracker: Tracker) -> dict[str, Any]:
     """
     return {
         "second_look": dict(getattr(tracker, "second_look", {})),
+        "ground_survey": dict(getattr(tracker, "ground_survey", {})),
         "estimate_from": getattr(tracker, "estimate_from", None),
         "estimate_note": getattr(tracker, "estimate_note", ""),
     }
@@ -92,6 +93,8 @@ def estimate_outputs(
     """
     if summary.get("estimate_from") == "level set":
         title += " + field model's level set"
+    if summary.get("estimate_from") == "ground model":
+        title += " + the ground model's line"
     looks = summary.get("second_look", {}).get("looks", 0)
     if looks:
         title += f" after {looks} second look{'s' if looks > 1 else ''}"
@@ -127,6 +130,7 @@ def mission_output_args(mission: MissionFile) -> dict[str, Any]:
         "fence_m": fence_ring_m(m.geofence),
         "units": mission.sensor.units,
         "band_sigmas": m.band_sigmas,
+        "altitude_m": m.altitude_m,
     }
 
 
@@ -175,6 +179,7 @@ def write_flight_outputs(
         home_m=None if summary.get("home_m") is None else tuple(summary["home_m"]),
         path_rows=outcome.path_rows,
         track_m=_tracks_drawn(outcome),
+        visible_m=outcome.visible_m,
     )
     return summary, written
 

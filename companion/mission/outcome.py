@@ -5,6 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
 from companion.errors import FailsafeTriggered
 from companion.evaluation import highest_reading, path_length_m
 from companion.mission.phases import MissionPhase
@@ -26,6 +29,8 @@ class MissionOutcome:
     beta: float | None
     reference_m: tuple[float, float] | None
     partial: PartialBoundary | None = None  # the stretch followed, where no estimate was made
+    # at field scale, where the boundary is the ground's line: the line seen from the air
+    visible_m: NDArray[np.float64] | None = None
     path: list[tuple[float, float, float]] = field(default_factory=list)  # measured points
     path_rows: list[PathRow] = field(default_factory=list)  # their (t, UTC, height)
     utc_start: str = ""

@@ -62,6 +62,9 @@ def doing(
     if step in ("transit", "second_look"):
         how = "on the way" if step == "transit" else "flying it"
         return f"second look {looks} ({how})", shown_fraction
+    if step == "ground_survey":  # after the loop: rings round it for the ground's line
+        ring, rings, done = tracker.survey_progress
+        return f"ground survey: ring {ring} of {rings}, {100 * done:3.0f} %", shown_fraction
     if phase is MissionPhase.ACQUIRE:
         return "looking for the region from the start", shown_fraction
     swept = 0.0 if status is None else status.swept_fraction

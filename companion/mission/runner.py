@@ -56,7 +56,7 @@ from companion.mission.record import utc_now
 from companion.mission.runner_state import POLL_S
 from companion.mission.signing import setup_signing
 from companion.mission.streams import RunnerStreams
-from companion.tracking.base import BoundaryEstimate, PartialBoundary
+from companion.tracking.base import BoundaryEstimate, PartialBoundary, visible_ring
 from companion.tracking.records import Measurement, TrackerState, TrackerStatus
 from companion.tracking.verify import judged_estimate, quality_record
 
@@ -600,6 +600,7 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
             status=self.status,
             estimate=estimate,
             partial=partial,
+            visible_m=visible_ring(self.tracker) if estimate is not None else None,
             beta=self.tracker.beta,
             reference_m=self.tracker.reference_m,
             path=list(self.path),

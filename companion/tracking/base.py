@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from companion.tracking.ground import GroundView
     from companion.tracking.verify import Check
 
-__all__ = ["BoundaryEstimate", "PartialBoundary", "Tracker", "make_tracker"]
+__all__ = ["BoundaryEstimate", "PartialBoundary", "Tracker", "make_tracker", "visible_ring"]
 
 FloatArray = NDArray[np.float64]
 
@@ -154,6 +154,14 @@ class Tracker(Protocol):
         ...
 
 
+def visible_ring(tracker: Tracker) -> FloatArray | None:
+    """The line the detector sees, where a tracker handed over the ground's instead; else None."""
+    if getattr(tracker, "estimate_from", None) != "ground model":
+        return None
+    seen: BoundaryEstimate | None = getattr(tracker, "visible_estimate", None)
+    return None if seen is None else seen.ring_m
+
+
 def ground_view(mission: MissionFile) -> GroundView | None:
     """The ground's view of a mission whose threshold is a dose rate read through a calibrated
     detector (``sensor.calibration``), from its altitude; None otherwise (a threshold in counts,
@@ -195,6 +203,7 @@ def make_tracker(mission: MissionFile) -> Tracker:
             speed_m_s=m.cruise_speed_m_s,
             scale=m.scale_m or 1.0,
             counts_per_unit=mission.sensor.counts_per_unit,
+            ground=ground_view(mission),
         )
     if m.tracker.method == "lawnmower":
         return LawnmowerTracker(

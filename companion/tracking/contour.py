@@ -68,7 +68,6 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -77,7 +76,10 @@ from numpy.typing import NDArray
 from companion.config import ContourConfig, EstimatorConfig
 from companion.tracking.base import BoundaryEstimate
 from companion.tracking.contour_estimate import COUNT_FLOOR, MIN_GRADIENT_PER_M, BandedFit
-from companion.tracking.contour_looks import PLANNED_AT_EDGE, SECOND_LOOK_TAIL_M, SecondLooks
+from companion.tracking.contour_ground import GroundSurveys
+from companion.tracking.contour_local import LocalBoundary, fit_local_plane
+from companion.tracking.contour_looks import PLANNED_AT_EDGE, SECOND_LOOK_TAIL_M
+from companion.tracking.ground import GroundView
 from companion.tracking.records import (
     NO_LEVEL_AT_START,
     Measurement,
@@ -128,88 +130,7 @@ def _tangent_of(gradient: FloatArray) -> float:
     return math.atan2(-float(gradient[0]), float(gradient[1]))
 
 
-def fit_local_plane(
-    offsets_m: FloatArray,
-    values: FloatArray,
-    weights: FloatArray,
-    prior_gradient: FloatArray,
-    prior_weight: float,
-) -> tuple[float, FloatArray]:
-    """Weighted least-squares plane ``z = a + g . d`` with a ridge prior on ``g``.
-
-    Minimises ``sum_i w_i (z_i - a - g . d_i)^2 + lambda abs(g - g0)^2``.
-
-    Parameters
-    ----------
-    offsets_m
-        Reading positions relative to the point of interest, d_i (N, 2) [m].
-    values
-        Readings z_i (N,) [counts].
-    weights
-        w_i (N,).
-    prior_gradient
-        g0 (2,) [counts/m].
-    prior_weight
-        lambda [counts^0 m^2 per unit weight].
-
-    Returns
-    -------
-    a : float
-        The value at the point of interest [counts].
-    g : ndarray (2,)
-        The gradient [counts/m].
-
-    >>> d = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
-    >>> a, g = fit_local_plane(d, 3.0 + 2.0 * d[:, 0] - d[:, 1], np.ones(3), np.zeros(2), 0.0)
-    >>> round(a, 6), np.round(g, 6).tolist()
-    (3.0, [2.0, -1.0])
-    """
-    design = np.c_[np.ones(len(values)), offsets_m]
-    weighted = design.T * weights
-    normal = weighted @ design
-    rhs = weighted @ values
-    # (A^T W A + Lambda) [a, g] = A^T W z + Lambda [0, g0]
-    normal[1:, 1:] += prior_weight * np.eye(2)
-    rhs[1:] += prior_weight * prior_gradient
-    solution = np.linalg.lstsq(normal, rhs, rcond=None)[0]
-    return float(solution[0]), np.asarray(solution[1:], dtype=np.float64)
-
-
-@dataclass(frozen=True)
-class LocalBoundary:
-    """The boundary just behind the vehicle: ``y = a + b x + c x^2`` in a local frame.
-
-    Attributes
-    ----------
-    origin_m : ndarray (2,)
-        The frame's origin, the newest boundary point q [m].
-    frame_rad : float
-        Direction of the frame's x axis (the plane's tangent) [rad]; y is to its left.
-    coefficients : tuple
-        (a [m], b, c [1/m]).
-
-    >>> local = LocalBoundary(np.zeros(2), math.pi / 2, (0.0, 0.0, 0.5))  # x axis north
-    >>> [round(v, 9) for v in local.frame(np.array([-1.0, 2.0]))], local.y(1.0)
-    ([2.0, 1.0], 0.5)
-    """
-
-    origin_m: FloatArray
-    frame_rad: float
-    coefficients: tuple[float, float, float]
-
-    def frame(self, xy_m: FloatArray) -> tuple[float, float]:
-        """``xy_m`` (2,) [m] in the local frame: (along, left) [m]."""
-        c, s = math.cos(self.frame_rad), math.sin(self.frame_rad)
-        dx, dy = np.asarray(xy_m, dtype=np.float64) - self.origin_m
-        return float(c * dx + s * dy), float(-s * dx + c * dy)
-
-    def y(self, x: float) -> float:
-        """The boundary's offset to the left at ``x`` along the frame [m]."""
-        a, b, c = self.coefficients
-        return a + b * x + c * x * x
-
-
-class ContourTracker(SecondLooks):
+class ContourTracker(GroundSurveys):
     """The contour follower (a continuous-mode :class:`~companion.tracking.base.Tracker`).
 
     Parameters
@@ -231,6 +152,10 @@ class ContourTracker(SecondLooks):
         The counts one unit of reading stands for (the sensor's period, for a
         reading in cps: :attr:`~companion.config.SensorConfig.counts_per_unit`):
         the field model's noise.
+    ground
+        At field scale (a dose-rate threshold through a calibrated detector):
+        the ground's view, for the ground survey and the ground's line
+        (:mod:`companion.tracking.contour_ground`); None hands over the loop's.
     """
 
     def __init__(
@@ -242,6 +167,7 @@ class ContourTracker(SecondLooks):
         speed_m_s: float = 1.0,
         scale: float = 1.0,
         counts_per_unit: float = 1.0,
+        ground: GroundView | None = None,
     ) -> None:
         self.mode: Literal["step", "continuous"] = "continuous"
         self.cfg = cfg
@@ -253,7 +179,8 @@ class ContourTracker(SecondLooks):
         self._beta_from_start = beta is None
         self.reference_m: tuple[float, float] | None = None
         self.state = TrackerState.ACQUIRING
-        self.phase = "probe"  # probe -> (seek) -> follow -> (second_look) -> done
+        # probe -> (seek) -> follow -> (second_look) -> (ground_survey) -> done
+        self.phase = "probe"
         self.message = ""
         self.readings: list[Measurement] = []
         self.gradients: list[FloatArray] = []  # the causal gradient estimate at each reading
@@ -273,6 +200,7 @@ class ContourTracker(SecondLooks):
         self._look_start_path_m = 0.0
         self._look_band: FloatArray | None = None  # the band of the estimate it steers by
         self._init_boundary()  # the estimate's state (LoopBoundary)
+        self._init_ground(ground)  # the ground survey's (GroundSurveys)
         self.false_closures: list[dict[str, Any]] = []  # closures that failed them, in order
         self.last_false_verdict: Verdict | None = None  # the last of them's checks
         self._gradient = np.zeros(2)
@@ -340,6 +268,8 @@ class ContourTracker(SecondLooks):
             self._probe(m)
         elif self.phase == "transit":
             self._transit(m)
+        elif self.phase == "ground_survey":
+            self._fly_survey(m)
         elif self.phase == "seek":
             self._seek(m, value, gradient, dt)
         else:
@@ -347,7 +277,9 @@ class ContourTracker(SecondLooks):
         if not self.state.terminal:
             elapsed_s = m.t - self.readings[0].t
             over = self.path_m > self.cfg.max_path_m or elapsed_s > self.cfg.max_time_s
-            if over and self.loop_end is not None:  # closed: a second look ends here
+            if over and self.phase == "ground_survey":
+                self._end_survey_early()
+            elif over and self.loop_end is not None:  # closed: a second look ends here
                 self.second_look["ended"] = "at the tracker's path and time budget"
                 self._close(last_chance=True)
             elif over and self.false_closures:
@@ -737,11 +669,11 @@ class ContourTracker(SecondLooks):
             mine = self._judge(self.estimate(EstimatorConfig()))
             if mine.passed:
                 self.second_look["dropped"] = self.looks_dropped
-                self._finish(TrackerState.CLOSED, "")
+                self._closed()
                 return
             self.looks_dropped = ""
         if verdict.passed:
-            self._finish(TrackerState.CLOSED, "")
+            self._closed()
             return
         self._reopen(verdict)
         if last_chance and not self.state.terminal:

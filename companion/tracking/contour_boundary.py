@@ -85,7 +85,7 @@ class LoopBoundary:
 
     def boundary_points(self) -> FloatArray:
         """The loop's path placed on the level set (N, 2) [m], in flight order."""
-        return self._placed_points(self.loop_start, len(self.readings))
+        return self._placed_points(self.loop_start, self._boundary_readings())
 
     def partial_boundary(self) -> PartialBoundary | None:
         """The loop's readings placed on the level set, with their band, if it never closed.
@@ -100,7 +100,7 @@ class LoopBoundary:
         """
         if self.loop_end is not None or self.first_boundary_m is None:
             return None
-        points, std, _ = self._placed(self.loop_start, len(self.readings))
+        points, std, _ = self._placed(self.loop_start, self._boundary_readings())
         if len(points) < 2:
             return None
         return PartialBoundary(points, self.cfg.band_sigmas * std)
@@ -145,6 +145,11 @@ class LoopBoundary:
             self.estimate_note += f"; {self.looks_dropped}"
         return level_set
 
+    def _boundary_readings(self) -> int:
+        """One past the last reading the loop's boundary is made of: all of them, here
+        (the ground survey's rings are not the loop's: `GroundSurveys` stops before them)."""
+        return len(self.readings)
+
     def _looks_counted(self) -> int:
         """The second looks flown whose readings the estimate takes (none once dropped)."""
         if self.looks_dropped:
@@ -155,13 +160,13 @@ class LoopBoundary:
         """One past the last reading the estimate takes: the loop's end once looks are dropped."""
         if self.looks_dropped and self.loop_end is not None:
             return self.loop_end + 1
-        return len(self.readings)
+        return self._boundary_readings()
 
     def _level_set(
         self, cfg: EstimatorConfig, *, closed_at_edge: bool = False, stop: int | None = None
     ) -> BoundaryEstimate | None:
         """:meth:`_level_set_estimate` of the readings before ``stop`` (all so far), kept."""
-        stop = len(self.readings) if stop is None else stop
+        stop = self._boundary_readings() if stop is None else stop
         key = (stop, cfg, closed_at_edge)
         if key not in self._level_sets:
             self._level_sets[key] = self._level_set_estimate(
@@ -203,7 +208,7 @@ class LoopBoundary:
         """
         if self.loop_end is None:
             return None
-        stop = self.loop_end + 1 if first_pass else len(self.readings)
+        stop = self.loop_end + 1 if first_pass else self._boundary_readings()
         key = (stop, cfg)
         if key not in self._fits:
             self._fits[key] = self._banded_fit(stop, cfg)
@@ -316,7 +321,7 @@ class LoopBoundary:
         if self.loop_end is None:
             return [Check("closed", False, "the loop has not closed")]
         looked = self._looks_counted() > 0
-        stop = len(self.readings) if looked else self.loop_end + 1
+        stop = self._boundary_readings() if looked else self.loop_end + 1
         window_m = self.cfg.fit_window_s * self.speed_m_s
         checks = loop_checks(
             ring_m,

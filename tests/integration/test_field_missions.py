@@ -4,23 +4,28 @@ The Cs-137 hotspot of ``missions/field-hotspot.yaml``: 0.23 uSv/h on the
 ground outlined from 30 m at 5 m/s with a reading a second, a plain GNSS
 (1 m, drifting), against the fake PX4 in memory, from take-off to landing.
 Its score is against the map's own isoline on the ground, the detector's
-footprint included; the isoline the detector can see from 30 m is scored
-apart. The bounds are what the follower and the footprint allow today
-(docs/results/field_scale.md), not issue 20's 3 % target.
+footprint included: once the loop round the isoline the detector sees
+closes, the ground survey flies rings round it and the boundary handed over
+is the ground model's line (issue 33; docs/results/ground_model.md). The
+bounds: its band holds the ground's line, and the line beats the footprint
+(the exact isoline seen, against the ground's) by the issue's 0.6x.
 """
 
 from __future__ import annotations
 
 import asyncio
+import json
 import math
 from pathlib import Path
 
+import pytest
 from harness import MISSIONS, assert_done, fly_in_memory
 
 from companion.config import load_mission
 from companion.estimation import signed_area
 from companion.evaluation import hausdorff_m, path_length_m
-from companion.simulation import mission_field, simulate, truth_rings
+from companion.mission.flight_outputs import write_flight_outputs
+from companion.simulation import band_coverage, mission_field, simulate, truth_rings
 from companion.tracking.records import TrackerState
 from fakeautopilot.modes import Flavour
 
@@ -41,16 +46,30 @@ def test_the_hotspot_is_mapped_done_through_mavlink_against_the_ground_isoline(t
     ground, visible = rings
     radius_m = math.sqrt(abs(signed_area(ground)) / math.pi)
     assert 100.0 < radius_m < 200.0  # a region a few hundred metres across
-    ring = outcome.estimate.ring_m
-    assert hausdorff_m(ring, visible) <= 0.15 * radius_m
-    assert hausdorff_m(ring, ground) <= 0.25 * radius_m
+    estimate = outcome.estimate
+    assert outcome.summary()["estimate_from"] == "ground model"
+    assert estimate.inner_m is not None and estimate.outer_m is not None
+    # one start: the issue's median >= 0.9 and 0.6x are over ten (benchmarks/field_scale.py),
+    # every start's band holding at least 0.8 of the ground's line (this one: 0.83, 0.74x)
+    assert band_coverage(ground, estimate.inner_m, estimate.outer_m) >= 0.8
+    assert hausdorff_m(estimate.ring_m, ground) <= 0.8 * hausdorff_m(visible, ground)
+    # the loop, then the survey's two rings, 40 m outside and inside the line seen
     tracked_m = outcome.summary()["tracked_path_length_m"]
-    assert tracked_m <= 1.4 * path_length_m(ground)
+    assert tracked_m <= 3.8 * path_length_m(ground)
     # no position of before the fix, and the GNSS a survey drone has
     assert outcome.summary()["position_accuracy_m"] == 1.0
+    # the crew's files: the ground's line, and beside it the line seen from 30 m
+    summary, written = write_flight_outputs(tmp_path / "out", mission, outcome)
+    names = {p.name for p in written}
+    assert {"boundary.geojson", "boundary_visible.geojson", "boundary_visible.kml"} <= names
+    seen = json.loads((tmp_path / "out" / "boundary_visible.geojson").read_text())
+    (feature,) = seen["features"]
+    assert feature["properties"]["role"] == "visible"
+    assert "sees from 30 m" in feature["properties"]["description"]
+    assert summary["ground_survey"]["offsets_m"][:2] == pytest.approx([40.1, -40.1], abs=0.5)
 
 
-def test_the_plume_flies_no_look_where_its_band_is_wide_only_because_the_field_is_flat():
+def test_the_plume_flies_no_look_where_the_field_is_flat_and_hands_over_the_ground_line():
     # the plume's two ends are where the band is widest (2.8x the median), 0.9-1.3 km
     # from where the loop closes: the loop read them, and the field is flat there, so a
     # look, priced before it is flown, would narrow their band by a third, not half;
@@ -66,9 +85,12 @@ def test_the_plume_flies_no_look_where_its_band_is_wide_only_because_the_field_i
     assert rings is not None and result.estimate_m is not None
     ground, visible = rings
     radius_m = math.sqrt(abs(signed_area(ground)) / math.pi)
-    assert result.path_length_m <= 1.3 * path_length_m(ground)
-    assert hausdorff_m(result.estimate_m, visible) <= 0.15 * radius_m
-    assert hausdorff_m(result.estimate_m, ground) <= 0.25 * radius_m
+    assert result.extra["estimate_from"] == "ground model"
+    # the loop, then rings 47 m outside, 47 m and 142 m inside the line seen
+    assert result.path_length_m <= 4.2 * path_length_m(ground)
+    assert hausdorff_m(result.estimate_m, ground) <= 0.65 * hausdorff_m(visible, ground)  # 0.57
+    assert 0.3 * radius_m > hausdorff_m(visible, ground) > 0.1 * radius_m  # the footprint's
+    assert result.metrics["band_coverage"] >= 0.9
 
 
 def test_check_refuses_a_mission_that_could_fly_off_its_map(tmp_path: Path, capsys):

@@ -30,6 +30,7 @@ def _figures(s: float, speed_m_s: float, rate_hz: float) -> tuple[float, float, 
     )
     result = simulate(mission)
     assert result.status.state.value == "closed", result.status.message
+    assert result.extra.get("estimate_from") != "ground model"  # the line seen: no survey
     radius_m = math.sqrt(result.metrics["true_area_m2"] / math.pi)
     return result.metrics["hausdorff_m"] / radius_m, result.metrics["perimeter_ratio"], mission
 
@@ -62,12 +63,16 @@ HOTSPOT = DEMO.parent / "field-hotspot.yaml"
 
 
 def _at_rate(rate_hz: float) -> tuple[float, float]:
-    """The field hotspot's H / R_eq and path / perimeter, offline, its detector read at
-    ``rate_hz`` (every other key as the file has it)."""
+    """The field hotspot's follower: H / R_eq of the line seen and path / perimeter, offline,
+    its detector read at ``rate_hz`` (every other key as the file has it). The loop alone:
+    no ground survey (at a reading every 3 s the ground model's line is 2x as far off as at
+    1 Hz, its band wider: docs/results/ground_model.md)."""
     raw = read_yaml(HOTSPOT)
     raw["sensor"]["rate_hz"] = rate_hz
+    raw["mission"]["tracker"]["contour"]["ground_survey"] = False
     result = simulate(load_mission(HOTSPOT, raw))
     assert result.status.state.value == "closed", result.status.message
+    assert result.extra.get("estimate_from") != "ground model"  # the line seen: no survey
     radius_m = math.sqrt(result.metrics["true_area_m2"] / math.pi)
     return result.metrics["hausdorff_m"] / radius_m, result.metrics["perimeter_ratio"]
 
