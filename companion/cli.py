@@ -25,6 +25,7 @@ from companion.config import (
     read_signing_key,
 )
 from companion.errors import FakeAutopilotFailed, LinkNotOpened, LinkUrlError
+from companion.line_description import closing_lines
 from companion.mavlink.url import listens_everywhere, off_host, parse_url
 
 __all__ = ["main"]
@@ -237,6 +238,8 @@ def _fly(args: argparse.Namespace) -> int:
     if "boundary_area_m2" in summary:
         print(f"  {region_line(summary)}")
     print(f"  {_band_line(summary)}")
+    for line in closing_lines(summary):
+        print(f"  {line}")
     rejected = summary.get("readings_rejected") or {}
     if rejected:
         print(f"  readings rejected: {rejected}")
@@ -413,6 +416,8 @@ def _replay(args: argparse.Namespace) -> int:
         print(f"  {line}")
     if "boundary_area_m2" in summary:
         print(f"  {region_line(summary)}")
+    for line in closing_lines(summary):
+        print(f"  {line}")
     return EXIT_OK if summary["outcome"] == "done" else EXIT_ABORTED
 
 
@@ -488,6 +493,8 @@ def _simulate(args: argparse.Namespace) -> int:
         )
     if "boundary_area_m2" in summary:
         print(f"  {region_line(summary)}")
+    for line in closing_lines(summary):
+        print(f"  {line}")
     if status.message:
         print(f"  {status.message}")
     if result.partial is not None and result.estimate_m is None:

@@ -13,12 +13,14 @@ through pymap3d's ENU conversions from the mission's ``origin``.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import importlib.metadata
 import json
 import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+from xml.sax.saxutils import escape
 
 import matplotlib
 
@@ -31,6 +33,12 @@ from matplotlib.path import Path as MplPath
 from numpy.typing import NDArray
 
 from companion.config import Origin
+from companion.line_description import (
+    LineFacts,
+    band_description,
+    line_description,
+    threshold_given,
+)
 from companion.tracking.base import PartialBoundary
 from companion.tracking.records import PathRow
 
@@ -72,6 +80,24 @@ def as_written(summary: dict[str, Any], origin: Origin, units: str) -> dict[str,
     out["site"] = {"lat_deg": origin.lat_deg, "lon_deg": origin.lon_deg, "alt_m": origin.alt_m}
     out["threshold"] = {"value": summary.get("beta"), "units": units}
     return out
+
+
+def describe(summary: dict[str, Any], facts: LineFacts, units: str, band_sigmas: float) -> None:
+    """Add to ``summary`` what its boundary is: the threshold as given, the line, the band.
+
+    ``threshold_given`` (``0.23 uSv/h at 1 m (94.63 cps at 30 m)``),
+    ``boundary_line`` (which line the polygon is) and ``band_description``
+    (how its band was made), from ``facts`` with the summary's own
+    ``estimate_from`` (:mod:`companion.line_description`).
+    """
+    facts = dataclasses.replace(facts, estimate_from=summary.get("estimate_from"))
+    given = threshold_given(facts, summary.get("beta"), units)
+    if given is not None:
+        summary["threshold_given"] = given
+    summary["boundary_line"] = line_description(facts)
+    summary["band_description"] = band_description(
+        facts.estimate_from, band_sigmas, summary.get("position_accuracy_m")
+    )
 
 
 def _properties(written: dict[str, Any]) -> dict[str, Any]:
@@ -147,9 +173,20 @@ def _partial_geojson(
     return {"type": "FeatureCollection", "features": [feature]}
 
 
-def _kml(ring_lonlat: FloatArray, name: str, *, line: bool = False) -> str:
-    """A KML document of one placemark: the closed region, or (``line``) an open line."""
+def _kml(
+    ring_lonlat: FloatArray,
+    name: str,
+    *,
+    line: bool = False,
+    properties: dict[str, Any] | None = None,
+) -> str:
+    """A KML document of one placemark: the closed region, or (``line``) an open line.
+
+    ``properties`` (the GeoJSON's) go in the placemark's ExtendedData, and
+    which line it is (``boundary_line``) in its description.
+    """
     coords = " ".join(f"{lon:.9f},{lat:.9f},0" for lon, lat in ring_lonlat)
+    description, data = _kml_data(properties or {})
     geometry = (
         f"<LineString><coordinates>{coords}</coordinates></LineString>"
         if line
@@ -159,11 +196,28 @@ def _kml(ring_lonlat: FloatArray, name: str, *, line: bool = False) -> str:
     return (
         '<?xml version="1.0" encoding="UTF-8"?>\n'
         '<kml xmlns="http://www.opengis.net/kml/2.2"><Document>'
-        f"<name>{name}</name><Placemark><name>{name}</name>"
+        f"<name>{escape(name)}</name><Placemark><name>{escape(name)}</name>"
+        f"{description}"
         "<Style><LineStyle><color>ff0000ff</color><width>2</width></LineStyle>"
         "<PolyStyle><color>400000ff</color></PolyStyle></Style>"
+        f"{data}"
         f"{geometry}</Placemark></Document></kml>\n"
     )
+
+
+def _kml_data(properties: dict[str, Any]) -> tuple[str, str]:
+    """A placemark's description (which line it is) and ExtendedData (every property)."""
+    if not properties:
+        return "", ""
+    said = "; threshold ".join(
+        str(properties[k]) for k in ("boundary_line", "threshold_given") if properties.get(k)
+    )
+    data = "".join(
+        f'<Data name="{escape(str(k))}"><value>{escape(str(v))}</value></Data>'
+        for k, v in properties.items()
+        if v is not None
+    )
+    return f"<description>{escape(said)}</description>", f"<ExtendedData>{data}</ExtendedData>"
 
 
 def write_outputs(
@@ -187,6 +241,7 @@ def write_outputs(
     units: str = "counts",
     band_sigmas: float = 2.0,
     track_m: Sequence[tuple[float, float]] | None = None,
+    line_facts: LineFacts | None = None,
 ) -> list[Path]:
     """Write every output file into ``out_dir``; return the paths written.
 
@@ -207,8 +262,12 @@ def write_outputs(
     length added to ``summary`` as
     ``partial_boundary_length_m``. ``fence_m`` (the geofence as a closed
     ring) and ``home_m`` (where the vehicle took off) are drawn where given:
-    a flight that stops at the fence says why on the map.
+    a flight that stops at the fence says why on the map. ``line_facts``
+    (the mission's: its height and threshold) says in ``summary`` and the
+    properties which line the boundary is (:func:`describe`).
     """
+    if line_facts is not None:
+        describe(summary, line_facts, units, band_sigmas)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
@@ -246,7 +305,7 @@ def write_outputs(
         p.write_text(json.dumps(geo, indent=1) + "\n", encoding="utf-8")
         written.append(p)
         p = out / "boundary.kml"
-        p.write_text(_kml(ring, title), encoding="utf-8")
+        p.write_text(_kml(ring, title, properties=props), encoding="utf-8")
         written.append(p)
     p = out / "summary.json"
     p.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n", encoding="utf-8")
@@ -324,7 +383,8 @@ def _write_partial(
     geo = _partial_geojson(lonlat, props, closed=closed)
     p_geo.write_text(json.dumps(geo, indent=1) + "\n", encoding="utf-8")
     p_kml = out / "boundary_partial.kml"
-    p_kml.write_text(_kml(lonlat, "boundary measured (not closed)", line=True), encoding="utf-8")
+    kml = _kml(lonlat, "boundary measured (not closed)", line=True, properties=props)
+    p_kml.write_text(kml, encoding="utf-8")
     return [p_csv, p_geo, p_kml]
 
 

@@ -15,9 +15,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from companion.config import MissionFile
+from companion.config import DoseThreshold, MissionFile
 from companion.estimation import region_measures, signed_area
 from companion.evaluation import path_length_m
+from companion.line_description import LineFacts
 from companion.mission.geofence import fence_ring_m
 from companion.mission.outcome import MissionOutcome
 from companion.tracking.base import BoundaryEstimate, PartialBoundary, Tracker
@@ -117,11 +118,20 @@ def mission_output_args(mission: MissionFile) -> dict[str, Any]:
     """What every writer of a mission's files passes ``write_outputs`` from the mission itself.
 
     The frame (``origin``), the start, the geofence's ring, the sensor's
-    units and the band's width in sigmas: a flight, a replay and a
-    simulation write them alike.
+    units, the band's width in sigmas and what the line is (its height and
+    threshold, :class:`~companion.line_description.LineFacts`): a flight, a
+    replay and a simulation write them alike.
     """
     m = mission.mission
+    dose = m.threshold if isinstance(m.threshold, DoseThreshold) else None
+    facts = LineFacts(
+        estimate_from=None,  # the summary's, when written
+        reading_height_m=m.altitude_m,
+        dose_threshold=None if dose is None else str(dose),
+        aerial=mission.sensor.calibration is not None,
+    )
     return {
+        "line_facts": facts,
         "origin": mission.origin,
         "start_m": m.start_m,
         "fence_m": fence_ring_m(m.geofence),

@@ -74,7 +74,7 @@ def test_the_schema_imports_nothing_else_of_the_companion():
 LAYERS: list[set[str]] = [
     {"errors", "config"},  # the mission file's schema, the exception tree
     {"evaluation", "estimation", "tracking", "mavlink"},  # the pure core; the MAVLink link
-    {"outputs"},  # the crew's files
+    {"outputs", "line_description"},  # the crew's files, and what their line is in words
     {"mission", "simulation"},  # the mission runner; the offline flight
     {"flight", "sweep"},  # the commands
     {"cli"},
