@@ -283,6 +283,9 @@ class MissionConfig(Frozen):
     acquire: AcquireConfig = AcquireConfig()
     estimator: EstimatorConfig = EstimatorConfig()
     altitude_m: Positive = 5.0  # above home
+    # the planned height (companion check): the ground's line wanted to this [m] ...
+    ground_accuracy_m: Positive | None = None
+    min_altitude_m: Positive | None = None  # ... never planned below this: obstacle clearance
     cruise_speed_m_s: Positive = 1.0
     sample_dwell_s: NonNegative = 0.4  # step mode: time spent measuring at each target
     time_budget_s: Positive = 1200.0
@@ -317,6 +320,17 @@ class MissionConfig(Frozen):
                 if xy is not None and not fence.contains(xy):
                     raise ValueError(f"{name} {tuple(xy)} is outside the geofence")
         limits = self.altitude_limits
+        if self.min_altitude_m is not None:
+            if self.altitude_m < self.min_altitude_m:
+                raise ValueError(
+                    f"altitude_m {self.altitude_m:g} is under min_altitude_m "
+                    f"{self.min_altitude_m:g} (the obstacle clearance)"
+                )
+            if not limits.min_m <= self.min_altitude_m <= limits.max_m:
+                raise ValueError(
+                    f"min_altitude_m {self.min_altitude_m:g} is outside altitude_limits "
+                    f"[{limits.min_m:g}, {limits.max_m:g}]"
+                )
         if not limits.min_m <= self.altitude_m <= limits.max_m:
             raise ValueError(
                 f"altitude_m {self.altitude_m:g} is outside altitude_limits "
@@ -364,6 +378,12 @@ class MissionFile(Frozen):
             raise ValueError(
                 f"mission.threshold: a dose rate ({threshold}) needs sensor.calibration, the "
                 "detector's counts per uSv/h, to become the counts the tracker follows"
+            )
+        if self.mission.ground_accuracy_m is not None and not isinstance(threshold, DoseThreshold):
+            raise ValueError(
+                "mission.ground_accuracy_m: the ground's line needs a dose-rate threshold "
+                "(mission.threshold: {value: 0.23, units: uSv/h}) read through "
+                "sensor.calibration; this threshold is the readings' own"
             )
         beta = self.beta()
         if beta is not None and _logs(self.mission) and beta <= COUNT_FLOOR:

@@ -17,6 +17,14 @@ from companion.flight.field_checks import (
     mission_warnings,
     reading_resolution,
 )
+from companion.flight.height_plan import (
+    CONTRAST,
+    HeightFigures,
+    HeightPlan,
+    counts_hold,
+    height_figures,
+    planned_height,
+)
 from companion.flight.pricing import (
     CONTOUR_TIME_RATIO,
     flown_speed_m_s,
@@ -153,8 +161,113 @@ def check(mission: MissionFile, *, resolved: bool = False, simulate_loop: bool =
                 "larger detector (the counts a reading), or choose a level where the field is "
                 "steeper"
             )
+    lines.extend(_height_lines(mission))
     lines.extend(f"warning: {w}" for w in mission_warnings(mission))
     return "\n".join(lines)
+
+
+def _height_lines(mission: MissionFile) -> list[str]:
+    """The footprint's offset, the band expected, the counts, and the height that meets
+    ``mission.ground_accuracy_m``, for a dose-rate threshold read through a calibration."""
+    m = mission.mission
+    here = height_figures(mission, m.altitude_m)
+    if here is None:
+        return []
+    dose = f"{m.threshold} line"
+    lines = [f"footprint at {m.altitude_m:g} m: {here.fwhm_m:.0f} m wide (FWHM)"]
+    if here.from_field:
+        lines[0] += (
+            f"; the line seen lies off the ground's {dose} by {here.offset_hausdorff_m:.1f} m "
+            f"at most, {here.offset_mean_m:.1f} m on average (measured: the file's sim.field "
+            f"seen through the detector's kernel at {m.altitude_m:g} m, against its ground)"
+        )
+    else:
+        why = (
+            "the file has no sim.field"
+            if here.source == "no sim.field"
+            else "the file's sim.field has no closed line at the threshold"
+        )
+        lines[0] += (
+            f"; {why} to measure the offset on: the line seen may lie up to about half of "
+            f"it, {here.offset_hausdorff_m:.0f} m, off the ground's {dose} where the ground "
+            "changes within a footprint (a figure from the kernel alone)"
+        )
+    if here.band_m is not None and here.reading_sigma_m is not None:
+        readings = here.fwhm_m / (flown_speed_m_s(mission) / mission.sensor.rate_hz)
+        lines.append(
+            f"band expected: +/- {here.band_m:.1f} m, an estimate from the counts alone (one "
+            f"reading places the line to +/- {here.reading_sigma_m:.3g} m, and the "
+            f"{readings:.0f} readings over one footprint's width see the same ground: "
+            "2 sigma / sqrt of them); the band flown is wider where the footprint hides the "
+            "ground (a lobe narrower than it) and is measured in flight, this is not"
+        )
+    lines.extend(_counts_lines(mission, here))
+    plan = planned_height(mission)
+    if plan is not None:
+        lines.extend(_plan_lines(mission, plan))
+    return lines
+
+
+def _counts_lines(mission: MissionFile, here: HeightFigures) -> list[str]:
+    """What the counts at the threshold tell, and a warning where they cannot hold it."""
+    speed_m_s = flown_speed_m_s(mission)
+    ok, need_s, fastest_m_s = counts_hold(here, speed_m_s)
+    over_s = here.fwhm_m / speed_m_s
+    said = (
+        f"counts: {here.beta_cps:.3g} cps at the threshold, {here.ground_cps:.3g} of them the "
+        f"ground's: {need_s:.3g} s of readings tell it from {100 * CONTRAST:g} % either side, "
+        f"and one footprint is flown in {over_s:.3g} s at {speed_m_s:g} m/s"
+    )
+    if ok:
+        return [said]
+    return [
+        said,
+        f"warning: the counts at {here.height_m:g} m cannot hold the boundary: one footprint's "
+        f"readings do not tell the threshold from {100 * CONTRAST:g} % either side; fly at most "
+        f"{fastest_m_s:.2g} m/s, or lower, or carry a larger detector (a RadiaCode-class probe "
+        "reads 30-77 cps per uSv/h at 1 m, a 2x2-inch NaI 1,400: sensor.calibration)",
+    ]
+
+
+def _plan_lines(mission: MissionFile, plan: HeightPlan) -> list[str]:
+    """The height that meets ``mission.ground_accuracy_m``, and what stops it."""
+    m = mission.mission
+    floor = (
+        f"min_altitude_m {plan.lowest_m:g}"
+        if m.min_altitude_m is not None
+        else f"altitude_limits.min_m {plan.lowest_m:g}"
+    )
+    if plan.height_m is None:
+        low = plan.at_lowest
+        return [
+            f"warning: mission.ground_accuracy_m {plan.accuracy_m:g}: no height at or above "
+            f"{floor} m meets it: from {plan.lowest_m:g} m the line seen lies "
+            f"{low.offset_hausdorff_m:.1f} m off the ground's, its band +/- "
+            f"{low.band_m or 0.0:.1f} m; a ground model that deconvolves the footprint may do "
+            "better (measure it: companion simulate)"
+        ]
+    how = (
+        "its offset plus its band"
+        if plan.at_lowest.from_field
+        else "half the footprint's width, a figure from the kernel alone"
+    )
+    lines = [
+        f"height: mission.ground_accuracy_m {plan.accuracy_m:g} is met by the line seen from at "
+        f"most {plan.height_m:g} m ({how}; not under {floor} m); the mission flies at "
+        f"{m.altitude_m:g} m"
+    ]
+    if m.altitude_m > plan.height_m + 0.05:
+        lines.append(
+            f"warning: mission.altitude_m {m.altitude_m:g} is over the {plan.height_m:g} m that "
+            f"meets mission.ground_accuracy_m {plan.accuracy_m:g}: the line seen from there is "
+            f"off the ground's by up to {height_figures(mission, m.altitude_m).seen_error_m:.1f} m"  # type: ignore[union-attr]
+        )
+    planned = height_figures(mission, plan.height_m)
+    if planned is not None and planned.height_m != m.altitude_m:
+        speed_m_s = flown_speed_m_s(mission)
+        if not counts_hold(planned, speed_m_s)[0]:
+            lines.extend(_counts_lines(mission, planned)[1:])
+    return lines
 
 
 def _scale_lines(mission: MissionFile) -> list[str]:
