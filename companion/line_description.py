@@ -150,9 +150,11 @@ def threshold_given(facts: LineFacts, beta: float | None, units: str) -> str | N
 def closing_lines(summary: dict[str, Any]) -> list[str]:
     """What a flight's closing lines say of its boundary: the line, the threshold, the band.
 
-    From the keys :func:`companion.outputs.describe` wrote; none where it wrote none.
+    From the keys :func:`companion.outputs.describe` wrote; the line and its
+    band only where a boundary (closed or partial) was drawn.
 
-    >>> for line in closing_lines({"boundary_line": "ground, at 1 m, from readings at 30 m, "
+    >>> for line in closing_lines({"boundary_area_m2": 1e5,
+    ...         "boundary_line": "ground, at 1 m, from readings at 30 m, "
     ...         "footprint modelled", "threshold_given": "0.23 uSv/h at 1 m (94.63 cps at 30 m)",
     ...         "band_description": "+/- 2 sigma of ..."}):
     ...     print(line)
@@ -160,8 +162,12 @@ def closing_lines(summary: dict[str, Any]) -> list[str]:
     threshold: 0.23 uSv/h at 1 m (94.63 cps at 30 m)
     band made: +/- 2 sigma of ...
     """
-    said = (("boundary", "boundary_line"), ("threshold", "threshold_given"))
-    lines = [f"{name}: {summary[key]}" for name, key in said if summary.get(key)]
-    if summary.get("band_description"):
+    drawn = "boundary_area_m2" in summary or "partial_boundary_length_m" in summary
+    lines = []
+    if drawn and summary.get("boundary_line"):
+        lines.append(f"boundary: {summary['boundary_line']}")
+    if summary.get("threshold_given"):
+        lines.append(f"threshold: {summary['threshold_given']}")
+    if drawn and summary.get("band_description"):
         lines.append(f"band made: {summary['band_description']}")
     return lines

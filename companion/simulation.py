@@ -367,6 +367,8 @@ def _fly_continuous(
     second_look = getattr(tracker, "second_look", None)
     if second_look:
         result.extra["second_look"] = dict(second_look)
+    if getattr(tracker, "fence", None) is not None:
+        result.extra["targets_planned_at_fence"] = tracker.fence_planned  # type: ignore[attr-defined]
     width = None if found is None else found.half_width_m()
     if width is not None:
         result.extra["band_half_width_mean_m"] = float(width.mean())

@@ -93,7 +93,12 @@ def check(mission: MissionFile, *, resolved: bool = False, simulate_loop: bool =
             "at each end of a line)"
         )
     elif (loop := loop_estimate(mission, simulate_loop=simulate_loop)) is None:
-        line = "loop: its length is unknown until flown (the file has no sim.field to fly it on)"
+        line = (
+            "loop: its length is unknown until flown (the file's sim.field has no closed "
+            "boundary at the threshold near the start: see the warnings)"
+            if "field" in mission.sim.model_fields_set
+            else "loop: its length is unknown until flown (the file has no sim.field to fly it on)"
+        )
         if m.tracker.method == "contour":
             line += (
                 f"; plan on about {CONTOUR_TIME_RATIO / speed_m_s:.1f} s per metre of "

@@ -36,15 +36,19 @@ FloatArray = NDArray[np.float64]
 
 
 def estimate_details(tracker: Tracker) -> dict[str, Any]:
-    """The contour follower's second looks and where its boundary came from, for a summary.
+    """The contour follower's second looks, where its boundary came from and the look-ahead
+    targets its geofence moved (``targets_planned_at_fence``), for a summary.
 
-    Other trackers have neither: an empty record, None and "".
+    Other trackers have none: an empty record, None and "".
     """
-    return {
+    details = {
         "second_look": dict(getattr(tracker, "second_look", {})),
         "estimate_from": getattr(tracker, "estimate_from", None),
         "estimate_note": getattr(tracker, "estimate_note", ""),
     }
+    if getattr(tracker, "fence", None) is not None:  # the follower plans inside its fence
+        details["targets_planned_at_fence"] = getattr(tracker, "fence_planned", 0)
+    return details
 
 
 def position_band_m(mission: MissionFile, accuracy_m: float | None) -> float:

@@ -195,6 +195,7 @@ def make_tracker(mission: MissionFile) -> Tracker:
             speed_m_s=m.cruise_speed_m_s,
             scale=m.scale_m or 1.0,
             counts_per_unit=mission.sensor.counts_per_unit,
+            fence=m.geofence,
         )
     if m.tracker.method == "lawnmower":
         return LawnmowerTracker(

@@ -78,6 +78,8 @@ from companion.config import ContourConfig, EstimatorConfig
 from companion.tracking.base import BoundaryEstimate
 from companion.tracking.contour_estimate import COUNT_FLOOR, MIN_GRADIENT_PER_M, BandedFit
 from companion.tracking.contour_looks import PLANNED_AT_EDGE, SECOND_LOOK_TAIL_M, SecondLooks
+from companion.tracking.contour_search import Search, search_end
+from companion.tracking.fence_plan import Fence, at_fence, planned_target
 from companion.tracking.records import (
     NO_LEVEL_AT_START,
     Measurement,
@@ -111,7 +113,6 @@ TANGENT_MIN_SPAN = 0.3  # ... fitted once the points span this fraction of the w
 # estimate, a stretch with no reading) fail too where the loop cut a lobe off, which
 # is what a second look mends, so they are judged on the final estimate (_close)
 CLOSURE_CHECKS = ("path_covers_perimeter",)
-SEEK_TIME_FACTOR = 3.0  # the search along the gradient ends after this x its length at cruise
 AT_COUNT_FLOOR = (
     f"beta = {{beta:g}} is at or under {COUNT_FLOOR:g} count, where the field model of ln "
     f"counts floors every reading: no boundary to follow there; give mission.threshold over "
@@ -231,6 +232,9 @@ class ContourTracker(SecondLooks):
         The counts one unit of reading stands for (the sensor's period, for a
         reading in cps: :attr:`~companion.config.SensorConfig.counts_per_unit`):
         the field model's noise.
+    fence
+        The geofence (``mission.geofence``): the look-ahead is planned inside
+        it, and a search along the gradient ends at it (``fence_plan``).
     """
 
     def __init__(
@@ -242,8 +246,12 @@ class ContourTracker(SecondLooks):
         speed_m_s: float = 1.0,
         scale: float = 1.0,
         counts_per_unit: float = 1.0,
+        fence: Fence | None = None,
     ) -> None:
         self.mode: Literal["step", "continuous"] = "continuous"
+        self.fence = fence  # the look-ahead is planned inside it (fence_plan)
+        self.fence_planned = 0  # look-ahead targets the fence moved
+        self._seek_turn_rad = 0.0  # the search's heading turned, net
         self.cfg = cfg
         self.speed_m_s = speed_m_s
         self.scale = scale
@@ -391,16 +399,19 @@ class ContourTracker(SecondLooks):
     # -- phases -----------------------------------------------------------------
 
     def _ahead(self, m: Measurement) -> PositionTarget:
-        x, y = m.xy_m
-        look = self.cfg.lookahead_m
         speed_m_s = None
         if self.phase == "second_look":
             speed_m_s = self.cfg.second_look_speed_fraction * self.speed_m_s
-        return PositionTarget(
-            (x + look * math.cos(self.heading_rad), y + look * math.sin(self.heading_rad)),
-            measure=False,
-            speed_m_s=speed_m_s,
+        xy, moved = planned_target(
+            self.fence,
+            m.xy_m,
+            self.heading_rad,
+            self.cfg.lookahead_m,
+            steer=self.phase != "seek",  # a search climbs the gradient, or stops at the fence
+            prefer=self._last_turn_rad,
         )
+        self.fence_planned += moved
+        return PositionTarget(xy, measure=False, speed_m_s=speed_m_s)
 
     def _turn_towards(self, desired_rad: float, dt: float) -> None:
         limit = self.cfg.max_turn_rate_rad_s * dt
@@ -409,6 +420,8 @@ class ContourTracker(SecondLooks):
         self._last_turn_rad = turn
         if self.phase in ("follow", "second_look"):
             self.turn_rad += turn
+        elif self.phase == "seek":
+            self._seek_turn_rad += turn
 
     def _probe(self, m: Measurement) -> None:
         """Fly a small circle through x0 until the readings span both directions."""
@@ -461,28 +474,24 @@ class ContourTracker(SecondLooks):
             self.state = TrackerState.TRACKING
             self._begin_loop(m, gradient)
             return
-        if self.path_m - self._seek_start_path_m > self.cfg.search_max_m:
-            self._finish(
-                TrackerState.NO_REGION,
-                f"no crossing of beta={self.beta:g} within {self.cfg.search_max_m:g} m "
-                "along the gradient",
-            )
-            return
-        # the search's time, too: a vehicle held back (a target the geofence moves
-        # inside, a speed limit) covers no path, and would search until its battery ran low
-        search_s = SEEK_TIME_FACTOR * self.cfg.search_max_m / self.speed_m_s
-        if m.t - self._seek_start_t > search_s:
-            self._finish(
-                TrackerState.NO_REGION,
-                f"no crossing of beta={self.beta:g} in {search_s:.0f} s of search along the "
-                f"gradient ({self.path_m - self._seek_start_path_m:.1f} m flown of "
-                f"{self.cfg.search_max_m:g} m: held back, by the geofence or a speed limit?)",
-            )
-            return
         self._turn_towards(
             math.atan2(self._seek_sign * gradient[1], self._seek_sign * gradient[0]), dt
         )
         self._target = self._ahead(m)
+        why = search_end(
+            Search(
+                self.beta,
+                self.path_m - self._seek_start_path_m,
+                self.cfg.search_max_m,
+                m.t - self._seek_start_t,
+                self.speed_m_s,
+                self._seek_turn_rad,
+                self.fence is not None
+                and at_fence(m.xy_m, self._target.xy_m, self.cfg.lookahead_m),
+            )
+        )
+        if why is not None:
+            self._finish(TrackerState.NO_REGION, why)
 
     def _begin_loop(self, m: Measurement, gradient: FloatArray) -> None:
         self.phase = "follow"
