@@ -422,9 +422,9 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from companion.flight import check, map_gap
+    from companion.flight import check, map_gap, scaled_to_region
 
-    mission = load_mission(args.mission)
+    mission = scaled_to_region(args.mission, load_mission(args.mission))
     gap = map_gap(mission)
     if gap is not None:
         raise ConfigError(args.mission, "sim.field.raster", gap)
@@ -437,7 +437,11 @@ class UsageError(Exception):
 
 
 def _load(path: Path, method: str | None, seed: int | None) -> MissionFile:
-    mission = load_mission(path)
+    from companion.flight import scale_warning, scaled_to_region
+
+    mission = scaled_to_region(path, load_mission(path))
+    if (warning := scale_warning(mission)) is not None:
+        print(f"warning: {warning}")
     return mission.with_overrides(method=method, seed=seed)  # type: ignore[arg-type]
 
 

@@ -12,8 +12,9 @@ Each command, its module::
 ``fly`` and ``demo`` share one flight over a link (``over_link.py``). What a
 flight costs is priced in ``pricing.py`` and what would go wrong on the
 simulated field found in ``field_checks.py``: both pure, neither beside a
-subprocess. The CLI (``companion/cli.py``) parses and prints; it calls the
-names below.
+subprocess; a mission's scale from its simulated region in ``region_scale.py``,
+the height it flies in ``height_plan.py``. The CLI (``companion/cli.py``)
+parses and prints; it calls the names below.
 """
 
 from companion.flight.briefing import check
@@ -24,6 +25,7 @@ from companion.flight.onboard import fly, read_truth, resume_from
 from companion.flight.over_link import FlightLimits, outcome_exit_code
 from companion.flight.playback import Replayed, replay, replay_record
 from companion.flight.pricing import Overheads, flown_speed_m_s, narrow_mouths, overheads
+from companion.flight.region_scale import scale_warning, scaled_to_region
 from companion.flight.rehearsal import demo
 
 __all__ = [
@@ -46,5 +48,7 @@ __all__ = [
     "replay",
     "replay_record",
     "resume_from",
+    "scale_warning",
+    "scaled_to_region",
     "simulate_to",
 ]

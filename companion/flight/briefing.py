@@ -34,6 +34,7 @@ from companion.flight.pricing import (
     simulated_home_m,
     survey_estimate,
 )
+from companion.flight.region_scale import scale_warning
 
 __all__ = ["check"]
 
@@ -168,6 +169,8 @@ def check(mission: MissionFile, *, resolved: bool = False, simulate_loop: bool =
             )
     lines.extend(_height_lines(mission))
     lines.extend(f"warning: {w}" for w in mission_warnings(mission))
+    if (far := scale_warning(mission)) is not None:
+        lines.append(f"warning: {far}")
     return "\n".join(lines)
 
 
