@@ -24,11 +24,13 @@ from companion.tracking.contour_looks import SECOND_LOOK_TAIL_M
 
 __all__ = [
     "CONTOUR_TIME_RATIO",
+    "LOOP_RATE_TABLE",
     "Overheads",
     "coarse_m",
     "field_of",
     "flown_speed_m_s",
     "loop_estimate",
+    "loop_ratio",
     "narrow_mouths",
     "overheads",
     "return_estimate",
@@ -47,10 +49,21 @@ _SETTLE_ALLOWANCE_S = 1.0
 # about this long after its reading (docs/contour.md, "The link's delay") [s].
 _LINK_DELAY_S = 0.1
 # The contour follower's tracking time over perimeter / cruise through MAVLink,
-# rounded up from its 5x runs (1.6-2.3x, second looks and all), to plan on ...
+# rounded up from its 5x runs (1.6-2.3x, second looks and all), to plan on where
+# no perimeter is known (no sim.field) ...
 CONTOUR_TIME_RATIO = 2.0
-# ... and their median (run 9: docs/results/contour_mavlink.md), to estimate with
-_CONTOUR_LOOP_RATIO = 1.8
+# ... and, where the perimeter is known, the loop's time to its first closure x cruise
+# over the perimeter check prices, by the readings in one scale length (s / (cruise /
+# sensor rate)): measured offline with the link's 0.1 s delay on the bundled missions by
+# benchmarks/loop_rate.py (issue 33). The paper's scenes, 5-10 readings a scale length,
+# fly 1.10-1.78x (median 1.71, of demo, scene-background, -elongated, -lobes, -neck,
+# -notch, -small); the field missions, 15-20, fly 1.23x (field-plume) and 1.25x
+# (field-hotspot; through MAVLink 1.22x). The ratio does not follow s / perimeter
+# (0.04-0.35 on both: demo's 0.099 flies 1.71x, field-hotspot's 0.108 1.25x): a loop
+# read more finely across a scale weaves less. field-eanr (its readings cannot hold
+# the boundary: 11.6x, suspect) is left out. Between the two measured regimes the
+# ratio is interpolated, outside them held.
+LOOP_RATE_TABLE = ((10.0, 1.71), (15.0, 1.24))  # (readings per s, loop ratio)
 # A mouth narrower than the follower's look-ahead is cut across, and the bay
 # behind it re-flown in a second look: its way there and the bay at half
 # cruise, measured at 1.2-1.3x the bay's length over cruise (the neck's and
@@ -153,8 +166,8 @@ def loop_estimate(
     [s] that checking second looks may take (0 if none is priced); None if unknown.
 
     Step mode is flown offline (cheap: the polar trackers do little per
-    step); the contour follower's loop at its measured rate through MAVLink,
-    ``_CONTOUR_LOOP_RATIO`` times the perimeter over the speed, unless
+    step); the contour follower's loop at its measured rate, :func:`loop_ratio`
+    times the perimeter over the speed, unless
     ``simulate_loop`` flies it offline (second looks and all: exact for the
     offline follower, but seconds to a minute of compute).
     """
@@ -187,9 +200,9 @@ def loop_estimate(
         # fly it offline with the link's delay, second looks and all
         flown = simulate(mission, score=False, timing=SensorTiming(command_delay_s=_LINK_DELAY_S))
         return perimeter, flown.flight_time_s, f"{m.tracker.method}, flown offline", 0.0
-    rate = "the contour follower's" if m.tracker.method == "contour" else "the follower's"
-    loop_s = _CONTOUR_LOOP_RATIO * perimeter / speed_m_s
-    how = f"{rate} median rate through MAVLink"
+    readings = (m.scale_m or 1.0) / (speed_m_s / mission.sensor.rate_hz)  # in one scale
+    loop_s = loop_ratio(readings) * perimeter / speed_m_s
+    how = f"the contour follower's measured rate at {readings:.3g} readings a scale length"
     contour = m.tracker.contour
     checking_s = 0.0
     if m.tracker.method == "contour" and contour.second_look and contour.second_look_count:
@@ -197,6 +210,19 @@ def loop_estimate(
         loop_s += mending_s + checking_s
         how += said
     return perimeter, loop_s, how + "; --simulate flies it offline", checking_s
+
+
+def loop_ratio(readings_per_scale: float) -> float:
+    """The follower's loop time x cruise over the perimeter, by the readings a scale length.
+
+    From :data:`LOOP_RATE_TABLE` (measured: benchmarks/loop_rate.py),
+    interpolated between its regimes and held outside them.
+
+    >>> loop_ratio(5.0), loop_ratio(20.0), round(loop_ratio(12.5), 3)
+    (1.71, 1.24, 1.475)
+    """
+    xs, ratios = zip(*LOOP_RATE_TABLE, strict=True)
+    return float(np.interp(readings_per_scale, xs, ratios))
 
 
 def _second_looks(
