@@ -64,7 +64,7 @@ def test_the_readmes_first_survey_is_a_valid_mission_that_check_prices_as_writte
     assert mission.sim.vehicle.home_m == (-6.0, -6.0)
     priced = check(mission)
     found = re.search(r"estimated flight: (\d+) s", priced)
-    assert found is not None and "prices the loop too: 92 s, or 79 s" in section
-    assert abs(int(found.group(1)) - 92) <= 2, priced
-    assert "flies none: 79 s" in priced, priced
+    assert found is not None and "prices the loop too: 90 s, or 76 s" in section
+    assert abs(int(found.group(1)) - 90) <= 2, priced
+    assert "flies none: 76 s" in priced, priced
     assert yaml.safe_load(site)["name"] == "yard-hotspot"
