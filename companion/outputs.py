@@ -148,7 +148,9 @@ def _geojson(
     if band_lonlat is not None:
         inner, outer = band_lonlat
         k = f"{band_sigmas:g}-sigma"
-        common = {"mission_name": properties.get("mission_name"), "band_sigmas": band_sigmas}
+        # which line the band is about, and how it was made: the estimate's words
+        said = ("mission_name", "boundary_line", "band_description")
+        common = {k: properties.get(k) for k in said} | {"band_sigmas": band_sigmas}
         if inner is not None:  # none where the band is wider than the region
             description = f"inner ring of the boundary's {k} band: the boundary runs outside it"
             features.append(

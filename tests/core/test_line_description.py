@@ -42,7 +42,7 @@ def test_the_band_says_what_made_it_and_the_position_share():
     assert band_description(None, 2.0, 1.0) == "no band: this tracker gives none"
 
 
-def _write(tmp_path: Path, estimate_from: str) -> tuple[dict, dict, ET.Element]:
+def _write(tmp_path: Path, estimate_from: str, band: bool = False) -> tuple[dict, dict, ET.Element]:
     t = np.linspace(0.0, 2.0 * np.pi, 60)
     ring = np.c_[300.0 * np.cos(t), 200.0 * np.sin(t)]
     summary = {"beta": 94.63, "estimate_from": estimate_from, "position_accuracy_m": 1.0,
@@ -53,6 +53,7 @@ def _write(tmp_path: Path, estimate_from: str) -> tuple[dict, dict, ET.Element]:
         summary=summary,
         path=[(0.0, 0.0, 90.0), (1.0, 0.0, 95.0), (2.0, 0.0, 99.0)],
         estimate_m=ring,
+        band_m=(0.9 * ring, 1.1 * ring) if band else None,
         units="cps",
         line_facts=AERIAL,
     )
@@ -85,3 +86,13 @@ def test_the_closing_lines_say_the_same(tmp_path: Path):
     assert lines[0].startswith("boundary: as seen from 30 m")
     assert lines[1] == "threshold: 0.23 uSv/h at 1 m (94.63 cps at 30 m)"
     assert lines[2].startswith("band made: +/- 2 sigma of the field model's")
+
+
+def test_the_bands_rings_say_which_line_they_are_the_band_of(tmp_path: Path):
+    _write(tmp_path, "level set", band=True)
+    features = json.loads((tmp_path / "boundary.geojson").read_text())["features"]
+    estimate, inner, outer = (f["properties"] for f in features)
+    for ring in (inner, outer):
+        assert ring["boundary_line"] == estimate["boundary_line"]
+        assert ring["band_description"] == estimate["band_description"]
+        assert ring["boundary_line"].startswith("as seen from 30 m")
