@@ -25,6 +25,7 @@ from companion.config import (
     read_signing_key,
 )
 from companion.errors import FakeAutopilotFailed, LinkNotOpened, LinkUrlError
+from companion.line_description import closing_lines
 from companion.mavlink.url import listens_everywhere, off_host, parse_url
 
 __all__ = ["main"]
@@ -237,6 +238,8 @@ def _fly(args: argparse.Namespace) -> int:
     if "boundary_area_m2" in summary:
         print(f"  {region_line(summary)}")
     print(f"  {_band_line(summary)}")
+    for line in closing_lines(summary):
+        print(f"  {line}")
     rejected = summary.get("readings_rejected") or {}
     if rejected:
         print(f"  readings rejected: {rejected}")
@@ -413,13 +416,15 @@ def _replay(args: argparse.Namespace) -> int:
         print(f"  {line}")
     if "boundary_area_m2" in summary:
         print(f"  {region_line(summary)}")
+    for line in closing_lines(summary):
+        print(f"  {line}")
     return EXIT_OK if summary["outcome"] == "done" else EXIT_ABORTED
 
 
 def _check(args: argparse.Namespace) -> int:
-    from companion.flight import check, map_gap
+    from companion.flight import check, map_gap, scaled_to_region
 
-    mission = load_mission(args.mission)
+    mission = scaled_to_region(args.mission, load_mission(args.mission))
     gap = map_gap(mission)
     if gap is not None:
         raise ConfigError(args.mission, "sim.field.raster", gap)
@@ -432,7 +437,11 @@ class UsageError(Exception):
 
 
 def _load(path: Path, method: str | None, seed: int | None) -> MissionFile:
-    mission = load_mission(path)
+    from companion.flight import scale_warning, scaled_to_region
+
+    mission = scaled_to_region(path, load_mission(path))
+    if (warning := scale_warning(mission)) is not None:
+        print(f"warning: {warning}")
     return mission.with_overrides(method=method, seed=seed)  # type: ignore[arg-type]
 
 
@@ -488,6 +497,8 @@ def _simulate(args: argparse.Namespace) -> int:
         )
     if "boundary_area_m2" in summary:
         print(f"  {region_line(summary)}")
+    for line in closing_lines(summary):
+        print(f"  {line}")
     if status.message:
         print(f"  {status.message}")
     if result.partial is not None and result.estimate_m is None:

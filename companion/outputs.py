@@ -13,12 +13,14 @@ through pymap3d's ENU conversions from the mission's ``origin``.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import importlib.metadata
 import json
 import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+from xml.sax.saxutils import escape
 
 import matplotlib
 
@@ -31,6 +33,12 @@ from matplotlib.path import Path as MplPath
 from numpy.typing import NDArray
 
 from companion.config import Origin
+from companion.line_description import (
+    LineFacts,
+    band_description,
+    line_description,
+    threshold_given,
+)
 from companion.tracking.base import PartialBoundary
 from companion.tracking.records import PathRow
 
@@ -72,6 +80,24 @@ def as_written(summary: dict[str, Any], origin: Origin, units: str) -> dict[str,
     out["site"] = {"lat_deg": origin.lat_deg, "lon_deg": origin.lon_deg, "alt_m": origin.alt_m}
     out["threshold"] = {"value": summary.get("beta"), "units": units}
     return out
+
+
+def describe(summary: dict[str, Any], facts: LineFacts, units: str, band_sigmas: float) -> None:
+    """Add to ``summary`` what its boundary is: the threshold as given, the line, the band.
+
+    ``threshold_given`` (``0.23 uSv/h at 1 m (94.63 cps at 30 m)``),
+    ``boundary_line`` (which line the polygon is) and ``band_description``
+    (how its band was made), from ``facts`` with the summary's own
+    ``estimate_from`` (:mod:`companion.line_description`).
+    """
+    facts = dataclasses.replace(facts, estimate_from=summary.get("estimate_from"))
+    given = threshold_given(facts, summary.get("beta"), units)
+    if given is not None:
+        summary["threshold_given"] = given
+    summary["boundary_line"] = line_description(facts)
+    summary["band_description"] = band_description(
+        facts.estimate_from, band_sigmas, summary.get("position_accuracy_m")
+    )
 
 
 def _properties(written: dict[str, Any]) -> dict[str, Any]:
@@ -122,7 +148,9 @@ def _geojson(
     if band_lonlat is not None:
         inner, outer = band_lonlat
         k = f"{band_sigmas:g}-sigma"
-        common = {"mission_name": properties.get("mission_name"), "band_sigmas": band_sigmas}
+        # which line the band is about, and how it was made: the estimate's words
+        said = ("mission_name", "boundary_line", "band_description")
+        common = {k: properties.get(k) for k in said} | {"band_sigmas": band_sigmas}
         if inner is not None:  # none where the band is wider than the region
             description = f"inner ring of the boundary's {k} band: the boundary runs outside it"
             features.append(
@@ -147,9 +175,20 @@ def _partial_geojson(
     return {"type": "FeatureCollection", "features": [feature]}
 
 
-def _kml(ring_lonlat: FloatArray, name: str, *, line: bool = False) -> str:
-    """A KML document of one placemark: the closed region, or (``line``) an open line."""
+def _kml(
+    ring_lonlat: FloatArray,
+    name: str,
+    *,
+    line: bool = False,
+    properties: dict[str, Any] | None = None,
+) -> str:
+    """A KML document of one placemark: the closed region, or (``line``) an open line.
+
+    ``properties`` (the GeoJSON's) go in the placemark's ExtendedData, and
+    which line it is (``boundary_line``) in its description.
+    """
     coords = " ".join(f"{lon:.9f},{lat:.9f},0" for lon, lat in ring_lonlat)
+    description, data = _kml_data(properties or {})
     geometry = (
         f"<LineString><coordinates>{coords}</coordinates></LineString>"
         if line
@@ -159,11 +198,28 @@ def _kml(ring_lonlat: FloatArray, name: str, *, line: bool = False) -> str:
     return (
         '<?xml version="1.0" encoding="UTF-8"?>\n'
         '<kml xmlns="http://www.opengis.net/kml/2.2"><Document>'
-        f"<name>{name}</name><Placemark><name>{name}</name>"
+        f"<name>{escape(name)}</name><Placemark><name>{escape(name)}</name>"
+        f"{description}"
         "<Style><LineStyle><color>ff0000ff</color><width>2</width></LineStyle>"
         "<PolyStyle><color>400000ff</color></PolyStyle></Style>"
+        f"{data}"
         f"{geometry}</Placemark></Document></kml>\n"
     )
+
+
+def _kml_data(properties: dict[str, Any]) -> tuple[str, str]:
+    """A placemark's description (which line it is) and ExtendedData (every property)."""
+    if not properties:
+        return "", ""
+    said = "; threshold ".join(
+        str(properties[k]) for k in ("boundary_line", "threshold_given") if properties.get(k)
+    )
+    data = "".join(
+        f'<Data name="{escape(str(k))}"><value>{escape(str(v))}</value></Data>'
+        for k, v in properties.items()
+        if v is not None
+    )
+    return f"<description>{escape(said)}</description>", f"<ExtendedData>{data}</ExtendedData>"
 
 
 def write_outputs(
@@ -189,6 +245,7 @@ def write_outputs(
     track_m: Sequence[tuple[float, float]] | None = None,
     visible_m: FloatArray | None = None,
     altitude_m: float | None = None,
+    line_facts: LineFacts | None = None,
 ) -> list[Path]:
     """Write every output file into ``out_dir``; return the paths written.
 
@@ -214,7 +271,12 @@ def write_outputs(
     detector sees from its height: ``boundary_visible_local.csv``,
     ``boundary_visible.geojson`` and ``.kml`` (for comparison with maps drawn
     from the air, which are footprint-blurred), and drawn dashed.
+    ``line_facts``
+    (the mission's: its height and threshold) says in ``summary`` and the
+    properties which line the boundary is (:func:`describe`).
     """
+    if line_facts is not None:
+        describe(summary, line_facts, units, band_sigmas)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
@@ -252,7 +314,7 @@ def write_outputs(
         p.write_text(json.dumps(geo, indent=1) + "\n", encoding="utf-8")
         written.append(p)
         p = out / "boundary.kml"
-        p.write_text(_kml(ring, title), encoding="utf-8")
+        p.write_text(_kml(ring, title, properties=props), encoding="utf-8")
         written.append(p)
         if visible_m is not None:
             written.extend(_write_visible(out, visible_m, origin, record, title, altitude_m))
@@ -363,7 +425,8 @@ def _write_partial(
     geo = _partial_geojson(lonlat, props, closed=closed)
     p_geo.write_text(json.dumps(geo, indent=1) + "\n", encoding="utf-8")
     p_kml = out / "boundary_partial.kml"
-    p_kml.write_text(_kml(lonlat, "boundary measured (not closed)", line=True), encoding="utf-8")
+    kml = _kml(lonlat, "boundary measured (not closed)", line=True, properties=props)
+    p_kml.write_text(kml, encoding="utf-8")
     return [p_csv, p_geo, p_kml]
 
 

@@ -372,6 +372,8 @@ def _fly_continuous(
     survey = getattr(tracker, "ground_survey", None)
     if survey:
         result.extra["ground_survey"] = dict(survey)
+    if getattr(tracker, "fence", None) is not None:
+        result.extra["targets_planned_at_fence"] = tracker.fence_planned  # type: ignore[attr-defined]
     width = None if found is None else found.half_width_m()
     if width is not None:
         result.extra["band_half_width_mean_m"] = float(width.mean())

@@ -15,9 +15,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from companion.config import MissionFile
+from companion.config import DoseThreshold, MissionFile
 from companion.estimation import region_measures, signed_area
 from companion.evaluation import path_length_m
+from companion.line_description import LineFacts
 from companion.mission.geofence import fence_ring_m
 from companion.mission.outcome import MissionOutcome
 from companion.tracking.base import BoundaryEstimate, PartialBoundary, Tracker
@@ -35,16 +36,20 @@ FloatArray = NDArray[np.float64]
 
 
 def estimate_details(tracker: Tracker) -> dict[str, Any]:
-    """The contour follower's second looks and where its boundary came from, for a summary.
+    """The contour follower's second looks, where its boundary came from and the look-ahead
+    targets its geofence moved (``targets_planned_at_fence``), for a summary.
 
-    Other trackers have neither: an empty record, None and "".
+    Other trackers have none: an empty record, None and "".
     """
-    return {
+    details = {
         "second_look": dict(getattr(tracker, "second_look", {})),
         "ground_survey": dict(getattr(tracker, "ground_survey", {})),
         "estimate_from": getattr(tracker, "estimate_from", None),
         "estimate_note": getattr(tracker, "estimate_note", ""),
     }
+    if getattr(tracker, "fence", None) is not None:  # the follower plans inside its fence
+        details["targets_planned_at_fence"] = getattr(tracker, "fence_planned", 0)
+    return details
 
 
 def position_band_m(mission: MissionFile, accuracy_m: float | None) -> float:
@@ -120,11 +125,20 @@ def mission_output_args(mission: MissionFile) -> dict[str, Any]:
     """What every writer of a mission's files passes ``write_outputs`` from the mission itself.
 
     The frame (``origin``), the start, the geofence's ring, the sensor's
-    units and the band's width in sigmas: a flight, a replay and a
-    simulation write them alike.
+    units, the band's width in sigmas and what the line is (its height and
+    threshold, :class:`~companion.line_description.LineFacts`): a flight, a
+    replay and a simulation write them alike.
     """
     m = mission.mission
+    dose = m.threshold if isinstance(m.threshold, DoseThreshold) else None
+    facts = LineFacts(
+        estimate_from=None,  # the summary's, when written
+        reading_height_m=m.altitude_m,
+        dose_threshold=None if dose is None else str(dose),
+        aerial=mission.sensor.calibration is not None,
+    )
     return {
+        "line_facts": facts,
         "origin": mission.origin,
         "start_m": m.start_m,
         "fence_m": fence_ring_m(m.geofence),

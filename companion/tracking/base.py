@@ -204,6 +204,7 @@ def make_tracker(mission: MissionFile) -> Tracker:
             scale=m.scale_m or 1.0,
             counts_per_unit=mission.sensor.counts_per_unit,
             ground=ground_view(mission),
+            fence=m.geofence,
         )
     if m.tracker.method == "lawnmower":
         return LawnmowerTracker(
