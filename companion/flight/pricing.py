@@ -19,8 +19,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from companion.config import MissionFile
-from companion.tracking.base import make_tracker
+from companion.tracking.base import ground_view, make_tracker
 from companion.tracking.contour_looks import SECOND_LOOK_TAIL_M
+from companion.tracking.ground_survey import SurveyPlan
+from companion.tracking.ground_survey import describe as describe_survey
 
 __all__ = [
     "CONTOUR_TIME_RATIO",
@@ -48,6 +50,9 @@ _SETTLE_ALLOWANCE_S = 1.0
 # Continuous mode: through MAVLink each of the tracker's answers takes effect
 # about this long after its reading (docs/contour.md, "The link's delay") [s].
 _LINK_DELAY_S = 0.1
+SURVEY_JOIN_FACTOR = 1.06
+"""The ground survey flies its rings' length and the ways between them: 1.02-1.06x the rings
+offline on the field missions (their ``ground_survey.flown_path_m`` over ``planned_path_m``)."""
 # The contour follower's tracking time over perimeter / cruise through MAVLink,
 # rounded up from its 5x runs (1.6-2.3x, second looks and all), to plan on where
 # no perimeter is known (no sim.field) ...
@@ -209,7 +214,22 @@ def loop_estimate(
         mending_s, checking_s, said = _second_looks(mission, truth, perimeter)
         loop_s += mending_s + checking_s
         how += said
+    survey = ground_survey_plan(mission, truth)
+    if survey is not None:
+        loop_s += SURVEY_JOIN_FACTOR * survey.path_m / speed_m_s
+        how += f"; then the ground survey, {describe_survey(survey)}"
     return perimeter, loop_s, how + "; --simulate flies it offline", checking_s
+
+
+def ground_survey_plan(mission: MissionFile, seen_m: FloatArray) -> SurveyPlan | None:
+    """The ground survey a contour mission at field scale flies round ``seen_m``, the line
+    the detector sees (companion/tracking/ground_survey.py); None where it flies none."""
+    m = mission.mission
+    view = ground_view(mission)
+    if m.tracker.method != "contour" or not m.tracker.contour.ground_survey or view is None:
+        return None
+    plan = SurveyPlan.round(np.asarray(seen_m, dtype=np.float64), view.kernel)
+    return plan if plan.rings_m else None
 
 
 def loop_ratio(readings_per_scale: float) -> float:

@@ -31,7 +31,9 @@ def test_the_ratio_is_the_tables_between_and_held_outside():
 
 def test_check_prices_a_field_loop_at_its_rate_not_the_papers():
     field = check(load_mission(ROOT / "missions" / "field-hotspot.yaml"))
-    assert "1.2x perimeter / speed" in field and "20 readings a scale length" in field
+    assert "20 readings a scale length" in field
+    # and the ground survey after it: its two rings, 1,857 m, are priced on top (3.4x in all)
+    assert "then the ground survey, 2 rings at +40, -40 m from the line seen" in field
     paper = load_mission(ROOT / "missions" / "scene-background.yaml")
     priced = loop_estimate(paper)
     assert priced is not None
@@ -41,6 +43,10 @@ def test_check_prices_a_field_loop_at_its_rate_not_the_papers():
 
 def test_the_tables_field_rate_is_what_field_hotspot_flies_offline():
     mission = load_mission(ROOT / "missions" / "field-hotspot.yaml")
+    contour = mission.mission.tracker.contour.model_copy(update={"ground_survey": False})
+    tracker = mission.mission.tracker.model_copy(update={"contour": contour})
+    m = mission.mission.model_copy(update={"tracker": tracker})
+    mission = mission.model_copy(update={"mission": m})  # the loop alone: no ground survey
     found = simulated_boundary(mission)
     assert found is not None
     perimeter = path_length_m(found[1])
