@@ -68,22 +68,26 @@ def test_px4_over_udp_via_companion_demo(
 async def test_ardupilot_over_udp_in_process(tmp_path: Path) -> None:
     path = write_mission(tmp_path, UDP_MISSION)
     mission = load_mission(path)
-    # 10x, not 20x: fake and companion share this process's event loop, and at
-    # 20x a dwell of 0.2 s is 10 ms of wall time, which scheduling jitter alone
-    # can cost a reading (the flown Hausdorff distance then sat at 1.2x offline)
-    speedup = 10.0
+    # in lockstep (docs/mavlink.md): the fake's time waits for the companion's answer to
+    # each tick, so a host too busy for 20x (two copies of the suite at once) flies the
+    # same flight; without it a dwell of 0.2 s at 20x was 10 ms of wall time, which
+    # scheduling jitter alone could cost a reading
+    speedup = 20.0
     fake = FakeAutopilot(
         load_sim_mission(path),
         flavour=Flavour.ARDUPILOT,
         listen=["udpin:127.0.0.1:0"],
         speedup=speedup,
+        lockstep=True,
     )
     async with fake:
         _, port = fake.address("udpin:127.0.0.1:0")
         url = f"udpout:127.0.0.1:{port}"
-        async with MavLink.from_url(url, clock=AutopilotClock(speedup)) as link:
+        clock = AutopilotClock(speedup, lockstep=True)
+        async with MavLink.from_url(url, clock=clock) as link:
             with FlightRecord(tmp_path / "flight.jsonl") as record:
-                outcome = await MissionRunner(mission, link, record, say=lambda line: None).run()
+                runner = MissionRunner(mission, link, record, say=lambda line: None, lockstep=True)
+                outcome = await runner.run()
     assert outcome.phase is MissionPhase.DONE, outcome.events
     assert outcome.status is not None and outcome.status.state.value == "closed"
     assert fake.handler_errors == 0 and not fake.vehicle.armed
