@@ -6,11 +6,12 @@
 For each field mission, offline, with the mission's aerial detector and its
 Poisson counts:
 
-- the follower from ``--starts`` starts evenly round the ground's line: its
-  estimate (the visible line's) against the ground's line, its band's
-  coverage of the ground's line, and the ground model (`companion.tracking.ground`)
-  fitted to the loop's readings alone: its level set at the crew's threshold
-  and its band's coverage;
+- the follower from ``--starts`` starts evenly round the ground's line: the
+  line it flew round (the visible line's, ``visible_m``) against the ground's
+  line, the boundary it handed over (since session 23 the ground model's,
+  after the ground survey) and its band's coverage, and the ground model
+  (`companion.tracking.ground`) fitted here to every reading of the flight:
+  its level set at the crew's threshold and its band's coverage;
 - the lawnmower over the crew's box (the region's bounding box plus 25 % a
   side) at each of ``--spacings``: its kriged map's line of the readings, and
   the boundary it hands over, the ground model's (`LawnmowerTracker` with its
@@ -95,10 +96,12 @@ def follower(mission: MissionFile, start: tuple[float, float]) -> dict[str, Any]
     row["footprint_m"] = hausdorff_m(visible, truth)
     row["radius_m"] = math.sqrt(abs(signed_area(truth)) / math.pi)
     if result.estimate_m is not None:
-        row["visible_line_m"] = hausdorff_m(result.estimate_m, truth)
+        seen = result.estimate_m if result.visible_m is None else result.visible_m
+        row["visible_line_m"] = hausdorff_m(seen, truth)
+        row["handed_over_m"] = hausdorff_m(result.estimate_m, truth)
         if result.inner_m is not None and result.outer_m is not None:
-            row["visible_band_coverage"] = band_coverage(truth, result.inner_m, result.outer_m)
-        row["ground"] = ground_fit(mission, result.path, result.estimate_m, truth)
+            row["handed_over_coverage"] = band_coverage(truth, result.inner_m, result.outer_m)
+        row["ground"] = ground_fit(mission, result.path, seen, truth)
     return row
 
 
@@ -153,9 +156,9 @@ def main(argv: list[str] | None = None) -> int:
         truth, _ = truth_rings(mission_field(mission), mission.beta(), m.start_m, m.threshold)  # type: ignore[misc]
         name = Path(path).stem
         print(f"\n{name}: the follower (H / R_eq to the ground's line)\n")
-        print("| start | outcome | footprint | visible line | its band's coverage | "
-              "ground model | its band's coverage | fit s |")  # fmt: skip
-        print("|---|---|---|---|---|---|---|---|")
+        print("| start | outcome | footprint | the line seen | handed over | its band's "
+              "coverage | ground model of all | its band's coverage | fit s |")  # fmt: skip
+        print("|---|---|---|---|---|---|---|---|---|")
         for i, start in enumerate(starts_round(truth, args.starts, m.start_m)):
             row = follower(mission, start)
             rows.append({"mission": name, "method": "contour", "start": i, **row})
@@ -163,7 +166,8 @@ def main(argv: list[str] | None = None) -> int:
             print(
                 f"| {i} | {row['outcome']} | {_r(row['footprint_m'], radius)} "
                 f"| {_r(row.get('visible_line_m'), radius)} "
-                f"| {_c(row.get('visible_band_coverage'))} "
+                f"| {_r(row.get('handed_over_m'), radius)} "
+                f"| {_c(row.get('handed_over_coverage'))} "
                 f"| {_r(g.get('hausdorff_m'), radius)} | {_c(g.get('coverage'))} "
                 f"| {g.get('fit_s', math.nan):.1f} |",
                 flush=True,
@@ -186,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
         cover = [r["ground"]["coverage"] for r in follow if "coverage" in r.get("ground", {})]
         if cover:
             print(
-                "\nground model from the loop alone: coverage median "
+                "\nground model of every reading of the flight: coverage median "
                 f"{statistics.median(cover):.2f}"
             )
     if args.json is not None:
