@@ -60,6 +60,7 @@ from scipy.linalg import cho_factor, cho_solve, solve_triangular
 from scipy.special import exp1, j0
 
 from companion.config.dose import MIN_HEIGHT_M, REFERENCE_HEIGHT_M
+from companion.estimation import signed_area
 
 __all__ = [
     "DetectorKernel",
@@ -432,6 +433,11 @@ class GroundEstimate:
             return cls(ring, None, None, (xs, ys, mean, sd))
         inner = _nearest_ring(xs, ys, mean - sigmas * sd, threshold_uSv_h, ring)
         outer = _nearest_ring(xs, ys, mean + sigmas * sd, threshold_uSv_h, ring)
+        # a band's ring on the wrong side of the line is another line's (the one that
+        # belongs there ran off the grid): no ring rather than a wrong one
+        area = abs(signed_area(ring))
+        inner = None if inner is None or abs(signed_area(inner)) > area else inner
+        outer = None if outer is None or abs(signed_area(outer)) < area else outer
         return cls(ring, inner, outer, (xs, ys, mean, sd))
 
 
