@@ -17,6 +17,7 @@ a caller can catch the whole family in one clause and let bugs through::
     │   └── UnsupportedMode       a flight mode the autopilot has not got
     │                             (also ValueError)
     ├── FakeAutopilotFailed       demo's fake autopilot would not start
+    ├── SensorLost                the detector's source failed or would not open
     ├── CommandError              a COMMAND_LONG did not succeed
     │   ├── CommandDenied         the vehicle answered with a non-accepted result
     │   └── CommandTimeout        no final answer after every attempt
@@ -64,6 +65,7 @@ __all__ = [
     "LinkNotOpened",
     "LinkUrlError",
     "MissionError",
+    "SensorLost",
     "SigningNotSetUp",
     "StateTimeout",
     "UnsupportedMode",
@@ -151,6 +153,19 @@ class StateTimeout(VehicleError, TimeoutError):
 
 class FakeAutopilotFailed(IsolineError):
     """The bundled fake autopilot (``demo``'s) would not start; the message says its log's why."""
+
+
+class SensorLost(IsolineError):
+    """The detector's source failed under us or would not open (``where``: the device).
+
+    The intake goes silent and the sensor failsafe acts on the silence; the
+    runner tries to open the source again meanwhile.
+    """
+
+    def __init__(self, where: str, why: str) -> None:
+        self.where = where
+        self.why = why
+        super().__init__(f"{where}: {why}")
 
 
 class SigningNotSetUp(VehicleError):

@@ -71,6 +71,7 @@ from companion.config.sim import (
     mission_context,
 )
 from companion.config.sim_vehicle import VehicleConfig
+from companion.config.source import LinesSource, MavlinkSource, RadiacodeSource, SourceConfig
 from companion.config.vehicle import Origin, SensorCalibration, SensorConfig
 
 __all__ = [
@@ -92,18 +93,22 @@ __all__ = [
     "FieldTooLargeError",
     "Interpolation",
     "LawnmowerConfig",
+    "LinesSource",
     "LinkConfig",
+    "MavlinkSource",
     "MissionConfig",
     "MissionFile",
     "NoiseConfig",
     "Origin",
     "PolygonFence",
+    "RadiacodeSource",
     "RasterConfig",
     "SensorCalibration",
     "SensorConfig",
     "SigningConfig",
     "SimConfig",
     "SimMissionFile",
+    "SourceConfig",
     "Steering",
     "TrackerConfig",
     "TrackerMethod",

@@ -13,10 +13,11 @@ its counts relate to the dose rate on the ground (``sensor.calibration``;
 
 from __future__ import annotations
 
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from companion.config.base import Frozen, NonNegative, Positive, Vec2
 from companion.config.dose import CS137_AIR_ATTENUATION_PER_M
+from companion.config.source import MavlinkSource, SourceConfig, unit_factor
 
 __all__ = ["Origin", "SensorCalibration", "SensorConfig"]
 
@@ -50,7 +51,13 @@ class SensorCalibration(Frozen):
 
 
 class SensorConfig(Frozen):
-    """The radiation sensor as it appears on MAVLink (both sides read this)."""
+    """The radiation sensor: where the companion reads it, and what it reads (both sides read this).
+
+    ``source`` is where (``companion.config.source``); ``name`` and
+    ``component_id`` are its NAMED_VALUE_FLOAT on MAVLink, which the
+    simulator publishes whatever the source and ``companion sensor
+    --publish`` republishes any source as.
+    """
 
     name: str = Field(default="RAD_CPS", min_length=1, max_length=10)
     component_id: int = Field(default=158, ge=1, le=255)
@@ -59,6 +66,7 @@ class SensorConfig(Frozen):
     units: str = Field(default="counts", min_length=1)  # what a reading is in, for the crew
     # counts per dose rate, for a dose-rate threshold; None: a count sensor (the paper's)
     calibration: SensorCalibration | None = None
+    source: SourceConfig = MavlinkSource()
 
     @field_validator("valid_range")
     @classmethod
@@ -66,6 +74,16 @@ class SensorConfig(Frozen):
         if not value[0] < value[1]:
             raise ValueError("must be [low, high] with low < high")
         return value
+
+    @model_validator(mode="after")
+    def _source_units(self) -> SensorConfig:
+        source = self.source
+        units = getattr(source, "units", None)
+        try:
+            unit_factor(units, self.units)
+        except ValueError as exc:
+            raise ValueError(f"source.units: {exc} (sensor.units)") from exc
+        return self
 
     @property
     def counts_per_unit(self) -> float:

@@ -23,6 +23,7 @@ from companion.mission.record import FlightRecord
 from companion.mission.resume import Resumed
 from companion.mission.runner import MissionRunner
 from companion.mission.signing import open_link
+from companion.sensors.rehearsal import Rehearsal
 
 __all__ = ["FlightLimits", "outcome_exit_code", "run_flight"]
 
@@ -47,6 +48,7 @@ def run_flight(
     lockstep: bool = False,
     unattended: FlightLimits | None = None,
     resume: Resumed | None = None,
+    rehearsal: Rehearsal | None = None,
 ) -> MissionOutcome:
     """Fly over the link at ``url``, recording into ``out/flight.jsonl``.
 
@@ -55,6 +57,8 @@ def run_flight(
     task, off the main thread): nothing said, no signal handlers, and the
     flight given at most its ``timeout_s`` of wall time. ``resume``: continue
     the flight recorded there (`companion.flight.onboard.resume_from`), appending to its record.
+    ``rehearsal``: the demo's stand-in for the mission's detector
+    (`companion.sensors.rehearsal`), read in place of ``sensor.source``'s device.
     """
     out.mkdir(parents=True, exist_ok=True)
     record_path = out / "flight.jsonl"
@@ -77,6 +81,7 @@ def run_flight(
                     lockstep=lockstep,
                     say=print if unattended is None else _silent,
                     resume=resume,
+                    rehearsal=rehearsal,
                 )
                 if unattended is not None:
                     async with asyncio.timeout(unattended.timeout_s):

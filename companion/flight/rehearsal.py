@@ -13,6 +13,7 @@ from companion.flight.over_link import FlightLimits, run_flight
 from companion.mission.flight_outputs import write_flight_outputs
 from companion.mission.outcome import MissionOutcome
 from companion.mission.resume import Resumed
+from companion.sensors.rehearsal import rehearsal_for
 
 __all__ = ["demo"]
 
@@ -50,6 +51,10 @@ def demo(
     resolved = out / "mission.resolved.yaml"
     resolved.write_text(yaml.safe_dump(data, sort_keys=False))
     the_field = mission_field(mission)
+    # a detector of the companion's own (sensor.source) is played from the fake's readings
+    stand_in = rehearsal_for(mission.sensor)
+    if stand_in is not None and unattended is None:
+        print(f"sensor: {stand_in.where}, the demo's stand-in for {mission.sensor.source.kind}")
     with fake_autopilot(
         resolved,
         flavour=flavour,
@@ -67,6 +72,7 @@ def demo(
             lockstep=True,
             unattended=unattended,
             resume=resume,
+            rehearsal=stand_in,
         )
     truth = None
     if outcome.beta is not None:

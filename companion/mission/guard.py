@@ -342,8 +342,7 @@ class FailsafeGuard(RunnerState):
                 waited_s = f.sensor_timeout_s + f.sensor_hold_s
                 raise FailsafeTriggered(
                     "sensor_silent",
-                    f"sensor: no reading in {waited_s:g} s (check the sensor's link and "
-                    f"component id {self.mission.sensor.component_id})"
+                    f"sensor: no reading in {waited_s:g} s ({self._check_the_sensor()})"
                     if never
                     else f"no valid reading for {waited_s:g} s",
                     returns=True,
@@ -353,6 +352,12 @@ class FailsafeGuard(RunnerState):
         self._waiting = ""
         if target is not None:
             self._set_target(target)
+
+    def _check_the_sensor(self) -> str:
+        """What the crew should look at when the sensor was never heard."""
+        if self.source is not None:
+            return f"check {self.source.where}"
+        return f"check the sensor's link and component id {self.mission.sensor.component_id}"
 
     def _note_silence(self, now: float, heard_t: float | None) -> None:
         """Remember the last silence from the autopilot over ``_SILENCE_S``: (ended at, lasted)."""

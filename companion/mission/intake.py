@@ -1,6 +1,10 @@
-"""Sensor readings from MAVLink: accepted, rejected and counted, placed where taken.
+"""Sensor readings: accepted, rejected and counted, placed where taken.
 
-The radiation sensor publishes NAMED_VALUE_FLOAT (see docs/mavlink.md). Only
+The radiation sensor publishes NAMED_VALUE_FLOAT (see docs/mavlink.md), or
+is read by the companion itself from a source of ``companion.sensors``
+(``sensor.source``: a serial line, a TCP socket, a RadiaCode), whose readings
+come in through :meth:`ReadingIntake.take` and from there go the way a
+MAVLink reading goes. Only
 messages with the configured name from the configured sensor component
 count: PX4 re-emits every NAMED_VALUE_FLOAT under its own ids (1/1), and a
 router may duplicate frames, so echoes and repeats are dropped, not counted
@@ -24,6 +28,10 @@ Pure: no I/O, no clock.
 True
 >>> dict(intake.rejected)
 {'nan': 1}
+>>> intake.take(1200, None, "unparsed") is None, intake.take(1400, 25.0)
+(True, RawReading(time_boot_ms=1400, value=25.0))
+>>> dict(intake.rejected)
+{'nan': 1, 'unparsed': 1}
 """
 
 from __future__ import annotations
@@ -36,10 +44,11 @@ from typing import Any
 
 from companion.config import SensorConfig
 
-__all__ = ["RawReading", "Reading", "ReadingIntake"]
+__all__ = ["STALE_MS", "RawReading", "Reading", "ReadingIntake"]
 
 _RECENT = 64  # (time_boot_ms, value) pairs remembered to drop duplicates
 _WAIT_FOR_POSITION_MS = 2000  # a reading newer than every position may wait this long
+STALE_MS = 5000  # a source's reading measured this long before it came in is not used [ms]
 
 
 @dataclass(frozen=True)
@@ -69,7 +78,10 @@ class ReadingIntake:
     rejected : Counter
         Rejections by reason: ``nan``, ``negative``, ``out_of_range``,
         ``duplicate``, ``no_position_yet`` (taken before the autopilot gave
-        any position), ``unplaced`` (no position will cover its time).
+        any position), ``unplaced`` (no position will cover its time); from a
+        source of the companion's own, also ``unparsed`` (a line that is no
+        reading in its format) and ``stale`` (measured more than
+        ``STALE_MS`` before it reached the companion: a device's backlog).
     ignored : Counter
         Messages that were not ours at all: ``echo`` (right name, from the
         autopilot itself: PX4's re-emission), ``other_sender`` (right name,
@@ -105,9 +117,34 @@ class ReadingIntake:
             echo = (source_system, source_component) == (self.system_id, 1)
             self.ignored["echo" if echo else "other_sender"] += 1
             return None
-        value = float(msg.value)
-        key = (int(msg.time_boot_ms), value)
-        reason = self._invalid(value) or ("duplicate" if key in self._recent else "")
+        return self._judge(int(msg.time_boot_ms), float(msg.value), "")
+
+    def take(
+        self,
+        time_boot_ms: int | None,
+        value: float | None,
+        problem: str = "",
+        *,
+        now_ms: int | None = None,
+    ) -> RawReading | None:
+        """A reading from a source of the companion's own (``companion.sensors``), or None.
+
+        ``time_boot_ms`` is the autopilot's time it was measured (None: the
+        autopilot not heard yet, so no position either); ``value`` None with
+        ``problem`` the reason it is none (``unparsed``); ``now_ms`` the
+        autopilot's time now, to reject a ``stale`` reading.
+        """
+        if time_boot_ms is None:
+            problem = problem or "no_position_yet"
+        elif not problem and now_ms is not None and now_ms - time_boot_ms > STALE_MS:
+            problem = "stale"
+        when = -1 if time_boot_ms is None else time_boot_ms
+        return self._judge(when, math.nan if value is None else float(value), problem)
+
+    def _judge(self, time_boot_ms: int, value: float, problem: str) -> RawReading | None:
+        """Record the reading, count it if rejected, else pass it on."""
+        key = (time_boot_ms, value)
+        reason = problem or self._invalid(value) or ("duplicate" if key in self._recent else "")
         if self.on_reading is not None:
             self.on_reading(key[0], value, reason)
         if reason:

@@ -9,6 +9,7 @@ Task tree, all inside one ``asyncio.TaskGroup`` (see docs/architecture.md)::
     MissionRunner.run
     ├── Vehicle (its state task)          companion.mavlink.vehicle
     ├── _read_sensor    NAMED_VALUE_FLOAT -> ReadingIntake -> queue
+    ├── _read_source    or a source of our own (sensor.source) -> ReadingIntake.take
     ├── _stream         setpoints at mission.setpoint_rate_hz, only while in control
     ├── _report         progress line and STATUSTEXT
     └── _fly            the phases, in order; failsafes raise out of its waits
@@ -134,6 +135,8 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
             self._control_mode = "OFFBOARD" if self._px4 else "GUIDED"
             helpers = [
                 tasks.create_task(self._read_sensor()),
+                *([tasks.create_task(self._read_source())] if self.source else []),
+                *([tasks.create_task(self.rehearsal.run(self.link))] if self.rehearsal else []),
                 tasks.create_task(self._stream()),
                 tasks.create_task(self._report()),
             ]

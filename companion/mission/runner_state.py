@@ -31,10 +31,12 @@ from companion.mavlink.lockstep import LockstepGate
 from companion.mavlink.vehicle import Vehicle
 from companion.mission.frame import MissionFrame
 from companion.mission.geofence import Geofence
-from companion.mission.intake import Reading, ReadingIntake
+from companion.mission.intake import RawReading, Reading, ReadingIntake
 from companion.mission.phases import MissionPhase, PhaseMachine
 from companion.mission.record import FlightRecord, utc_now
 from companion.mission.resume import Resumed
+from companion.sensors import SensorSource, open_source
+from companion.sensors.rehearsal import Rehearsal
 from companion.tracking.base import PartialBoundary, Tracker, make_tracker
 from companion.tracking.records import PathRow, TrackerStatus
 
@@ -78,6 +80,15 @@ class RunnerState:
         readings recorded, is flown on from where it stopped, and this
         flight's records are appended to the same record as its next part
         (`companion.mission.resume`).
+    source
+        Where the readings come from, when not MAVLink: by default the
+        source ``sensor.source`` names (`companion.sensors.open_source`);
+        the demo passes its stand-in for the device.
+    rehearsal
+        The demo's stand-in device (`companion.sensors.rehearsal`), fed by
+        the simulator's readings on this link: run with the flight, and in
+        lockstep the flight waits for what it wrote until the source has
+        taken it in.
     """
 
     def __init__(
@@ -91,6 +102,8 @@ class RunnerState:
         offload_compute: bool = True,
         lockstep: bool = False,
         resume: Resumed | None = None,
+        source: SensorSource | None = None,
+        rehearsal: Rehearsal | None = None,
     ) -> None:
         self.mission = mission
         self.m = mission.mission
@@ -116,6 +129,11 @@ class RunnerState:
         self.status: TrackerStatus | None = None
         self.vehicle: Vehicle | None = None
         self.intake: ReadingIntake | None = None
+        self.rehearsal = rehearsal
+        if source is None and rehearsal is not None:
+            source = rehearsal.sensor(self._now_ms)
+        self.source = source if source is not None else open_source(mission.sensor, self._now_ms)
+        self._pending: list[tuple[float, RawReading]] = []  # (arrival [s], reading) to place
         self.readings: asyncio.Queue[tuple[float, Reading]] = asyncio.Queue()  # (arrival, r)
         self.path: list[tuple[float, float, float]] = []
         self.path_rows: list[PathRow] = []  # each reading's (t [s], UTC, height above home [m])
@@ -181,6 +199,8 @@ class RunnerState:
         for it, a new target the setpoint stream has not sent yet.
         """
         held = [] if self._computing_from is None else [self._computing_from]
+        if self.rehearsal is not None and (fed := self.rehearsal.held_t()) is not None:
+            held.append(fed)  # the demo's device wrote what the source has not taken yet
         if self._queued_t and self._awaiting_reading:  # queued, and about to be taken
             held.append(self._queued_t[0])
         if self._target_changed.is_set():
@@ -188,6 +208,12 @@ class RunnerState:
         return min(held) if held else None
 
     # -- small things -------------------------------------------------------------
+
+    def _now_ms(self) -> int | None:
+        """The autopilot's time now [ms] (None until heard): what a source stamps with."""
+        if isinstance(self.clock, AutopilotClock):
+            return self.clock.autopilot_ms()
+        return round(self.clock.now() * 1000.0)
 
     @property
     def _vehicle(self) -> Vehicle:

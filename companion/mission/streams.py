@@ -2,7 +2,8 @@
 
 Each runs for the whole flight in the runner's task group: ``_read_sensor``
 takes NAMED_VALUE_FLOAT readings through the intake and places them by the
-autopilot's time; ``_stream`` sends setpoints at the mission's rate, and at
+autopilot's time (or, with ``_read_source``, from the detector's own
+source); ``_stream`` sends setpoints at the mission's rate, and at
 once on a new target, only while the heartbeat shows our mode; ``_report``
 prints the progress line and sends it as STATUSTEXT now and then.
 """
@@ -12,6 +13,9 @@ from __future__ import annotations
 import contextlib
 import math
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from companion.errors import SensorLost
 from companion.evaluation import path_length_m
 from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.setpoint import global_position_target, local_position_target
@@ -24,6 +28,7 @@ __all__ = ["RunnerStreams"]
 
 _STATUSTEXT_EVERY_S = 10.0
 _TRACK_EVERY_S = 1.0  # the vehicle's track goes into the record this often [s, clock]
+_REOPEN_S = 2.0  # a failed sensor source is opened again this often [s, clock]
 
 
 class RunnerStreams(RunnerState):
@@ -32,10 +37,11 @@ class RunnerStreams(RunnerState):
     async def _read_sensor(self) -> None:
         intake = self.intake
         assert intake is not None
-        pending: list[tuple[float, RawReading]] = []  # (arrival [s], reading)
         # Positions wake this task too: a reading is placed as soon as the
-        # position sample that covers its time has arrived.
-        with self.link.subscribe("NAMED_VALUE_FLOAT", "GLOBAL_POSITION_INT", maxlen=1024) as sub:
+        # position sample that covers its time has arrived. A source of our
+        # own (`companion.sensors`) gives the readings instead of MAVLink.
+        kinds = ["GLOBAL_POSITION_INT"] + ([] if self.source else ["NAMED_VALUE_FLOAT"])
+        with self.link.subscribe(*kinds, maxlen=1024) as sub:
             while True:
                 with contextlib.suppress(TimeoutError):
                     async with self.clock.timeout(POLL_S):
@@ -44,20 +50,55 @@ class RunnerStreams(RunnerState):
                         if msg.get_type() != "GLOBAL_POSITION_INT":
                             raw = intake.accept(msg, msg.get_srcSystem(), msg.get_srcComponent())
                             if raw is not None:
-                                pending.append((self.clock.now(), raw))
-                # place what the position history now covers, in time order
-                latest = self._vehicle.state.global_position
-                latest_ms = None if latest is None else latest.time_boot_ms
-                still: list[tuple[float, RawReading]] = []
-                for arrival_t, raw in pending:
-                    placed = intake.place(raw, self._position_at, latest_ms)
-                    if isinstance(placed, Reading):
-                        self._last_reading_t = self.clock.now()
-                        self.readings.put_nowait((arrival_t, placed))
-                        self._queued_t.append(arrival_t)
-                    elif placed is not None:
-                        still.append((arrival_t, placed))
-                pending = still
+                                self._pending.append((self.clock.now(), raw))
+                self._place_pending()
+
+    def _place_pending(self) -> None:
+        """Place what the position history now covers, in time order."""
+        intake = self.intake
+        assert intake is not None
+        latest = self._vehicle.state.global_position
+        latest_ms = None if latest is None else latest.time_boot_ms
+        still: list[tuple[float, RawReading]] = []
+        for arrival_t, raw in self._pending:
+            placed = intake.place(raw, self._position_at, latest_ms)
+            if isinstance(placed, Reading):
+                self._last_reading_t = self.clock.now()
+                self.readings.put_nowait((arrival_t, placed))
+                self._queued_t.append(arrival_t)
+            elif placed is not None:
+                still.append((arrival_t, placed))
+        self._pending = still
+
+    async def _read_source(self) -> None:
+        """The source's readings into the intake; a failed source is opened again.
+
+        While it is failed (unplugged) nothing comes in, and the sensor
+        failsafe acts on the silence as on a silent MAVLink sensor's.
+        """
+        source, intake = self.source, self.intake
+        assert source is not None and intake is not None
+        lost_at: str | None = None
+        while True:
+            try:
+                async for item in source.readings():
+                    if lost_at is not None:
+                        self._event(f"sensor: {source.where} is back")
+                        lost_at = None
+                    raw = intake.take(
+                        item.time_boot_ms, item.value, item.problem, now_ms=self._now_ms()
+                    )
+                    if raw is not None:
+                        self._pending.append((self.clock.now(), raw))
+                        self._place_pending()
+            except SensorLost as exc:
+                if lost_at != exc.why:
+                    self._event(
+                        f"sensor: {exc}; opening it again every {_REOPEN_S:g} s",
+                        severity=mavlink.MAV_SEVERITY_WARNING,
+                    )
+                    lost_at = exc.why
+            await self.clock.sleep(_REOPEN_S)
 
     def _took(self, time_boot_ms: int, value: float, rejected: str) -> None:
         self.record.reading(self.clock.now(), time_boot_ms, value, rejected)

@@ -73,7 +73,8 @@ def test_the_schema_imports_nothing_else_of_the_companion():
 # lowest first; a part is companion/NAME(.py) or a package
 LAYERS: list[set[str]] = [
     {"errors", "config"},  # the mission file's schema, the exception tree
-    {"evaluation", "estimation", "tracking", "mavlink"},  # the pure core; the MAVLink link
+    # the pure core; the MAVLink link; the detector's sources
+    {"evaluation", "estimation", "tracking", "mavlink", "sensors"},
     {"outputs"},  # the crew's files
     {"mission", "simulation"},  # the mission runner; the offline flight
     {"flight", "sweep"},  # the commands
