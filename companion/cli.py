@@ -24,7 +24,7 @@ from companion.config import (
     load_mission,
     read_signing_key,
 )
-from companion.errors import FakeAutopilotFailed, LinkNotOpened, LinkUrlError
+from companion.errors import FakeAutopilotFailed, LinkError, LinkNotOpened, LinkUrlError
 from companion.mavlink.url import listens_everywhere, off_host, parse_url
 
 __all__ = ["main"]
@@ -117,6 +117,22 @@ def _parser() -> argparse.ArgumentParser:
     )
     c.add_argument(
         "--simulate", action="store_true", help="price the loop by flying it offline (slower)"
+    )
+    p = sub.add_parser(
+        "sensor",
+        help="read a detector's source and republish it as NAMED_VALUE_FLOAT on MAVLink",
+        description="For a detector on another computer of the vehicle: read SOURCE (a "
+        "mission file's sensor, or lines or radiacode with the keys of sensor.source as "
+        "KEY=VALUE, docs/missions.md) and send each reading as the sensor's NAMED_VALUE_FLOAT "
+        "(RAD_CPS, component 158) on the autopilot's clock, until Ctrl-C.",
+    )
+    p.add_argument("source", nargs="+", metavar="SOURCE", help="FILE.yaml, or KIND KEY=VALUE ...")
+    p.add_argument(
+        "--publish",
+        required=True,
+        metavar="URL",
+        help="the link to send on: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or "
+        "serial:DEVICE:BAUD (an autopilot's spare port, or a router's)",
     )
     w = sub.add_parser(
         "sweep",
@@ -511,6 +527,20 @@ def _simulate(args: argparse.Namespace) -> int:
     return EXIT_OK if result.estimate_m is not None else EXIT_ABORTED
 
 
+def _sensor(args: argparse.Namespace) -> int:
+    try:
+        from companion.flight import republish
+
+        done = republish(args.source, args.publish)
+    except ConfigError:
+        raise  # SOURCE's: named as the mission file's are
+    except (LinkError, ValueError) as exc:  # a URL that does not parse, a port that will not open
+        print(f"error: --publish: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"sent {done.sent} readings; not sent: {dict(done.not_sent)}")
+    return EXIT_OK
+
+
 def _fmt(xy: tuple[float, float] | None) -> str:
     return "none" if xy is None else f"({xy[0]:.2f}, {xy[1]:.2f}) m"
 
@@ -533,6 +563,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _check(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "sensor":
+            return _sensor(args)
     except (ConfigError, UsageError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

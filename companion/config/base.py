@@ -34,6 +34,10 @@ Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
 
 
+# (key, tag) of the schema's tagged unions: sensor.source's kinds (companion.config.source)
+_UNION_TAGS = frozenset({("source", "mavlink"), ("source", "lines"), ("source", "radiacode")})
+
+
 class ConfigError(ValueError):
     """A mission file that cannot be flown: the message names file and field."""
 
@@ -67,7 +71,11 @@ class Frozen(BaseModel):
 def format_validation_error(path: str | Path, exc: ValidationError) -> ConfigError:
     """Turn pydantic's first error into ``file: dotted.field: message``."""
     first = exc.errors()[0]
-    field = ".".join(str(part) for part in first["loc"])
+    parts = [str(part) for part in first["loc"]]
+    # pydantic names a tagged union's member in the path (sensor.source.lines.regex):
+    # the file has no such key, so it is left out (sensor.source.regex)
+    parts = [p for i, p in enumerate(parts) if not (i and (parts[i - 1], p) in _UNION_TAGS)]
+    field = ".".join(parts)
     message = first["msg"]
     if first["type"] == "extra_forbidden":
         message = "unknown key"

@@ -8,6 +8,7 @@ Each command, its module::
     simulate  offline.py     fly the mission offline, no MAVLink
     replay    playback.py    re-run the tracker and the estimate from a flight.jsonl
     check     briefing.py    what the mission will do and cost, and what looks wrong
+    sensor    republish.py   a detector's source republished on MAVLink (--publish)
 
 ``fly`` and ``demo`` share one flight over a link (``over_link.py``). What a
 flight costs is priced in ``pricing.py`` and what would go wrong on the
@@ -25,6 +26,7 @@ from companion.flight.over_link import FlightLimits, outcome_exit_code
 from companion.flight.playback import Replayed, replay, replay_record
 from companion.flight.pricing import Overheads, flown_speed_m_s, narrow_mouths, overheads
 from companion.flight.rehearsal import demo
+from companion.flight.republish import republish, sensor_from_words
 
 __all__ = [
     "FlightLimits",
@@ -45,6 +47,8 @@ __all__ = [
     "reading_resolution",
     "replay",
     "replay_record",
+    "republish",
     "resume_from",
+    "sensor_from_words",
     "simulate_to",
 ]

@@ -15,7 +15,6 @@ import math
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from companion.errors import SensorLost
 from companion.evaluation import path_length_m
 from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.setpoint import global_position_target, local_position_target
@@ -23,12 +22,12 @@ from companion.mission.arrival import lead_point
 from companion.mission.intake import RawReading, Reading
 from companion.mission.progress import doing
 from companion.mission.runner_state import POLL_S, RunnerState
+from companion.sensors import reopened
 
 __all__ = ["RunnerStreams"]
 
 _STATUSTEXT_EVERY_S = 10.0
 _TRACK_EVERY_S = 1.0  # the vehicle's track goes into the record this often [s, clock]
-_REOPEN_S = 2.0  # a failed sensor source is opened again this often [s, clock]
 
 
 class RunnerStreams(RunnerState):
@@ -78,27 +77,15 @@ class RunnerStreams(RunnerState):
         """
         source, intake = self.source, self.intake
         assert source is not None and intake is not None
-        lost_at: str | None = None
-        while True:
-            try:
-                async for item in source.readings():
-                    if lost_at is not None:
-                        self._event(f"sensor: {source.where} is back")
-                        lost_at = None
-                    raw = intake.take(
-                        item.time_boot_ms, item.value, item.problem, now_ms=self._now_ms()
-                    )
-                    if raw is not None:
-                        self._pending.append((self.clock.now(), raw))
-                        self._place_pending()
-            except SensorLost as exc:
-                if lost_at != exc.why:
-                    self._event(
-                        f"sensor: {exc}; opening it again every {_REOPEN_S:g} s",
-                        severity=mavlink.MAV_SEVERITY_WARNING,
-                    )
-                    lost_at = exc.why
-            await self.clock.sleep(_REOPEN_S)
+
+        def say(text: str) -> None:
+            self._event(text, severity=mavlink.MAV_SEVERITY_WARNING)
+
+        async for item in reopened(source, sleep=self.clock.sleep, say=say):
+            raw = intake.take(item.time_boot_ms, item.value, item.problem, now_ms=self._now_ms())
+            if raw is not None:
+                self._pending.append((self.clock.now(), raw))
+                self._place_pending()
 
     def _took(self, time_boot_ms: int, value: float, rejected: str) -> None:
         self.record.reading(self.clock.now(), time_boot_ms, value, rejected)

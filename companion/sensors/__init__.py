@@ -17,13 +17,16 @@ intake (``companion.mission.intake``).
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterator, Awaitable, Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 from companion.config import LinesSource, RadiacodeSource, SensorConfig
+from companion.errors import SensorLost
 
-__all__ = ["SensorSource", "SourceReading", "open_source"]
+__all__ = ["REOPEN_S", "SensorSource", "SourceReading", "open_source", "reopened"]
+
+REOPEN_S = 2.0  # a failed source is opened again this often [s, the caller's clock]
 
 
 @dataclass(frozen=True)
@@ -78,3 +81,30 @@ def open_source(
             source, sensor_units=sensor.units, now_ms=now_ms, transport=transport
         )
     return None
+
+
+async def reopened(
+    source: SensorSource,
+    *,
+    sleep: Callable[[float], Awaitable[None]],
+    say: Callable[[str], None],
+) -> AsyncIterator[SourceReading]:
+    """``source``'s readings forever: a failed source is opened again every ``REOPEN_S``.
+
+    ``say`` hears each new failure once (``sensor: serial /dev/ttyUSB0: ...;
+    opening it again every 2 s``) and its return (``sensor: ... is back``);
+    ``sleep`` waits on the caller's clock.
+    """
+    lost: str | None = None
+    while True:
+        try:
+            async for item in source.readings():
+                if lost is not None:
+                    say(f"sensor: {source.where} is back")
+                    lost = None
+                yield item
+        except SensorLost as exc:
+            if lost != exc.why:
+                say(f"sensor: {exc}; opening it again every {REOPEN_S:g} s")
+                lost = exc.why
+        await sleep(REOPEN_S)

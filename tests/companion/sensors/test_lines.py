@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import os
 from collections.abc import AsyncIterator
+from typing import Any
 
 import pytest
 
@@ -64,26 +65,11 @@ async def test_a_pty_delivers_each_line_stamped_on_the_autopilots_clock_as_it_ar
                 os.close(fd)
 
 
-async def test_a_tcp_probe_that_drops_its_socket_is_reconnected_and_read_in_cpm() -> None:
-    lines = [b'{"rad": {"cpm": 600}}\n', b'{"rad": {"cpm": 1200}}\n', b'{"other": 1}\n']
-    connections = 0
-    read = asyncio.Event()
-
-    async def probe(_reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
-        nonlocal connections
-        connections += 1
-        try:
-            writer.write(lines[0] if connections == 1 else b"".join(lines[1:]))
-            await writer.drain()
-            if connections > 1:  # the first closes at once: the probe restarted
-                await read.wait()
-        finally:
-            writer.close()
-            await writer.wait_closed()
-
-    server = await asyncio.start_server(probe, "127.0.0.1", 0)
-    port = server.sockets[0].getsockname()[1]
-    async with server:
+async def test_a_tcp_probe_that_drops_its_socket_is_reconnected_and_read_in_cpm(
+    tcp_probe: Any,
+) -> None:
+    first, then = b'{"rad": {"cpm": 600}}\n', b'{"rad": {"cpm": 1200}}\n{"other": 1}\n'
+    async with tcp_probe(first, then) as (port, connections):  # the first one closes at once
         source = LinesSource(
             kind="lines", tcp=f"127.0.0.1:{port}", json_field="rad.cpm", units="cpm"
         )
@@ -92,14 +78,12 @@ async def test_a_tcp_probe_that_drops_its_socket_is_reconnected_and_read_in_cpm(
         async with asyncio.timeout(_WAIT_S):
             got = [await anext(it) for _ in range(3)]
         await it.aclose()
-        read.set()
-        await asyncio.sleep(0.01)  # the probe's handler closes its end
     assert got == [
         SourceReading(7_000, 10.0),  # 600 cpm is 10 cps
         SourceReading(7_000, 20.0),  # ... after the reconnect
         SourceReading(7_000, None, "unparsed"),
     ]
-    assert connections == 2 and not sensor.is_open
+    assert connections == [2] and not sensor.is_open
 
 
 async def test_a_port_that_is_not_there_raises_sensor_lost_naming_it() -> None:
