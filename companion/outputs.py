@@ -6,7 +6,8 @@
 and ``mission.png``. A flight with no closed boundary leaves, instead of the
 three boundary files, the stretch of it measured as a line:
 ``boundary_partial_local.csv``, ``boundary_partial.geojson`` and
-``boundary_partial.kml``. Geodesy goes
+``boundary_partial.kml``. A closed boundary is also ``boundary.plan``, for
+QGroundControl (:mod:`companion.qgc_plan`). Geodesy goes
 through pymap3d's ENU conversions from the mission's ``origin``.
 """
 
@@ -31,6 +32,7 @@ from matplotlib.path import Path as MplPath
 from numpy.typing import NDArray
 
 from companion.config import Origin
+from companion.qgc_plan import qgc_plan
 from companion.tracking.base import PartialBoundary
 from companion.tracking.records import PathRow
 
@@ -187,6 +189,7 @@ def write_outputs(
     units: str = "counts",
     band_sigmas: float = 2.0,
     track_m: Sequence[tuple[float, float]] | None = None,
+    cruise_speed_m_s: float = 1.0,
 ) -> list[Path]:
     """Write every output file into ``out_dir``; return the paths written.
 
@@ -207,7 +210,10 @@ def write_outputs(
     length added to ``summary`` as
     ``partial_boundary_length_m``. ``fence_m`` (the geofence as a closed
     ring) and ``home_m`` (where the vehicle took off) are drawn where given:
-    a flight that stops at the fence says why on the map.
+    a flight that stops at the fence says why on the map. A closed
+    boundary is also written as QGroundControl's ``boundary.plan``
+    (:mod:`companion.qgc_plan`: a geofence inclusion polygon, home at
+    ``home_m`` or the origin, the mission's ``cruise_speed_m_s``).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -247,6 +253,15 @@ def write_outputs(
         written.append(p)
         p = out / "boundary.kml"
         p.write_text(_kml(ring, title), encoding="utf-8")
+        written.append(p)
+        p = out / "boundary.plan"
+        home = local_to_wgs84(np.array([home_m or (0.0, 0.0)]), origin)[0]
+        plan = qgc_plan(
+            ring,
+            home_lat_lon_alt=(home[1], home[0], origin.alt_m),
+            cruise_speed_m_s=cruise_speed_m_s,
+        )
+        p.write_text(json.dumps(plan, indent=1) + "\n", encoding="utf-8")
         written.append(p)
     p = out / "summary.json"
     p.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n", encoding="utf-8")

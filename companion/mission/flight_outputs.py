@@ -117,8 +117,8 @@ def mission_output_args(mission: MissionFile) -> dict[str, Any]:
     """What every writer of a mission's files passes ``write_outputs`` from the mission itself.
 
     The frame (``origin``), the start, the geofence's ring, the sensor's
-    units and the band's width in sigmas: a flight, a replay and a
-    simulation write them alike.
+    units, the band's width in sigmas and the cruise speed (``boundary.plan``'s):
+    a flight, a replay and a simulation write them alike.
     """
     m = mission.mission
     return {
@@ -127,6 +127,7 @@ def mission_output_args(mission: MissionFile) -> dict[str, Any]:
         "fence_m": fence_ring_m(m.geofence),
         "units": mission.sensor.units,
         "band_sigmas": m.band_sigmas,
+        "cruise_speed_m_s": m.cruise_speed_m_s,
     }
 
 

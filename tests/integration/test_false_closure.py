@@ -69,7 +69,7 @@ def test_a_loop_that_fails_its_checks_ends_suspect_exit_3_with_what_was_measured
     _, written = write_flight_outputs(tmp_path, given_up.mission, outcome)
     names = {p.name for p in written}
     assert {"boundary_partial.geojson", "boundary_partial_local.csv", "summary.json"} <= names
-    assert not {"boundary.geojson", "boundary_local.csv", "boundary.kml"} & names
+    assert not {"boundary.geojson", "boundary_local.csv", "boundary.kml", "boundary.plan"} & names
     on_disk = json.loads((tmp_path / "summary.json").read_text())
     assert on_disk["outcome"] == "suspect" and on_disk["status"] == "suspect"
     assert on_disk["quality"]["verdict"] == "fail"
