@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from companion.errors import FailsafeTriggered
+from companion.estimation import region_measures
 from companion.evaluation import highest_reading, path_length_m
 from companion.mission.phases import MissionPhase
 from companion.tracking.base import BoundaryEstimate, PartialBoundary
@@ -108,3 +109,31 @@ class MissionOutcome:
             "path_length_m": sum(float(p["path_length_m"]) for p in parts),
             "flight_time_s": sum(float(p["flight_time_s"]) for p in parts),
         }
+
+
+def ground_station_boundary(ring_m: Any) -> str:
+    """The closed boundary in one STATUSTEXT line (41 characters after "Isoline: ").
+
+    >>> import numpy as np
+    >>> ground_station_boundary(np.array([[0, 0], [4, 0], [4, 2], [0, 2], [0, 0]]))
+    'closed: area 8.0 m2, perimeter 12.0 m'
+    >>> ground_station_boundary(np.array([[0, 0], [400, 0], [400, 300], [0, 0]]))
+    'closed: area 60000 m2, perimeter 1200 m'
+    """
+    measures = region_measures(ring_m)
+    area, perimeter = measures["boundary_area_m2"], measures["boundary_perimeter_m"]
+    return f"closed: area {_figure(area)} m2, perimeter {_figure(perimeter)} m"
+
+
+def ground_station_outcome(label: str, failsafe: FailsafeTriggered | None) -> str:
+    """The flight's outcome in one STATUSTEXT line: its label, and the failsafe's kind.
+
+    >>> ground_station_outcome("done", None)
+    'outcome: done'
+    """
+    return f"outcome: {label}" + ("" if failsafe is None else f" ({failsafe.kind})")
+
+
+def _figure(value: float) -> str:
+    """One decimal under 1000, none above: what fits a STATUSTEXT and a crew reads."""
+    return f"{value:.1f}" if abs(value) < 1000 else f"{value:.0f}"

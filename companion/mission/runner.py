@@ -51,7 +51,11 @@ from companion.mission.counters import flight_counters
 from companion.mission.flight_outputs import position_band_m
 from companion.mission.guard import FailsafeGuard
 from companion.mission.intake import Reading, ReadingIntake
-from companion.mission.outcome import MissionOutcome
+from companion.mission.outcome import (
+    MissionOutcome,
+    ground_station_boundary,
+    ground_station_outcome,
+)
 from companion.mission.phases import MissionPhase
 from companion.mission.record import utc_now
 from companion.mission.runner_state import POLL_S
@@ -531,6 +535,8 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
             return None
         written, self.quality, self._measured = judged
         self._judged = True
+        if written is not None:  # the crew's ground station hears the boundary at once
+            self._statustext(ground_station_boundary(written.ring_m))
         if estimate is not None and written is None and self.quality is not None:
             failed = [name for name, v in self.quality["checks"].items() if v == "fail"]
             self._event(
@@ -625,4 +631,5 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
         )
         self._write_track(force=True)
         self.record.write("end", end, **outcome.summary())
+        self._statustext(ground_station_outcome(outcome.label, failsafe))
         return outcome
