@@ -89,6 +89,13 @@ def _parser() -> argparse.ArgumentParser:
         "with this key (32 bytes, or a passphrase hashed with SHA-256 as MAVProxy and "
         "QGroundControl do); overrides the mission's link.signing (demo: the fake holds it too)",
     )
+    common.add_argument(
+        "--live",
+        metavar="HOST:PORT",
+        help="serve the crew's live map on HOST:PORT (or PORT, on loopback) during the "
+        "flight: read-only, pushed as it happens; another address than loopback serves it "
+        "to that network",
+    )
     f = sub.add_parser(
         "fly",
         parents=[common],
@@ -133,6 +140,11 @@ def _parser() -> argparse.ArgumentParser:
         metavar="URL",
         help="the link to send on: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or "
         "serial:DEVICE:BAUD (an autopilot's spare port, or a router's)",
+    )
+    v = sub.add_parser("view", help="serve the live map's page for a finished flight")
+    v.add_argument("out", type=Path, metavar="OUTDIR", help="a flight's --out (its flight.jsonl)")
+    v.add_argument(
+        "--live", metavar="HOST:PORT", default="127.0.0.1:8765", help="where (default: %(default)s)"
     )
     w = sub.add_parser(
         "sweep",
@@ -215,6 +227,7 @@ def _fly(args: argparse.Namespace) -> int:
         except (OSError, ValueError, UnicodeDecodeError) as exc:
             raise UsageError(f"--truth {args.truth}: not a truth CSV: {exc}") from exc
     _ready_out(args.out)
+    live = _live(args.live)
     if args.command == "demo":
         print(
             f"demo {args.mission}: fake {args.flavour} autopilot on loopback at "
@@ -227,12 +240,19 @@ def _fly(args: argparse.Namespace) -> int:
             flavour=args.flavour,
             speedup=args.speedup,
             resume=resume,
+            live=live,
         )
     else:
         print(f"fly {args.mission} via {args.connect}: method {m.tracker.method}")
         try:
             outcome, summary = fly(
-                mission, args.connect, args.out, speedup=args.speedup, truth_m=truth, resume=resume
+                mission,
+                args.connect,
+                args.out,
+                speedup=args.speedup,
+                truth_m=truth,
+                resume=resume,
+                live=live,
             )
         except LinkNotOpened as exc:  # nothing flew: a wrong URL, or no autopilot on it
             raise UsageError(f"--connect: {exc}") from exc
@@ -527,6 +547,37 @@ def _simulate(args: argparse.Namespace) -> int:
     return EXIT_OK if result.estimate_m is not None else EXIT_ABORTED
 
 
+def _live(text: str | None) -> tuple[str, int] | None:
+    """``--live``'s (host, port); a warning when it is not loopback."""
+    from companion.live import parse_live
+
+    if text is None:
+        return None
+    try:
+        host, port = parse_live(text)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc
+    if not host.startswith("127.") and host not in ("localhost", "::1"):
+        print(
+            f"warning: --live {text}: the map is served to that network (read-only)",
+            file=sys.stderr,
+        )
+    return host, port
+
+
+def _view(args: argparse.Namespace) -> int:
+    from companion.flight import view
+
+    host, port = _live(args.live) or ("127.0.0.1", 8765)
+    if not (args.out / "flight.jsonl").is_file():
+        raise UsageError(f"{args.out}: no flight.jsonl")
+    try:
+        view(args.out, host, port)
+    except OSError as exc:
+        raise UsageError(f"--live {args.live}: {exc.strerror or exc}") from exc
+    return EXIT_OK
+
+
 def _sensor(args: argparse.Namespace) -> int:
     try:
         from companion.flight import republish
@@ -565,6 +616,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _sweep(args)
         if args.command == "sensor":
             return _sensor(args)
+        if args.command == "view":
+            return _view(args)
     except (ConfigError, UsageError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

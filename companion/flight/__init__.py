@@ -9,6 +9,7 @@ Each command, its module::
     replay    playback.py    re-run the tracker and the estimate from a flight.jsonl
     check     briefing.py    what the mission will do and cost, and what looks wrong
     sensor    republish.py   a detector's source republished on MAVLink (--publish)
+    view      view.py        the live map's page for a finished flight (companion.live)
 
 ``fly`` and ``demo`` share one flight over a link (``over_link.py``). What a
 flight costs is priced in ``pricing.py`` and what would go wrong on the
@@ -27,6 +28,7 @@ from companion.flight.playback import Replayed, replay, replay_record
 from companion.flight.pricing import Overheads, flown_speed_m_s, narrow_mouths, overheads
 from companion.flight.rehearsal import demo
 from companion.flight.republish import republish, sensor_from_words
+from companion.flight.view import view
 
 __all__ = [
     "FlightLimits",
@@ -51,4 +53,5 @@ __all__ = [
     "resume_from",
     "sensor_from_words",
     "simulate_to",
+    "view",
 ]

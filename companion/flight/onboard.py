@@ -54,15 +54,17 @@ def fly(
     truth_m: FloatArray | None = None,
     title: str = "Isoline flight",
     resume: Resumed | None = None,
+    live: tuple[str, int] | None = None,
 ) -> tuple[MissionOutcome, dict[str, Any]]:
     """Fly ``mission`` over the link at ``url`` and write the outputs into ``out``.
 
     A link on which no autopilot ever spoke is :class:`LinkNotOpened` (exit 2),
     with only ``summary.json`` written to say so: nothing flew, nothing was
     measured, and an empty map would look like a flight. ``resume``: continue
-    the flight recorded in ``out`` (:func:`resume_from`).
+    the flight recorded in ``out`` (:func:`resume_from`). ``live``: the live
+    map's (host, port) (`companion.live`).
     """
-    outcome = run_flight(mission, url, out, speedup, resume=resume)
+    outcome = run_flight(mission, url, out, speedup, resume=resume, live=live)
     if outcome.failsafe is not None and outcome.failsafe.kind == "connect":
         if resume is not None:  # the record of the flights before stays, to resume again
             raise LinkNotOpened(f"{outcome.failsafe.message} on {url} (nothing flew)")

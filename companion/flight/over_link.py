@@ -11,12 +11,13 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import signal
-from collections.abc import Iterator
+from collections.abc import AsyncIterator, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 from companion.config import MissionFile
 from companion.errors import LinkLost, LinkNotOpened
+from companion.live import LiveFeed, serve
 from companion.mavlink.clock import AutopilotClock
 from companion.mission.outcome import MissionOutcome
 from companion.mission.record import FlightRecord
@@ -49,6 +50,7 @@ def run_flight(
     unattended: FlightLimits | None = None,
     resume: Resumed | None = None,
     rehearsal: Rehearsal | None = None,
+    live: tuple[str, int] | None = None,
 ) -> MissionOutcome:
     """Fly over the link at ``url``, recording into ``out/flight.jsonl``.
 
@@ -59,6 +61,7 @@ def run_flight(
     the flight recorded there (`companion.flight.onboard.resume_from`), appending to its record.
     ``rehearsal``: the demo's stand-in for the mission's detector
     (`companion.sensors.rehearsal`), read in place of ``sensor.source``'s device.
+    ``live``: serve the live map on (host, port) during the flight (`companion.live`).
     """
     out.mkdir(parents=True, exist_ok=True)
     record_path = out / "flight.jsonl"
@@ -73,6 +76,8 @@ def run_flight(
             if resume is None:  # a last flight's record stays until this one's
                 record_path.unlink(missing_ok=True)
             with FlightRecord(record_path) as record:
+                if live is not None:
+                    await stack.enter_async_context(live_map(record, *live))
                 runner = MissionRunner(
                     mission,
                     link,
@@ -90,6 +95,24 @@ def run_flight(
                     return await runner.run()
 
     return asyncio.run(go())
+
+
+@contextlib.asynccontextmanager
+async def live_map(record: FlightRecord, host: str, port: int) -> AsyncIterator[None]:
+    """The live map on ``host:port`` while the flight lasts, fed by ``record``'s every line."""
+    feed = LiveFeed()
+    record.listeners.append(feed)
+    try:
+        server = await serve(feed, host, port)
+    except OSError as exc:
+        raise LinkNotOpened(f"--live {host}:{port}: {exc.strerror or exc}") from exc
+    bound = server.sockets[0].getsockname()
+    print(f"live map: http://{bound[0]}:{bound[1]}/ (read-only)")
+    try:
+        yield
+    finally:
+        server.close()
+        record.listeners.remove(feed)
 
 
 @contextlib.contextmanager

@@ -29,6 +29,7 @@ def demo(
     resume: Resumed | None = None,
     journal: Path | None = None,
     linger_s: float = 0.0,
+    live: tuple[str, int] | None = None,
 ) -> tuple[MissionOutcome, dict[str, Any]]:
     """Start the fake autopilot for ``mission``, fly it, stop it, score the result.
 
@@ -37,7 +38,7 @@ def demo(
     ground, its battery new: a battery swap), whose log is
     ``fakeautopilot-N.log`` (N: the part). ``journal``: the fake autopilot's
     journal goes there, and it lingers ``linger_s`` of sim time after the
-    flight (:func:`fake_autopilot`).
+    flight (:func:`fake_autopilot`). ``live``: the live map's (host, port).
     """
     from companion.simulation import map_grid, mission_field, truth_rings
 
@@ -73,6 +74,7 @@ def demo(
             unattended=unattended,
             resume=resume,
             rehearsal=stand_in,
+            live=live,
         )
     truth = None
     if outcome.beta is not None:

@@ -12,7 +12,8 @@ Record kinds: ``mission``, ``phase``, ``reading`` (every sensor reading as
 it reached the companion, with why it was rejected, if it was),
 ``measurement`` (a tracker input), ``status`` (a tracker output), ``event``
 (failsafes and other news), ``track`` (the vehicle's positions since the
-last), ``end`` (the outcome); ``resume`` opens each further part of a
+last), ``boundary`` (the closed boundary as judged, its band and its area),
+``end`` (the outcome); ``resume`` opens each further part of a
 mission flown in parts, appended to the same file
 (``companion.mission.resume``).
 """
@@ -24,7 +25,7 @@ import json
 import math
 import os
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import TracebackType
 from typing import Any, TextIO
@@ -64,6 +65,8 @@ class FlightRecord:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
+        # each record as written, to whoever follows the flight (the live map)
+        self.listeners: list[Callable[[dict[str, Any]], None]] = []
         self._fh: TextIO | None = None
         self._synced_at = -math.inf  # [s, wall]
 
@@ -87,8 +90,11 @@ class FlightRecord:
         """Append one record of ``kind`` at time ``t`` [s] and flush it to disk."""
         if self._fh is None:
             raise RuntimeError(f"{self.path}: flight record is not open")
-        self._fh.write(json.dumps(_clean({"kind": kind, "t": t, **data})) + "\n")
+        record = _clean({"kind": kind, "t": t, **data})
+        self._fh.write(json.dumps(record) + "\n")
         self._fh.flush()
+        for listener in self.listeners:
+            listener(record)
         now = time.monotonic()
         if kind not in _UNSYNCED or now - self._synced_at >= _SYNC_EVERY_S:
             os.fsync(self._fh.fileno())

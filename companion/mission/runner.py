@@ -41,6 +41,7 @@ from companion.errors import (
     IsolineError,
     StateTimeout,
 )
+from companion.estimation import region_measures
 from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.command import Commander
 from companion.mavlink.discovery import discover_autopilot
@@ -535,8 +536,21 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
             return None
         written, self.quality, self._measured = judged
         self._judged = True
-        if written is not None:  # the crew's ground station hears the boundary at once
+        if written is not None:  # the crew's ground station and live map see it at once
             self._statustext(ground_station_boundary(written.ring_m))
+            self.record.write(
+                "boundary",
+                self.clock.now(),
+                **{
+                    name: None if ring is None else np.round(ring, 3).tolist()
+                    for name, ring in (
+                        ("ring_m", written.ring_m),
+                        ("inner_m", written.inner_m),
+                        ("outer_m", written.outer_m),
+                    )
+                },
+                **region_measures(written.ring_m),
+            )
         if estimate is not None and written is None and self.quality is not None:
             failed = [name for name, v in self.quality["checks"].items() if v == "fail"]
             self._event(

@@ -75,7 +75,7 @@ LAYERS: list[set[str]] = [
     {"errors", "config"},  # the mission file's schema, the exception tree
     # the pure core; the MAVLink link; the detector's sources
     {"evaluation", "estimation", "tracking", "mavlink", "sensors"},
-    {"outputs", "qgc_plan"},  # the crew's files
+    {"outputs", "qgc_plan", "live"},  # the crew's files and live page
     {"mission", "simulation"},  # the mission runner; the offline flight
     {"flight", "sweep"},  # the commands
     {"cli"},
