@@ -27,6 +27,7 @@ LONGEST_FIRST = (
     "tests/integration/test_signing_udp.py",
     "tests/sweep/test_sweep_cli.py",
     "tests/integration/test_udp.py",
+    "tests/integration/test_sensor_sources.py",  # seven demo flights, four on their own
     "tests/integration/test_lockstep.py",  # with test_readme_demo.py: make demo's flight
     "tests/integration/test_readme_demo.py",
     "tests/sweep/test_runner.py",

@@ -30,8 +30,10 @@ True
 {'nan': 1}
 >>> intake.take(1200, None, "unparsed") is None, intake.take(1400, 25.0)
 (True, RawReading(time_boot_ms=1400, value=25.0))
+>>> intake.take(1500, 30.0, now_ms=9000) is None  # measured 7.5 s before it came in
+True
 >>> dict(intake.rejected)
-{'nan': 1, 'unparsed': 1}
+{'nan': 1, 'unparsed': 1, 'stale': 1}
 """
 
 from __future__ import annotations

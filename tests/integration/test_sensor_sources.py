@@ -64,6 +64,7 @@ def test_a_demo_from_each_source_ends_done_as_the_mavlink_source_does(
     assert set(summary["readings_rejected"]) <= {"unplaced", "no_position_yet"}
 
 
+@pytest.mark.xdist_group("sensor_sources")  # make demo's flight not needed: another worker
 def test_the_radiacode_demo_is_one_flight_at_any_speed(tmp_path: Path) -> None:
     """Its device is read on wall time, and the flight waits for each record in lockstep."""
     slow = _demo_with(tmp_path / "5x", SOURCES["radiacode"], speedup=5.0)
@@ -72,6 +73,7 @@ def test_the_radiacode_demo_is_one_flight_at_any_speed(tmp_path: Path) -> None:
         assert slow[key] == fast[key], key
 
 
+@pytest.mark.xdist_group("sensor_sources")
 @pytest.mark.parametrize("name", ["lines-pty", "radiacode"])
 def test_a_device_unplugged_mid_loop_goes_silent_and_the_failsafe_brings_it_home(
     tmp_path: Path, name: str, monkeypatch: pytest.MonkeyPatch
