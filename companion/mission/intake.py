@@ -32,6 +32,8 @@ True
 (True, RawReading(time_boot_ms=1400, value=25.0))
 >>> intake.take(1500, 30.0, now_ms=9000) is None  # measured 7.5 s before it came in
 True
+>>> intake.take(1400, 25.0) is not None  # two lines read at once: not a router's repeat
+True
 >>> dict(intake.rejected)
 {'nan': 1, 'unparsed': 1, 'stale': 1}
 """
@@ -119,7 +121,7 @@ class ReadingIntake:
             echo = (source_system, source_component) == (self.system_id, 1)
             self.ignored["echo" if echo else "other_sender"] += 1
             return None
-        return self._judge(int(msg.time_boot_ms), float(msg.value), "")
+        return self._judge(int(msg.time_boot_ms), float(msg.value), "", dedupe=True)
 
     def take(
         self,
@@ -134,19 +136,26 @@ class ReadingIntake:
         ``time_boot_ms`` is the autopilot's time it was measured (None: the
         autopilot not heard yet, so no position either); ``value`` None with
         ``problem`` the reason it is none (``unparsed``); ``now_ms`` the
-        autopilot's time now, to reject a ``stale`` reading.
+        autopilot's time now, to reject a ``stale`` reading. Never a
+        ``duplicate``: no router repeats a source's readings, and a line is
+        stamped as it arrives, so a backlog read at once has one stamp for
+        several readings, equal values among them.
         """
         if time_boot_ms is None:
             problem = problem or "no_position_yet"
         elif not problem and now_ms is not None and now_ms - time_boot_ms > STALE_MS:
             problem = "stale"
         when = -1 if time_boot_ms is None else time_boot_ms
-        return self._judge(when, math.nan if value is None else float(value), problem)
+        value = math.nan if value is None else float(value)
+        return self._judge(when, value, problem, dedupe=False)
 
-    def _judge(self, time_boot_ms: int, value: float, problem: str) -> RawReading | None:
+    def _judge(
+        self, time_boot_ms: int, value: float, problem: str, *, dedupe: bool
+    ) -> RawReading | None:
         """Record the reading, count it if rejected, else pass it on."""
         key = (time_boot_ms, value)
-        reason = problem or self._invalid(value) or ("duplicate" if key in self._recent else "")
+        repeated = dedupe and key in self._recent
+        reason = problem or self._invalid(value) or ("duplicate" if repeated else "")
         if self.on_reading is not None:
             self.on_reading(key[0], value, reason)
         if reason:
