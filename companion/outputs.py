@@ -6,7 +6,8 @@
 and ``mission.png``. A flight with no closed boundary leaves, instead of the
 three boundary files, the stretch of it measured as a line:
 ``boundary_partial_local.csv``, ``boundary_partial.geojson`` and
-``boundary_partial.kml``. Geodesy goes
+``boundary_partial.kml``. A closed boundary is also ``boundary.plan``, for
+QGroundControl (:mod:`companion.qgc_plan`). Geodesy goes
 through pymap3d's ENU conversions from the mission's ``origin``.
 """
 
@@ -39,6 +40,7 @@ from companion.line_description import (
     line_description,
     threshold_given,
 )
+from companion.qgc_plan import qgc_plan
 from companion.tracking.base import PartialBoundary
 from companion.tracking.records import PathRow
 
@@ -246,6 +248,7 @@ def write_outputs(
     visible_m: FloatArray | None = None,
     altitude_m: float | None = None,
     line_facts: LineFacts | None = None,
+    cruise_speed_m_s: float = 1.0,
 ) -> list[Path]:
     """Write every output file into ``out_dir``; return the paths written.
 
@@ -274,6 +277,9 @@ def write_outputs(
     ``line_facts``
     (the mission's: its height and threshold) says in ``summary`` and the
     properties which line the boundary is (:func:`describe`).
+    A closed boundary is also written as QGroundControl's ``boundary.plan``
+    (:mod:`companion.qgc_plan`: a geofence inclusion polygon, home at
+    ``home_m`` or the origin, the mission's ``cruise_speed_m_s``).
     """
     if line_facts is not None:
         describe(summary, line_facts, units, band_sigmas)
@@ -315,6 +321,15 @@ def write_outputs(
         written.append(p)
         p = out / "boundary.kml"
         p.write_text(_kml(ring, title, properties=props), encoding="utf-8")
+        written.append(p)
+        p = out / "boundary.plan"
+        home = local_to_wgs84(np.array([home_m or (0.0, 0.0)]), origin)[0]
+        plan = qgc_plan(
+            ring,
+            home_lat_lon_alt=(home[1], home[0], origin.alt_m),
+            cruise_speed_m_s=cruise_speed_m_s,
+        )
+        p.write_text(json.dumps(plan, indent=1) + "\n", encoding="utf-8")
         written.append(p)
         if visible_m is not None:
             written.extend(_write_visible(out, visible_m, origin, record, title, altitude_m))

@@ -11,18 +11,20 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import signal
-from collections.abc import Iterator
+from collections.abc import AsyncIterator, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 from companion.config import MissionFile
 from companion.errors import LinkLost, LinkNotOpened
+from companion.live import LiveFeed, serve
 from companion.mavlink.clock import AutopilotClock
 from companion.mission.outcome import MissionOutcome
 from companion.mission.record import FlightRecord
 from companion.mission.resume import Resumed
 from companion.mission.runner import MissionRunner
 from companion.mission.signing import open_link
+from companion.sensors.rehearsal import Rehearsal
 
 __all__ = ["FlightLimits", "outcome_exit_code", "run_flight"]
 
@@ -47,6 +49,8 @@ def run_flight(
     lockstep: bool = False,
     unattended: FlightLimits | None = None,
     resume: Resumed | None = None,
+    rehearsal: Rehearsal | None = None,
+    live: tuple[str, int] | None = None,
 ) -> MissionOutcome:
     """Fly over the link at ``url``, recording into ``out/flight.jsonl``.
 
@@ -55,6 +59,9 @@ def run_flight(
     task, off the main thread): nothing said, no signal handlers, and the
     flight given at most its ``timeout_s`` of wall time. ``resume``: continue
     the flight recorded there (`companion.flight.onboard.resume_from`), appending to its record.
+    ``rehearsal``: the demo's stand-in for the mission's detector
+    (`companion.sensors.rehearsal`), read in place of ``sensor.source``'s device.
+    ``live``: serve the live map on (host, port) during the flight (`companion.live`).
     """
     out.mkdir(parents=True, exist_ok=True)
     record_path = out / "flight.jsonl"
@@ -69,6 +76,8 @@ def run_flight(
             if resume is None:  # a last flight's record stays until this one's
                 record_path.unlink(missing_ok=True)
             with FlightRecord(record_path) as record:
+                if live is not None:
+                    await stack.enter_async_context(live_map(record, *live))
                 runner = MissionRunner(
                     mission,
                     link,
@@ -77,6 +86,7 @@ def run_flight(
                     lockstep=lockstep,
                     say=print if unattended is None else _silent,
                     resume=resume,
+                    rehearsal=rehearsal,
                 )
                 if unattended is not None:
                     async with asyncio.timeout(unattended.timeout_s):
@@ -85,6 +95,24 @@ def run_flight(
                     return await runner.run()
 
     return asyncio.run(go())
+
+
+@contextlib.asynccontextmanager
+async def live_map(record: FlightRecord, host: str, port: int) -> AsyncIterator[None]:
+    """The live map on ``host:port`` while the flight lasts, fed by ``record``'s every line."""
+    feed = LiveFeed()
+    record.listeners.append(feed)
+    try:
+        server = await serve(feed, host, port)
+    except OSError as exc:
+        raise LinkNotOpened(f"--live {host}:{port}: {exc.strerror or exc}") from exc
+    bound = server.sockets[0].getsockname()
+    print(f"live map: http://{bound[0]}:{bound[1]}/ (read-only)")
+    try:
+        yield
+    finally:
+        server.close()
+        record.listeners.remove(feed)
 
 
 @contextlib.contextmanager

@@ -13,6 +13,7 @@ from companion.flight.over_link import FlightLimits, run_flight
 from companion.mission.flight_outputs import write_flight_outputs
 from companion.mission.outcome import MissionOutcome
 from companion.mission.resume import Resumed
+from companion.sensors.rehearsal import rehearsal_for
 
 __all__ = ["demo"]
 
@@ -28,6 +29,7 @@ def demo(
     resume: Resumed | None = None,
     journal: Path | None = None,
     linger_s: float = 0.0,
+    live: tuple[str, int] | None = None,
 ) -> tuple[MissionOutcome, dict[str, Any]]:
     """Start the fake autopilot for ``mission``, fly it, stop it, score the result.
 
@@ -36,7 +38,7 @@ def demo(
     ground, its battery new: a battery swap), whose log is
     ``fakeautopilot-N.log`` (N: the part). ``journal``: the fake autopilot's
     journal goes there, and it lingers ``linger_s`` of sim time after the
-    flight (:func:`fake_autopilot`).
+    flight (:func:`fake_autopilot`). ``live``: the live map's (host, port).
     """
     from companion.simulation import map_grid, mission_field, truth_rings
 
@@ -50,6 +52,10 @@ def demo(
     resolved = out / "mission.resolved.yaml"
     resolved.write_text(yaml.safe_dump(data, sort_keys=False))
     the_field = mission_field(mission)
+    # a detector of the companion's own (sensor.source) is played from the fake's readings
+    stand_in = rehearsal_for(mission.sensor)
+    if stand_in is not None and unattended is None:
+        print(f"sensor: {stand_in.where}, the demo's stand-in for {mission.sensor.source.kind}")
     with fake_autopilot(
         resolved,
         flavour=flavour,
@@ -67,6 +73,8 @@ def demo(
             lockstep=True,
             unattended=unattended,
             resume=resume,
+            rehearsal=stand_in,
+            live=live,
         )
     truth = None
     if outcome.beta is not None:

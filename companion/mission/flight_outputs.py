@@ -125,9 +125,9 @@ def mission_output_args(mission: MissionFile) -> dict[str, Any]:
     """What every writer of a mission's files passes ``write_outputs`` from the mission itself.
 
     The frame (``origin``), the start, the geofence's ring, the sensor's
-    units, the band's width in sigmas and what the line is (its height and
-    threshold, :class:`~companion.line_description.LineFacts`): a flight, a
-    replay and a simulation write them alike.
+    units, the band's width in sigmas, what the line is (its height and threshold,
+    :class:`~companion.line_description.LineFacts`) and the cruise speed
+    (``boundary.plan``'s): a flight, a replay and a simulation write them alike.
     """
     m = mission.mission
     dose = m.threshold if isinstance(m.threshold, DoseThreshold) else None
@@ -145,6 +145,7 @@ def mission_output_args(mission: MissionFile) -> dict[str, Any]:
         "units": mission.sensor.units,
         "band_sigmas": m.band_sigmas,
         "altitude_m": m.altitude_m,
+        "cruise_speed_m_s": m.cruise_speed_m_s,
     }
 
 

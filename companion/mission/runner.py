@@ -9,6 +9,7 @@ Task tree, all inside one ``asyncio.TaskGroup`` (see docs/architecture.md)::
     MissionRunner.run
     ├── Vehicle (its state task)          companion.mavlink.vehicle
     ├── _read_sensor    NAMED_VALUE_FLOAT -> ReadingIntake -> queue
+    ├── _read_source    or a source of our own (sensor.source) -> ReadingIntake.take
     ├── _stream         setpoints at mission.setpoint_rate_hz, only while in control
     ├── _report         progress line and STATUSTEXT
     └── _fly            the phases, in order; failsafes raise out of its waits
@@ -40,6 +41,7 @@ from companion.errors import (
     IsolineError,
     StateTimeout,
 )
+from companion.estimation import region_measures
 from companion.mavlink.clock import AutopilotClock
 from companion.mavlink.command import Commander
 from companion.mavlink.discovery import discover_autopilot
@@ -50,7 +52,11 @@ from companion.mission.counters import flight_counters
 from companion.mission.flight_outputs import position_band_m
 from companion.mission.guard import FailsafeGuard
 from companion.mission.intake import Reading, ReadingIntake
-from companion.mission.outcome import MissionOutcome
+from companion.mission.outcome import (
+    MissionOutcome,
+    ground_station_boundary,
+    ground_station_outcome,
+)
 from companion.mission.phases import MissionPhase
 from companion.mission.record import utc_now
 from companion.mission.runner_state import POLL_S
@@ -134,6 +140,8 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
             self._control_mode = "OFFBOARD" if self._px4 else "GUIDED"
             helpers = [
                 tasks.create_task(self._read_sensor()),
+                *([tasks.create_task(self._read_source())] if self.source else []),
+                *([tasks.create_task(self.rehearsal.run(self.link))] if self.rehearsal else []),
                 tasks.create_task(self._stream()),
                 tasks.create_task(self._report()),
             ]
@@ -528,6 +536,21 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
             return None
         written, self.quality, self._measured = judged
         self._judged = True
+        if written is not None:  # the crew's ground station and live map see it at once
+            self._statustext(ground_station_boundary(written.ring_m))
+            self.record.write(
+                "boundary",
+                self.clock.now(),
+                **{
+                    name: None if ring is None else np.round(ring, 3).tolist()
+                    for name, ring in (
+                        ("ring_m", written.ring_m),
+                        ("inner_m", written.inner_m),
+                        ("outer_m", written.outer_m),
+                    )
+                },
+                **region_measures(written.ring_m),
+            )
         if estimate is not None and written is None and self.quality is not None:
             failed = [name for name, v in self.quality["checks"].items() if v == "fail"]
             self._event(
@@ -623,4 +646,5 @@ class MissionRunner(FailsafeGuard, RunnerStreams):
         )
         self._write_track(force=True)
         self.record.write("end", end, **outcome.summary())
+        self._statustext(ground_station_outcome(outcome.label, failsafe))
         return outcome

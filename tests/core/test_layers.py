@@ -73,8 +73,10 @@ def test_the_schema_imports_nothing_else_of_the_companion():
 # lowest first; a part is companion/NAME(.py) or a package
 LAYERS: list[set[str]] = [
     {"errors", "config"},  # the mission file's schema, the exception tree
-    {"evaluation", "estimation", "tracking", "mavlink"},  # the pure core; the MAVLink link
-    {"outputs", "line_description"},  # the crew's files, and what their line is in words
+    # the pure core; the MAVLink link; the detector's sources
+    {"evaluation", "estimation", "tracking", "mavlink", "sensors"},
+    # the crew's files, what their line is in words, and the live page
+    {"outputs", "line_description", "qgc_plan", "live"},
     {"mission", "simulation"},  # the mission runner; the offline flight
     {"flight", "sweep"},  # the commands
     {"cli"},
