@@ -246,7 +246,6 @@ def write_outputs(
     band_sigmas: float = 2.0,
     track_m: Sequence[tuple[float, float]] | None = None,
     visible_m: FloatArray | None = None,
-    altitude_m: float | None = None,
     line_facts: LineFacts | None = None,
     cruise_speed_m_s: float = 1.0,
 ) -> list[Path]:
@@ -332,7 +331,7 @@ def write_outputs(
         p.write_text(json.dumps(plan, indent=1) + "\n", encoding="utf-8")
         written.append(p)
         if visible_m is not None:
-            written.extend(_write_visible(out, visible_m, origin, record, title, altitude_m))
+            written.extend(_write_visible(out, visible_m, origin, record, title, line_facts))
     p = out / "summary.json"
     p.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     written.append(p)
@@ -366,27 +365,28 @@ def _write_visible(
     origin: Origin,
     record: dict[str, Any],
     title: str,
-    altitude_m: float | None,
+    facts: LineFacts | None,
 ) -> list[Path]:
     """The line seen from the flight's height, beside the ground's: CSV, GeoJSON, KML."""
     p_csv = out / "boundary_visible_local.csv"
     _write_csv(p_csv, ["x_east_m", "y_north_m"], [(float(x), float(y)) for x, y in visible_m])
     ring = local_to_wgs84(visible_m, origin)
-    seen_from = "from the air" if altitude_m is None else f"from {altitude_m:g} m"
+    seen = (
+        "the line the detector sees from the air"
+        if facts is None  # the loop's own line, named as the crew's files name it
+        else line_description(dataclasses.replace(facts, estimate_from=None))
+    )
     props = {
         "role": "visible",
         "mission_name": record.get("mission_name"),
-        "description": (
-            f"the isoline the detector sees {seen_from}: the ground's field smoothed by its "
-            "footprint (what a map drawn from the air outlines); the boundary handed over, "
-            "boundary.geojson, is the ground's line"
-        ),
+        "boundary_line": seen,
+        "description": f"{seen}; the boundary handed over, boundary.geojson, is the ground's line",
     }
     p_geo = out / "boundary_visible.geojson"
     collection = {"type": "FeatureCollection", "features": [_feature(ring, props)]}
     p_geo.write_text(json.dumps(collection, indent=1) + "\n", encoding="utf-8")
     p_kml = out / "boundary_visible.kml"
-    p_kml.write_text(_kml(ring, f"{title}: the line seen {seen_from}"), encoding="utf-8")
+    p_kml.write_text(_kml(ring, f"{title}: the line seen from the air"), encoding="utf-8")
     return [p_csv, p_geo, p_kml]
 
 

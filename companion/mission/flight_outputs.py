@@ -144,7 +144,6 @@ def mission_output_args(mission: MissionFile) -> dict[str, Any]:
         "fence_m": fence_ring_m(m.geofence),
         "units": mission.sensor.units,
         "band_sigmas": m.band_sigmas,
-        "altitude_m": m.altitude_m,
         "cruise_speed_m_s": m.cruise_speed_m_s,
     }
 

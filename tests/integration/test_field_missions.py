@@ -65,7 +65,7 @@ def test_the_hotspot_is_mapped_done_through_mavlink_against_the_ground_isoline(t
     seen = json.loads((tmp_path / "out" / "boundary_visible.geojson").read_text())
     (feature,) = seen["features"]
     assert feature["properties"]["role"] == "visible"
-    assert "sees from 30 m" in feature["properties"]["description"]
+    assert feature["properties"]["description"].startswith("as seen from 30 m")
     assert summary["ground_survey"]["offsets_m"][:2] == pytest.approx([40.1, -40.1], abs=0.5)
 
 
