@@ -24,6 +24,7 @@ a port's input when it opens it).
 
 from __future__ import annotations
 
+import abc
 import asyncio
 import collections
 import contextlib
@@ -51,7 +52,7 @@ class _Source(Protocol):
     delivered: int
 
 
-class Rehearsal:
+class Rehearsal(abc.ABC):
     """What both stand-ins share: feeding from the link, and the hold in lockstep.
 
     Parameters
@@ -78,13 +79,13 @@ class Rehearsal:
         self._base = 0  # ``fed`` when the source last opened
         self._held: collections.deque[tuple[int, float]] = collections.deque()  # (index, t)
 
+    @abc.abstractmethod
     def sensor(self, now_ms: Any) -> Any:
         """The source the runner reads, connected to this device."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def _feed(self, time_boot_ms: int, value: float) -> bool:
         """Hand one reading to the device; False if it could not take it."""
-        raise NotImplementedError
 
     def unplug(self) -> None:
         """Pull the device's cable: the source fails as it would on the vehicle."""
